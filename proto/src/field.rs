@@ -1,0 +1,64 @@
+//! Field channels: zero-copy `[f64]` slices behind a small `repr(C)` header.
+
+use iceoryx2::prelude::ZeroCopySend;
+
+/// The fields that cross process boundaries. Values are stable wire ids.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[repr(u32)]
+pub enum FieldId {
+    /// Pore pressure at the FE nodes, Pa (flow-server → orchestrator).
+    Pressure = 1,
+    /// Damage per particle, 0..1 (solid-server → orchestrator).
+    Damage = 2,
+    /// Displacement per particle, `dim` components each, m (solid-server → recorder).
+    Displacement = 3,
+    /// Pore pressure mapped to the particles, Pa (orchestrator → solid-server).
+    PressureOnParticles = 4,
+    /// Damage mapped to the FE cells, 0..1 (orchestrator → flow-server).
+    DamageOnCells = 5,
+}
+
+impl FieldId {
+    pub const ALL: [FieldId; 5] = [
+        FieldId::Pressure,
+        FieldId::Damage,
+        FieldId::Displacement,
+        FieldId::PressureOnParticles,
+        FieldId::DamageOnCells,
+    ];
+    pub fn key(self) -> &'static str {
+        match self {
+            FieldId::Pressure => "pressure",
+            FieldId::Damage => "damage",
+            FieldId::Displacement => "displacement",
+            FieldId::PressureOnParticles => "pressure_on_particles",
+            FieldId::DamageOnCells => "damage_on_cells",
+        }
+    }
+    pub fn from_wire(v: u32) -> Option<FieldId> {
+        FieldId::ALL.into_iter().find(|f| *f as u32 == v)
+    }
+}
+
+/// Header of every field sample. Time on the wire is integer: the window index
+/// and the tick at the window's end; `time` is informative only.
+#[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("continua.FieldHeader.v1")]
+#[repr(C)]
+pub struct FieldHeader {
+    pub protocol_version: u32,
+    pub field_id: u32,
+    pub run_id_hash: u64,
+    /// Coupling window the values belong to (their state at the window's end).
+    pub window: u64,
+    /// Coupling iteration inside the window (0 for explicit schemes).
+    pub iteration: u32,
+    /// Values per entity (1 for scalars, `dim` for vectors).
+    pub components: u32,
+    /// End tick of the window.
+    pub tick: u64,
+    /// `tick * tick_seconds`, s.
+    pub time: f64,
+    /// Number of f64 values in the payload.
+    pub len: u64,
+}
