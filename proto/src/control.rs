@@ -115,7 +115,9 @@ pub struct ParticleGeometry {
     pub block_ids: Vec<u32>,
 }
 
-/// Advance over one coupling window `[start_tick, end_tick]`.
+/// Advance over one coupling window `[start_tick, end_tick]`. Windows count from 1;
+/// a field stamped with window `k` is the state at the end of window `k`, and
+/// window 0 is the initial state each server publishes at setup.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct StepCommand {
     pub window: u64,

@@ -14,6 +14,7 @@ pub mod codec;
 pub mod control;
 pub mod field;
 pub mod names;
+pub mod server;
 
 pub use control::*;
 pub use field::{FieldHeader, FieldId};

@@ -1,0 +1,227 @@
+//! Element kernels (local) and the global sparse pattern with precomputed scatter positions.
+//!
+//! The global matrices are stored full (both triangles) in CSC over all nodes: they give the
+//! consistent boundary reactions. The reduced system on free (non-Dirichlet) nodes is the
+//! lower triangle of the free–free block, filled from the full values by a precomputed map.
+
+use mesh::{shape, CellKind, Mesh, MAX_DIM, MAX_NODES_PER_CELL};
+
+/// Error from an element kernel: the cell's Jacobian is not positive at a quadrature point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct BadJacobian {
+    pub(crate) det: f64,
+}
+
+/// Element matrices of one cell with node coordinates `coords`: the unit-conductivity
+/// stiffness `∫ ∇N_i · ∇N_j` and the unit-storage consistent mass `∫ N_i N_j`, row-major
+/// `npc × npc`.
+pub(crate) fn element_matrices(
+    kind: CellKind,
+    coords: &[f64],
+    stiff: &mut [f64],
+    mass: &mut [f64],
+) -> Result<(), BadJacobian> {
+    let npc = kind.nodes_per_cell();
+    let dim = kind.dim();
+    stiff[..npc * npc].fill(0.0);
+    mass[..npc * npc].fill(0.0);
+    let mut g = [0.0; MAX_NODES_PER_CELL * MAX_DIM];
+    let mut n = [0.0; MAX_NODES_PER_CELL];
+    for (xi, w) in shape::quadrature(kind) {
+        let det = shape::physical_gradients(kind, coords, xi, &mut g);
+        if !(det > 0.0) {
+            return Err(BadJacobian { det });
+        }
+        shape::values(kind, xi, &mut n);
+        let wd = w * det;
+        for i in 0..npc {
+            for j in 0..npc {
+                let gij: f64 = (0..dim).map(|d| g[i * dim + d] * g[j * dim + d]).sum();
+                stiff[i * npc + j] += wd * gij;
+                mass[i * npc + j] += wd * n[i] * n[j];
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Full symmetric CSC pattern over all nodes, with per-cell scatter positions.
+#[derive(Debug, Clone)]
+pub(crate) struct Pattern {
+    pub(crate) col_ptr: Vec<usize>,
+    pub(crate) row_idx: Vec<usize>,
+    /// `npc × npc` positions into the value array per cell, row-major local `(i, j)`.
+    pub(crate) scatter: Vec<usize>,
+}
+
+impl Pattern {
+    pub(crate) fn new(mesh: &Mesh) -> Pattern {
+        let n = mesh.num_nodes();
+        let npc = mesh.kind.nodes_per_cell();
+        let mut cols: Vec<Vec<usize>> = vec![Vec::new(); n];
+        for c in 0..mesh.num_cells() {
+            let nodes = mesh.cell_nodes(c);
+            for &j in nodes {
+                for &i in nodes {
+                    cols[j as usize].push(i as usize);
+                }
+            }
+        }
+        let mut col_ptr = Vec::with_capacity(n + 1);
+        let mut row_idx = Vec::new();
+        col_ptr.push(0);
+        for col in &mut cols {
+            col.sort_unstable();
+            col.dedup();
+            row_idx.extend_from_slice(col);
+            col_ptr.push(row_idx.len());
+        }
+        let mut scatter = Vec::with_capacity(mesh.num_cells() * npc * npc);
+        for c in 0..mesh.num_cells() {
+            let nodes = mesh.cell_nodes(c);
+            for &i in nodes {
+                for &j in nodes {
+                    let (s, e) = (col_ptr[j as usize], col_ptr[j as usize + 1]);
+                    // Present by construction.
+                    let k = row_idx[s..e].binary_search(&(i as usize)).unwrap_or(0);
+                    scatter.push(s + k);
+                }
+            }
+        }
+        Pattern {
+            col_ptr,
+            row_idx,
+            scatter,
+        }
+    }
+
+    pub(crate) fn nnz(&self) -> usize {
+        self.row_idx.len()
+    }
+}
+
+/// The reduced (free–free, lower triangle) pattern and the map from full positions.
+#[derive(Debug, Clone)]
+pub(crate) struct Reduced {
+    /// Node per free index, ascending.
+    pub(crate) free_nodes: Vec<usize>,
+    pub(crate) col_ptr: Vec<usize>,
+    pub(crate) row_idx: Vec<usize>,
+    /// `(full position, reduced position)` pairs.
+    pub(crate) map: Vec<(usize, usize)>,
+}
+
+impl Reduced {
+    pub(crate) fn new(full: &Pattern, is_dirichlet: &[bool]) -> Reduced {
+        let n = is_dirichlet.len();
+        let mut free_index = vec![usize::MAX; n];
+        let mut free_nodes = Vec::new();
+        for (node, &d) in is_dirichlet.iter().enumerate() {
+            if !d {
+                free_index[node] = free_nodes.len();
+                free_nodes.push(node);
+            }
+        }
+        let mut col_ptr = vec![0];
+        let mut row_idx = Vec::new();
+        let mut map = Vec::new();
+        for (jf, &j) in free_nodes.iter().enumerate() {
+            for pos in full.col_ptr[j]..full.col_ptr[j + 1] {
+                let i = full.row_idx[pos];
+                let fi = free_index[i];
+                if fi != usize::MAX && fi >= jf {
+                    map.push((pos, row_idx.len()));
+                    row_idx.push(fi);
+                }
+            }
+            col_ptr.push(row_idx.len());
+        }
+        Reduced {
+            free_nodes,
+            col_ptr,
+            row_idx,
+            map,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use mesh::generate::rectangle;
+
+    #[test]
+    fn element_matrices_properties() {
+        for (kind, coords) in [
+            (
+                CellKind::Quad4,
+                vec![0.0, 0.0, 2.0, 0.2, 2.3, 1.5, -0.1, 1.0],
+            ),
+            (CellKind::Tri3, vec![0.1, 0.0, 1.0, 0.3, 0.2, 0.8]),
+        ] {
+            let npc = kind.nodes_per_cell();
+            let (mut k, mut m) = ([0.0; 16], [0.0; 16]);
+            element_matrices(kind, &coords, &mut k, &mut m).unwrap();
+            let area = {
+                let mesh =
+                    mesh::Mesh::new(2, kind, coords.clone(), (0..npc as u32).collect(), vec![])
+                        .unwrap();
+                mesh.cell_volume(0)
+            };
+            let msum: f64 = m[..npc * npc].iter().sum();
+            assert!((msum - area).abs() < 1e-14, "{kind:?} mass sums to area");
+            for i in 0..npc {
+                let row: f64 = k[i * npc..(i + 1) * npc].iter().sum();
+                assert!(row.abs() < 1e-14, "{kind:?} constants in the kernel");
+                for j in 0..npc {
+                    assert!((k[i * npc + j] - k[j * npc + i]).abs() < 1e-15);
+                }
+            }
+            // Energy of the linear field u = x: ∫ |∇u|² = area.
+            let u: Vec<f64> = (0..npc).map(|i| coords[2 * i]).collect();
+            let e: f64 = (0..npc)
+                .flat_map(|i| (0..npc).map(move |j| (i, j)))
+                .map(|(i, j)| u[i] * k[i * npc + j] * u[j])
+                .sum();
+            assert!((e - area).abs() < 1e-13, "{kind:?}");
+        }
+        // Known P1 mass matrix: area/12 [2 1 1; 1 2 1; 1 1 2].
+        let (mut k, mut m) = ([0.0; 9], [0.0; 9]);
+        element_matrices(
+            CellKind::Tri3,
+            &[0.0, 0.0, 1.0, 0.0, 0.0, 1.0],
+            &mut k,
+            &mut m,
+        )
+        .unwrap();
+        assert!((m[0] - 1.0 / 12.0).abs() < 1e-16 && (m[1] - 1.0 / 24.0).abs() < 1e-16);
+        assert!(element_matrices(
+            CellKind::Tri3,
+            &[0.0, 0.0, 0.0, 1.0, 1.0, 0.0],
+            &mut k,
+            &mut m
+        )
+        .is_err());
+    }
+
+    #[test]
+    fn pattern_and_reduction() {
+        let m = rectangle([0.0, 1.0], [0.0, 1.0], 2, 1, CellKind::Quad4).unwrap();
+        let p = Pattern::new(&m);
+        // 6 nodes; corner nodes couple to 4, middle nodes to 6.
+        assert_eq!(p.nnz(), 4 * 4 + 2 * 6);
+        let mut dirichlet = vec![false; 6];
+        dirichlet[0] = true;
+        dirichlet[3] = true;
+        let r = Reduced::new(&p, &dirichlet);
+        assert_eq!(r.free_nodes, vec![1, 2, 4, 5]);
+        assert_eq!(r.col_ptr.len(), 5);
+        for (jf, win) in r.col_ptr.windows(2).enumerate() {
+            let rows = &r.row_idx[win[0]..win[1]];
+            assert_eq!(rows[0], jf, "diagonal first");
+            assert!(rows.windows(2).all(|w| w[0] < w[1]), "sorted, unique");
+        }
+        // Every reduced entry comes from exactly one full entry.
+        assert_eq!(r.map.len(), r.row_idx.len());
+    }
+}

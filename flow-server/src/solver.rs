@@ -1,0 +1,139 @@
+//! Sparse Cholesky wrapper: symbolic analysis once, numeric factorisation on demand, solves
+//! without allocation. Sequential (`Par::Seq`) so results are bit-identical for any thread
+//! count.
+
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::linalg::cholesky::llt::factor::LltRegularization;
+use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, LltRef, SymbolicCholesky};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
+use faer::{Conj, MatMut, Par, Side};
+
+/// Failure of the linear solver, as text (faer's errors are not `Clone`/`PartialEq`).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{stage}: {message}")]
+pub struct SolverError {
+    /// `"symbolic factorisation"`, `"numeric factorisation"` or `"solve"`.
+    pub stage: &'static str,
+    /// faer's message.
+    pub message: String,
+}
+
+/// Cholesky solver for an SPD matrix with a fixed pattern (lower triangle, CSC).
+pub(crate) struct CholeskySolver {
+    pattern: SymbolicSparseColMat<usize>,
+    symbolic: SymbolicCholesky<usize>,
+    l_values: Vec<f64>,
+    stack: MemBuffer,
+    factored: bool,
+}
+
+impl std::fmt::Debug for CholeskySolver {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("CholeskySolver")
+            .field("n", &self.pattern.nrows())
+            .field("nnz_l", &self.l_values.len())
+            .field("factored", &self.factored)
+            .finish()
+    }
+}
+
+impl CholeskySolver {
+    /// Symbolic analysis of the lower-triangular CSC pattern (`col_ptr`, sorted `row_idx`).
+    pub(crate) fn new(
+        n: usize,
+        col_ptr: Vec<usize>,
+        row_idx: Vec<usize>,
+    ) -> Result<CholeskySolver, SolverError> {
+        let err = |stage, e: &dyn std::fmt::Debug| SolverError {
+            stage,
+            message: format!("{e:?}"),
+        };
+        let pattern = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
+        let symbolic = factorize_symbolic_cholesky(
+            pattern.as_ref(),
+            Side::Lower,
+            Default::default(),
+            Default::default(),
+        )
+        .map_err(|e| err("symbolic factorisation", &e))?;
+        let req = StackReq::any_of(&[
+            symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
+            symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
+        ]);
+        let stack = MemBuffer::try_new(req).map_err(|e| err("symbolic factorisation", &e))?;
+        let l_values = vec![0.0; symbolic.len_val()];
+        Ok(CholeskySolver {
+            pattern,
+            symbolic,
+            l_values,
+            stack,
+            factored: false,
+        })
+    }
+
+    /// Numeric factorisation of the matrix with the analysed pattern and `values`.
+    pub(crate) fn factorise(&mut self, values: &[f64]) -> Result<(), SolverError> {
+        self.factored = false;
+        let a = SparseColMatRef::new(self.pattern.as_ref(), values);
+        self.symbolic
+            .factorize_numeric_llt::<f64>(
+                &mut self.l_values,
+                a,
+                Side::Lower,
+                LltRegularization::default(),
+                Par::Seq,
+                MemStack::new(&mut self.stack),
+                Default::default(),
+            )
+            .map_err(|e| SolverError {
+                stage: "numeric factorisation",
+                message: format!("{e:?}"),
+            })?;
+        self.factored = true;
+        Ok(())
+    }
+
+    /// Solves `A x = rhs` in place with the last factorisation.
+    pub(crate) fn solve_in_place(&mut self, rhs: &mut [f64]) -> Result<(), SolverError> {
+        if !self.factored {
+            return Err(SolverError {
+                stage: "solve",
+                message: "no valid factorisation".into(),
+            });
+        }
+        let n = rhs.len();
+        let llt = LltRef::<'_, usize, f64>::new(&self.symbolic, &self.l_values);
+        llt.solve_in_place_with_conj(
+            Conj::No,
+            MatMut::from_column_major_slice_mut(rhs, n, 1),
+            Par::Seq,
+            MemStack::new(&mut self.stack),
+        );
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn solves_a_small_spd_system_and_rejects_an_indefinite_one() {
+        // [4 1 0; 1 3 1; 0 1 2], lower triangle.
+        let mut s = CholeskySolver::new(3, vec![0, 2, 4, 5], vec![0, 1, 1, 2, 2]).unwrap();
+        s.factorise(&[4.0, 1.0, 3.0, 1.0, 2.0]).unwrap();
+        let x = [1.0, -2.0, 0.5];
+        let mut b = [
+            4.0 * x[0] + x[1],
+            x[0] + 3.0 * x[1] + x[2],
+            x[1] + 2.0 * x[2],
+        ];
+        s.solve_in_place(&mut b).unwrap();
+        for i in 0..3 {
+            assert!((b[i] - x[i]).abs() < 1e-14);
+        }
+        let e = s.factorise(&[-4.0, 1.0, 3.0, 1.0, 2.0]).unwrap_err();
+        assert_eq!(e.stage, "numeric factorisation");
+        assert!(s.solve_in_place(&mut b).is_err());
+    }
+}

@@ -1,0 +1,337 @@
+//! Point location on a uniform bucket grid over cell bounding boxes.
+
+use crate::{shape, CellKind, Mesh, MAX_NODES_PER_CELL};
+
+/// Tolerance on reference coordinates: a point at most this far outside a cell (in reference
+/// units) is taken as inside, so points on shared edges and at nodes are always found.
+const REF_TOL: f64 = 1e-10;
+/// Absolute geometric tolerance relative to the mesh bounding-box diagonal.
+const GEOM_TOL: f64 = 1e-10;
+
+/// Finds the cell containing a point and the reference coordinates there.
+///
+/// Built once per mesh (O(cells)); a lookup visits the cells whose (slightly enlarged)
+/// bounding boxes overlap the point's bucket, O(1) on average for quasi-uniform meshes.
+/// The locator owns a copy of the geometry it needs, so it does not borrow the mesh.
+///
+/// Deterministic: when a point lies in several cells (on a shared edge or node), the lowest
+/// cell index wins.
+#[derive(Debug, Clone)]
+pub struct PointLocator {
+    kind: CellKind,
+    dim: usize,
+    points: Vec<f64>,
+    cells: Vec<u32>,
+    lo: [f64; 3],
+    h: [f64; 3],
+    n: [usize; 3],
+    tol: f64,
+    /// CSR: cells of bucket `b` are `bucket_cells[bucket_start[b]..bucket_start[b + 1]]`,
+    /// ascending.
+    bucket_start: Vec<usize>,
+    bucket_cells: Vec<u32>,
+}
+
+impl PointLocator {
+    /// Builds the bucket grid (about one bucket per cell).
+    pub fn new(mesh: &Mesh) -> PointLocator {
+        let dim = mesh.dim;
+        let mut lo = [0.0; 3];
+        let mut hi = [0.0; 3];
+        if mesh.num_nodes() > 0 {
+            lo[..dim].copy_from_slice(mesh.point(0));
+            hi[..dim].copy_from_slice(mesh.point(0));
+        }
+        for i in 0..mesh.num_nodes() {
+            for (d, &x) in mesh.point(i).iter().enumerate() {
+                lo[d] = lo[d].min(x);
+                hi[d] = hi[d].max(x);
+            }
+        }
+        let diag = (0..dim)
+            .map(|d| (hi[d] - lo[d]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        let tol = GEOM_TOL * diag.max(f64::MIN_POSITIVE);
+        for d in 0..dim {
+            lo[d] -= tol;
+            hi[d] += tol;
+        }
+        // Buckets: about as many as cells, shaped like the bounding box.
+        let ncells = mesh.num_cells().max(1) as f64;
+        let extent: Vec<f64> = (0..dim).map(|d| hi[d] - lo[d]).collect();
+        let vol: f64 = extent.iter().product();
+        let side = (vol / ncells).powf(1.0 / dim as f64);
+        let mut n = [1usize; 3];
+        let mut h = [1.0; 3];
+        for d in 0..dim {
+            n[d] = ((extent[d] / side).ceil() as usize).clamp(1, 1 << 12);
+            h[d] = extent[d] / n[d] as f64;
+        }
+        let nb: usize = n[..dim].iter().product();
+        let bucket_of =
+            |x: f64, d: usize| (((x - lo[d]) / h[d]).floor().max(0.0) as usize).min(n[d] - 1);
+        // Two passes: count, then fill (cells visited in ascending order → sorted lists).
+        let mut counts = vec![0usize; nb + 1];
+        let mut ranges = Vec::with_capacity(mesh.num_cells());
+        for c in 0..mesh.num_cells() {
+            let mut clo = [f64::INFINITY; 3];
+            let mut chi = [f64::NEG_INFINITY; 3];
+            for &v in mesh.cell_nodes(c) {
+                for (d, &x) in mesh.point(v as usize).iter().enumerate() {
+                    clo[d] = clo[d].min(x);
+                    chi[d] = chi[d].max(x);
+                }
+            }
+            let mut r = [[0usize; 2]; 3];
+            for d in 0..dim {
+                r[d] = [bucket_of(clo[d] - tol, d), bucket_of(chi[d] + tol, d)];
+            }
+            for_each_bucket(&r, dim, &n, |b| counts[b + 1] += 1);
+            ranges.push(r);
+        }
+        for b in 0..nb {
+            counts[b + 1] += counts[b];
+        }
+        let mut fill = counts.clone();
+        let mut bucket_cells = vec![0u32; counts[nb]];
+        for (c, r) in ranges.iter().enumerate() {
+            for_each_bucket(r, dim, &n, |b| {
+                bucket_cells[fill[b]] = c as u32;
+                fill[b] += 1;
+            });
+        }
+        PointLocator {
+            kind: mesh.kind,
+            dim,
+            points: mesh.points.clone(),
+            cells: mesh.cells.clone(),
+            lo,
+            h,
+            n,
+            tol,
+            bucket_start: counts,
+            bucket_cells,
+        }
+    }
+
+    /// The lowest-index cell containing `p` (within tolerance) and the reference coordinates
+    /// of `p` in it (unused components 0), or `None` if `p` is outside the mesh.
+    /// Reference coordinates may lie outside the reference element by up to 1e-10.
+    pub fn locate(&self, p: &[f64]) -> Option<(usize, [f64; 3])> {
+        if p.len() < self.dim || p[..self.dim].iter().any(|x| !x.is_finite()) {
+            return None;
+        }
+        let mut b = 0;
+        for d in (0..self.dim).rev() {
+            let t = (p[d] - self.lo[d]) / self.h[d];
+            if t < 0.0 || t > self.n[d] as f64 {
+                return None;
+            }
+            b = b * self.n[d] + (t.floor() as usize).min(self.n[d] - 1);
+        }
+        let range = self.bucket_start[b]..self.bucket_start[b + 1];
+        self.bucket_cells[range].iter().find_map(|&c| {
+            let xi = self.reference_coords(c as usize, p)?;
+            Some((c as usize, xi))
+        })
+    }
+
+    /// Cell containing `p` and the shape-function weights `(node, N_node(p))` there.
+    pub fn interpolation_weights(&self, p: &[f64]) -> Option<(usize, Vec<(u32, f64)>)> {
+        let (c, xi) = self.locate(p)?;
+        let npc = self.kind.nodes_per_cell();
+        let mut n = [0.0; MAX_NODES_PER_CELL];
+        shape::values(self.kind, &xi, &mut n);
+        let nodes = &self.cells[c * npc..(c + 1) * npc];
+        Some((
+            c,
+            nodes.iter().zip(n.iter()).map(|(&v, &w)| (v, w)).collect(),
+        ))
+    }
+
+    fn coords(&self, c: usize) -> [f64; MAX_NODES_PER_CELL * 3] {
+        let npc = self.kind.nodes_per_cell();
+        let dim = self.dim;
+        let mut x = [0.0; MAX_NODES_PER_CELL * 3];
+        for (k, &v) in self.cells[c * npc..(c + 1) * npc].iter().enumerate() {
+            let v = v as usize;
+            x[k * dim..(k + 1) * dim].copy_from_slice(&self.points[v * dim..(v + 1) * dim]);
+        }
+        x
+    }
+
+    /// Reference coordinates of `p` in cell `c` if `p` is inside (within tolerance).
+    fn reference_coords(&self, c: usize, p: &[f64]) -> Option<[f64; 3]> {
+        let x = self.coords(c);
+        match self.kind {
+            CellKind::Tri3 => {
+                let (ax, ay) = (x[2] - x[0], x[3] - x[1]);
+                let (bx, by) = (x[4] - x[0], x[5] - x[1]);
+                let (rx, ry) = (p[0] - x[0], p[1] - x[1]);
+                let det = ax * by - ay * bx;
+                let xi = (rx * by - ry * bx) / det;
+                let eta = (ax * ry - ay * rx) / det;
+                let ok = xi >= -REF_TOL && eta >= -REF_TOL && xi + eta <= 1.0 + REF_TOL;
+                ok.then_some([xi, eta, 0.0])
+            }
+            CellKind::Quad4 => {
+                // Newton on the bilinear map from the centre; the cell is convex (checked in
+                // Mesh::new), so the map is invertible and Newton converges for inside points.
+                let mut xi = [0.0, 0.0, 0.0];
+                for _ in 0..30 {
+                    let xm = shape::map_point(self.kind, &x, &xi);
+                    let (fx, fy) = (xm[0] - p[0], xm[1] - p[1]);
+                    let mut g = [0.0; 8];
+                    shape::gradients(self.kind, &xi, &mut g);
+                    let mut j = [[0.0; 2]; 2];
+                    for i in 0..4 {
+                        for a in 0..2 {
+                            for b in 0..2 {
+                                j[a][b] += x[2 * i + a] * g[2 * i + b];
+                            }
+                        }
+                    }
+                    let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+                    if !(det.abs() > 0.0) {
+                        return None;
+                    }
+                    let dx = (j[1][1] * fx - j[0][1] * fy) / det;
+                    let dy = (-j[1][0] * fx + j[0][0] * fy) / det;
+                    xi[0] -= dx;
+                    xi[1] -= dy;
+                    if !(xi[0].abs() < 10.0 && xi[1].abs() < 10.0) {
+                        return None; // far outside (or NaN)
+                    }
+                    if dx.abs().max(dy.abs()) < 1e-14 {
+                        break;
+                    }
+                }
+                // Accept only a converged solution inside the reference square.
+                let xm = shape::map_point(self.kind, &x, &xi);
+                let resid = (xm[0] - p[0]).abs().max((xm[1] - p[1]).abs());
+                let inside = xi[0].abs() <= 1.0 + REF_TOL && xi[1].abs() <= 1.0 + REF_TOL;
+                (inside && resid <= self.tol).then_some(xi)
+            }
+        }
+    }
+}
+
+/// Calls `f` with the flat index of every bucket in the box `r` (inclusive ranges).
+fn for_each_bucket(r: &[[usize; 2]; 3], dim: usize, n: &[usize; 3], mut f: impl FnMut(usize)) {
+    match dim {
+        2 => {
+            for j in r[1][0]..=r[1][1] {
+                for i in r[0][0]..=r[0][1] {
+                    f(i + n[0] * j);
+                }
+            }
+        }
+        _ => {
+            for k in r[2][0]..=r[2][1] {
+                for j in r[1][0]..=r[1][1] {
+                    for i in r[0][0]..=r[0][1] {
+                        f(i + n[0] * (j + n[1] * k));
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::generate::rectangle;
+
+    fn skewed_quads() -> Mesh {
+        // 3×2 structured mesh with interior nodes displaced (cells stay convex).
+        let mut m = rectangle([0.0, 3.0], [0.0, 2.0], 3, 2, CellKind::Quad4).unwrap();
+        for (k, dx, dy) in [(5usize, 0.2, 0.1), (6, -0.15, 0.2)] {
+            m.points[2 * k] += dx;
+            m.points[2 * k + 1] += dy;
+        }
+        Mesh::new(2, CellKind::Quad4, m.points, m.cells, m.boundaries).unwrap()
+    }
+
+    fn meshes() -> Vec<Mesh> {
+        vec![
+            rectangle([0.0, 1.0], [0.0, 0.5], 7, 4, CellKind::Tri3).unwrap(),
+            rectangle([0.0, 1.0], [0.0, 0.5], 7, 4, CellKind::Quad4).unwrap(),
+            skewed_quads(),
+        ]
+    }
+
+    #[test]
+    fn finds_nodes_edges_and_interior_points() {
+        for m in meshes() {
+            let loc = PointLocator::new(&m);
+            for i in 0..m.num_nodes() {
+                let (c, _) = loc.locate(m.point(i)).unwrap_or_else(|| panic!("node {i}"));
+                // lowest-index cell containing the node
+                let lowest = (0..m.num_cells())
+                    .find(|&c| m.cell_nodes(c).contains(&(i as u32)))
+                    .unwrap();
+                assert_eq!(c, lowest, "node {i}");
+            }
+            for c in 0..m.num_cells() {
+                let cen = m.cell_centroid(c);
+                assert_eq!(loc.locate(&cen[..2]).unwrap().0, c);
+                let nodes = m.cell_nodes(c);
+                let (a, b) = (m.point(nodes[0] as usize), m.point(nodes[1] as usize));
+                let mid = [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])];
+                let (found, _) = loc.locate(&mid).unwrap();
+                assert!(found <= c);
+            }
+        }
+    }
+
+    #[test]
+    fn rejects_outside_points() {
+        for m in meshes() {
+            let loc = PointLocator::new(&m);
+            for p in [
+                [-1e-6, 0.2],
+                [0.5, -1e-3],
+                [10.0, 10.0],
+                [f64::NAN, 0.1],
+                [3.5, 0.25],
+            ] {
+                assert!(loc.locate(&p).is_none(), "{p:?}");
+            }
+        }
+        // Outside a non-convex domain but inside its bounding box: an L-shape of two quads.
+        let pts = vec![
+            0.0, 0.0, 1.0, 0.0, 2.0, 0.0, 0.0, 1.0, 1.0, 1.0, 2.0, 1.0, 0.0, 2.0, 1.0, 2.0,
+        ];
+        let cells = vec![0, 1, 4, 3, 1, 2, 5, 4, 3, 4, 7, 6];
+        let m = Mesh::new(2, CellKind::Quad4, pts, cells, vec![]).unwrap();
+        let loc = PointLocator::new(&m);
+        assert!(loc.locate(&[1.5, 1.5]).is_none());
+        assert_eq!(loc.locate(&[0.5, 1.5]).unwrap().0, 2);
+    }
+
+    #[test]
+    fn interpolation_of_linear_field_is_exact() {
+        let f = |x: &[f64]| 1.5 - 2.0 * x[0] + 0.7 * x[1];
+        for m in meshes() {
+            let loc = PointLocator::new(&m);
+            let u: Vec<f64> = (0..m.num_nodes()).map(|i| f(m.point(i))).collect();
+            let (x1, y1) = if m.num_cells() == 6 {
+                (3.0, 2.0)
+            } else {
+                (1.0, 0.5)
+            };
+            for k in 0..=20 {
+                for l in 0..=10 {
+                    let p = [x1 * k as f64 / 20.0, y1 * l as f64 / 10.0];
+                    let (_, w) = loc.interpolation_weights(&p).unwrap();
+                    let s: f64 = w.iter().map(|&(_, wi)| wi).sum();
+                    let v: f64 = w.iter().map(|&(n, wi)| wi * u[n as usize]).sum();
+                    assert!((s - 1.0).abs() < 1e-12);
+                    assert!((v - f(&p)).abs() < 1e-12, "{p:?}");
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,249 @@
+//! The run configuration (one TOML file) and its validation. Everything is
+//! checked here, before any process starts; every error names the file, the
+//! key and the reason.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use flow_server::FlowConfig;
+use proto::Role;
+use solid_server::SolidConfig;
+
+/// A whole run: coupling, processes, and each server's own table.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunConfig {
+    #[serde(default)]
+    pub run: RunSection,
+    pub coupling: CouplingSection,
+    #[serde(default)]
+    pub servers: ServersSection,
+    #[serde(default)]
+    pub mapping: MappingSection,
+    /// The flow-server's table (see `flow_server::FlowConfig`).
+    pub flow: FlowConfig,
+    /// The solid-server's table (see `solid_server::SolidConfig`).
+    pub solid: SolidConfig,
+}
+
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunSection {
+    /// A name for the run, used in the run id and the summary.
+    #[serde(default)]
+    pub name: Option<String>,
+}
+
+/// How the two servers are advanced.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Scheme {
+    /// Flow first, then the solid with the new pressure (Gauss-Seidel), once per window.
+    Staggered,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CouplingSection {
+    #[serde(default = "default_scheme")]
+    pub scheme: Scheme,
+    /// Coupling window length, s. Must be a whole number of ticks.
+    pub window: f64,
+    /// Number of windows to run.
+    pub windows: u64,
+    /// Length of one tick, s (the integer unit of time on the wire).
+    #[serde(default = "default_tick")]
+    pub tick: f64,
+    /// Longest a server may take for one window before the run is stopped, s.
+    #[serde(default = "default_step_timeout")]
+    pub step_timeout: f64,
+    /// Longest a server may take to start and build its discretization, s.
+    #[serde(default = "default_setup_timeout")]
+    pub setup_timeout: f64,
+}
+
+fn default_scheme() -> Scheme {
+    Scheme::Staggered
+}
+fn default_tick() -> f64 {
+    1.0e-9
+}
+fn default_step_timeout() -> f64 {
+    120.0
+}
+fn default_setup_timeout() -> f64 {
+    60.0
+}
+
+/// Which executables to start. Default: `flow-server` and `solid-server` beside the orchestrator.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ServersSection {
+    #[serde(default)]
+    pub flow: ServerProcess,
+    #[serde(default)]
+    pub solid: ServerProcess,
+}
+
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ServerProcess {
+    /// Path of the executable; relative paths are relative to the config file.
+    #[serde(default)]
+    pub executable: Option<PathBuf>,
+    /// Extra command-line arguments.
+    #[serde(default)]
+    pub args: Vec<String>,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MappingSection {
+    /// Pore pressure given to particles outside the flow mesh, Pa.
+    #[serde(default)]
+    pub outside_pressure: f64,
+}
+
+impl Default for MappingSection {
+    fn default() -> Self {
+        Self {
+            outside_pressure: 0.0,
+        }
+    }
+}
+
+/// A config error: which file, which key, why.
+#[derive(Debug, thiserror::Error)]
+#[error("{file}: {message}")]
+pub struct ConfigFileError {
+    pub file: PathBuf,
+    pub message: String,
+}
+
+/// A config that passed every check, with resolved executables.
+#[derive(Debug, Clone)]
+pub struct ValidatedConfig {
+    pub path: PathBuf,
+    pub config: RunConfig,
+    pub ticks_per_window: u64,
+    pub flow_executable: PathBuf,
+    pub solid_executable: PathBuf,
+}
+
+impl ValidatedConfig {
+    pub fn executable(&self, role: Role) -> &Path {
+        match role {
+            Role::Flow => &self.flow_executable,
+            Role::Solid => &self.solid_executable,
+        }
+    }
+    pub fn args(&self, role: Role) -> &[String] {
+        match role {
+            Role::Flow => &self.config.servers.flow.args,
+            Role::Solid => &self.config.servers.solid.args,
+        }
+    }
+    /// The server's own table as TOML text, sent to it at setup.
+    pub fn server_table(&self, role: Role) -> Result<String, toml::ser::Error> {
+        match role {
+            Role::Flow => toml::to_string(&self.config.flow),
+            Role::Solid => toml::to_string(&self.config.solid),
+        }
+    }
+}
+
+/// Reads, parses and validates `path`. `beside` is the directory default executables are looked up in.
+pub fn load(path: &Path, beside: &Path) -> Result<ValidatedConfig, ConfigFileError> {
+    let err = |message: String| ConfigFileError {
+        file: path.to_path_buf(),
+        message,
+    };
+    let text = std::fs::read_to_string(path).map_err(|e| err(format!("cannot read the file: {e}")))?;
+    let config: RunConfig = toml::from_str(&text).map_err(|e| err(format!("{e}").trim_end().to_string()))?;
+    validate(path, config, beside).map_err(err)
+}
+
+fn positive(key: &str, v: f64) -> Result<(), String> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(format!("`{key}`: must be a positive finite number (got {v})"))
+    }
+}
+
+fn validate(path: &Path, config: RunConfig, beside: &Path) -> Result<ValidatedConfig, String> {
+    let c = &config.coupling;
+    positive("coupling.window", c.window)?;
+    positive("coupling.tick", c.tick)?;
+    positive("coupling.step_timeout", c.step_timeout)?;
+    positive("coupling.setup_timeout", c.setup_timeout)?;
+    if c.windows == 0 {
+        return Err("`coupling.windows`: must be at least 1".into());
+    }
+    let ticks = c.window / c.tick;
+    let ticks_per_window = ticks.round();
+    if ticks_per_window < 1.0 || (ticks - ticks_per_window).abs() > 1e-6 * ticks_per_window {
+        return Err(format!(
+            "`coupling.window`: {} s is not a whole number of ticks of {} s (`coupling.tick`)",
+            c.window, c.tick
+        ));
+    }
+    let ticks_per_window = ticks_per_window as u64;
+    if ticks_per_window.checked_mul(c.windows).is_none_or(|t| t > u64::MAX / 2) {
+        return Err("`coupling.windows`: the run is longer than the tick counter can hold".into());
+    }
+    if !config.mapping.outside_pressure.is_finite() {
+        return Err("`mapping.outside_pressure`: must be finite".into());
+    }
+    if let Some(name) = &config.run.name {
+        proto::names::validate_run_id(name).map_err(|e| format!("`run.name`: {e}"))?;
+    }
+    config
+        .flow
+        .validate()
+        .map_err(|e| format!("`flow.{}`: {}", e.key, e.reason))?;
+    config
+        .solid
+        .validate()
+        .map_err(|e| format!("`solid.{}`: {}", e.key, e.reason))?;
+    let base = path.parent().unwrap_or(Path::new("."));
+    let flow_executable = resolve_executable(base, beside, Role::Flow, &config.servers.flow)?;
+    let solid_executable = resolve_executable(base, beside, Role::Solid, &config.servers.solid)?;
+    Ok(ValidatedConfig {
+        path: path.to_path_buf(),
+        config,
+        ticks_per_window,
+        flow_executable,
+        solid_executable,
+    })
+}
+
+fn resolve_executable(base: &Path, beside: &Path, role: Role, p: &ServerProcess) -> Result<PathBuf, String> {
+    let (key, candidate) = match &p.executable {
+        Some(e) if e.is_absolute() => (format!("servers.{}.executable", role.key()), e.clone()),
+        Some(e) => (format!("servers.{}.executable", role.key()), base.join(e)),
+        None => (
+            format!("servers.{}.executable (default)", role.key()),
+            beside.join(role.process_name()),
+        ),
+    };
+    let meta = std::fs::metadata(&candidate)
+        .map_err(|e| format!("`{key}`: {} cannot be used: {e}", candidate.display()))?;
+    use std::os::unix::fs::PermissionsExt;
+    if !meta.is_file() || meta.permissions().mode() & 0o111 == 0 {
+        return Err(format!("`{key}`: {} is not an executable file", candidate.display()));
+    }
+    Ok(candidate)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unknown_coupling_key_is_named() {
+        let e = toml::from_str::<CouplingSection>("window = 1.0\nwindows = 2\nwindowz = 3\n").unwrap_err();
+        assert!(e.to_string().contains("windowz"), "{e}");
+    }
+}

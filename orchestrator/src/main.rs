@@ -1,0 +1,137 @@
+//! `orchestrator`: the command line around the coupling loop.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+
+use orchestrator::config::{self, ValidatedConfig};
+use orchestrator::coupling::{self, RunOptions};
+use orchestrator::summary::Summary;
+
+#[derive(Parser)]
+#[command(name = "orchestrator", version, about = "Runs a coupled continua simulation")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Validate a config (keys, types, ranges, executables) without starting anything.
+    Check {
+        /// The run configuration (TOML).
+        config: PathBuf,
+    },
+    /// Run a coupled simulation.
+    Run {
+        /// The run configuration (TOML).
+        config: PathBuf,
+        /// Output directory (qoi.csv, summary.json).
+        #[arg(long)]
+        out: PathBuf,
+        /// Run id prefixing every shared-memory service; default: name, pid and time.
+        #[arg(long)]
+        run_id: Option<String>,
+        /// Hide the progress bar.
+        #[arg(long)]
+        no_progress: bool,
+    },
+}
+
+fn beside_me() -> Result<PathBuf> {
+    let exe = std::env::current_exe().context("cannot find the orchestrator's own executable")?;
+    Ok(exe.parent().map(Path::to_path_buf).unwrap_or_default())
+}
+
+fn load(path: &Path) -> Result<ValidatedConfig> {
+    Ok(config::load(path, &beside_me()?)?)
+}
+
+fn default_run_id(cfg: &ValidatedConfig) -> String {
+    let name = cfg.config.run.name.clone().unwrap_or_else(|| "run".to_string());
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos())
+        .unwrap_or(0);
+    format!("{name}-{}-{:x}", std::process::id(), nanos & 0xffff_ffff)
+}
+
+fn run(config_path: &Path, out: &Path, run_id: Option<String>, progress: bool) -> Result<()> {
+    let started = Instant::now();
+    let cfg = load(config_path)?;
+    let run_id = run_id.unwrap_or_else(|| default_run_id(&cfg));
+    proto::names::validate_run_id(&run_id).context("--run-id")?;
+    let mut summary = Summary {
+        run_id: run_id.clone(),
+        config: config_path.display().to_string(),
+        windows_planned: cfg.config.coupling.windows,
+        ..Default::default()
+    };
+    tracing::info!(%run_id, config = %config_path.display(), "starting");
+    let opts = RunOptions {
+        out_dir: out.to_path_buf(),
+        run_id,
+        progress,
+    };
+    let result = coupling::run(&cfg, &opts, &mut summary);
+    summary.wall_seconds = started.elapsed().as_secs_f64();
+    match &result {
+        Ok(()) => summary.status = "completed".into(),
+        Err(e) => {
+            summary.status = "failed".into();
+            summary.error = Some(format!("{e:#}"));
+        }
+    }
+    if out.is_dir() {
+        summary
+            .write(out)
+            .with_context(|| format!("cannot write {}", out.join("summary.json").display()))?;
+    }
+    result?;
+    println!(
+        "completed {} windows in {:.2} s; output in {}",
+        summary.windows_completed,
+        summary.wall_seconds,
+        out.display()
+    );
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    proto::channel::quiet_iceoryx_logs();
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Check { config } => load(&config).map(|cfg| {
+            println!(
+                "{}: ok ({} windows of {} s, flow-server {}, solid-server {})",
+                config.display(),
+                cfg.config.coupling.windows,
+                cfg.config.coupling.window,
+                cfg.flow_executable.display(),
+                cfg.solid_executable.display()
+            );
+        }),
+        Command::Run {
+            config,
+            out,
+            run_id,
+            no_progress,
+        } => run(&config, &out, run_id, !no_progress),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

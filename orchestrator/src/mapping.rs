@@ -1,0 +1,308 @@
+//! The two mapping operators of the coupling, built once at start from both
+//! discretizations and applied every window:
+//! - [`NodalToParticles`]: an FE nodal field (pore pressure) at each particle's
+//!   reference position, by the cell's shape functions (consistent: reproduces
+//!   any field the FE space holds, so linear fields exactly);
+//! - [`CellsFromParticles`]: a particle field (damage) per FE cell, as the
+//!   volume-weighted average of the particles inside the cell; a cell with no
+//!   particle takes its nearest particle's value.
+
+use kiddo::{ImmutableKdTree, SquaredEuclidean};
+use mesh::{Mesh, PointLocator};
+
+/// Errors building a mapping.
+#[derive(Debug, thiserror::Error)]
+pub enum MappingError {
+    #[error("the particle geometry has {positions} coordinates for {volumes} volumes in {dim}D")]
+    Inconsistent { positions: usize, volumes: usize, dim: usize },
+    #[error("mapping in {0}D is not supported")]
+    Dimension(usize),
+    #[error("there are no particles to map from")]
+    NoParticles,
+    #[error("the nearest-particle search failed: {0}")]
+    Search(String),
+}
+
+/// Sparse rows: for each target, (source index, weight) pairs.
+#[derive(Debug, Clone, Default)]
+struct SparseRows {
+    offsets: Vec<usize>,
+    sources: Vec<u32>,
+    weights: Vec<f64>,
+}
+
+impl SparseRows {
+    fn new() -> Self {
+        Self {
+            offsets: vec![0],
+            ..Default::default()
+        }
+    }
+    fn push_row(&mut self, entries: impl IntoIterator<Item = (u32, f64)>) {
+        for (s, w) in entries {
+            self.sources.push(s);
+            self.weights.push(w);
+        }
+        self.offsets.push(self.sources.len());
+    }
+    fn rows(&self) -> usize {
+        self.offsets.len() - 1
+    }
+    fn apply_row(&self, row: usize, values: &[f64]) -> Option<f64> {
+        let (a, b) = (self.offsets[row], self.offsets[row + 1]);
+        if a == b {
+            return None;
+        }
+        Some(
+            self.sources[a..b]
+                .iter()
+                .zip(&self.weights[a..b])
+                .map(|(s, w)| w * values[*s as usize])
+                .sum(),
+        )
+    }
+}
+
+/// FE nodal field → particles (shape-function interpolation).
+#[derive(Debug, Clone)]
+pub struct NodalToParticles {
+    rows: SparseRows,
+    outside_value: f64,
+    outside: usize,
+}
+
+impl NodalToParticles {
+    /// `positions`: `mesh.dim` coordinates per particle. Particles outside the
+    /// mesh get `outside_value`.
+    pub fn build(mesh: &Mesh, locator: &PointLocator, positions: &[f64], outside_value: f64) -> Self {
+        let dim = mesh.dim;
+        let mut rows = SparseRows::new();
+        let mut outside = 0;
+        for p in positions.chunks_exact(dim) {
+            match locator.interpolation_weights(p) {
+                Some((_, weights)) => rows.push_row(weights),
+                None => {
+                    outside += 1;
+                    rows.push_row([]);
+                }
+            }
+        }
+        Self {
+            rows,
+            outside_value,
+            outside,
+        }
+    }
+    pub fn targets(&self) -> usize {
+        self.rows.rows()
+    }
+    /// Particles that lie outside the mesh.
+    pub fn outside_count(&self) -> usize {
+        self.outside
+    }
+    /// The mapped value at particle `i`.
+    pub fn value(&self, nodal: &[f64], i: usize) -> f64 {
+        self.rows.apply_row(i, nodal).unwrap_or(self.outside_value)
+    }
+    pub fn apply(&self, nodal: &[f64]) -> Vec<f64> {
+        (0..self.targets()).map(|i| self.value(nodal, i)).collect()
+    }
+}
+
+/// Particle field → FE cells (volume-weighted average, nearest particle for empty cells).
+#[derive(Debug, Clone)]
+pub struct CellsFromParticles {
+    rows: SparseRows,
+    /// Particle volume inside each cell (0 for a cell fed by its nearest particle).
+    covered_volume: Vec<f64>,
+    empty_cells: usize,
+}
+
+impl CellsFromParticles {
+    pub fn build(
+        mesh: &Mesh,
+        locator: &PointLocator,
+        positions: &[f64],
+        volumes: &[f64],
+    ) -> Result<Self, MappingError> {
+        let dim = mesh.dim;
+        if positions.len() != volumes.len() * dim {
+            return Err(MappingError::Inconsistent {
+                positions: positions.len(),
+                volumes: volumes.len(),
+                dim,
+            });
+        }
+        if volumes.is_empty() {
+            return Err(MappingError::NoParticles);
+        }
+        let cells = mesh.num_cells();
+        let mut members: Vec<Vec<u32>> = vec![Vec::new(); cells];
+        for (i, p) in positions.chunks_exact(dim).enumerate() {
+            if let Some((c, _)) = locator.locate(p) {
+                members[c].push(i as u32);
+            }
+        }
+        let empty: Vec<usize> = (0..cells).filter(|c| members[*c].is_empty()).collect();
+        let nearest = nearest_particles(
+            positions,
+            dim,
+            &empty.iter().map(|c| mesh.cell_centroid(*c)).collect::<Vec<_>>(),
+        )?;
+        let mut nearest_of = vec![u32::MAX; cells];
+        for (c, p) in empty.iter().zip(nearest) {
+            nearest_of[*c] = p;
+        }
+        let mut rows = SparseRows::new();
+        let mut covered_volume = vec![0.0; cells];
+        for c in 0..cells {
+            if members[c].is_empty() {
+                rows.push_row([(nearest_of[c], 1.0)]);
+                continue;
+            }
+            let total: f64 = members[c].iter().map(|p| volumes[*p as usize]).sum();
+            covered_volume[c] = total;
+            rows.push_row(members[c].iter().map(|p| (*p, volumes[*p as usize] / total)));
+        }
+        Ok(Self {
+            rows,
+            covered_volume,
+            empty_cells: empty.len(),
+        })
+    }
+    pub fn targets(&self) -> usize {
+        self.rows.rows()
+    }
+    /// Cells that hold no particle (fed by the nearest one).
+    pub fn empty_cells(&self) -> usize {
+        self.empty_cells
+    }
+    /// Particle volume inside each cell.
+    pub fn covered_volume(&self) -> &[f64] {
+        &self.covered_volume
+    }
+    pub fn value(&self, particle_values: &[f64], c: usize) -> f64 {
+        self.rows
+            .apply_row(c, particle_values)
+            .expect("every cell has a row with at least one particle")
+    }
+    pub fn apply(&self, particle_values: &[f64]) -> Vec<f64> {
+        (0..self.targets()).map(|c| self.value(particle_values, c)).collect()
+    }
+}
+
+fn nearest_particles(positions: &[f64], dim: usize, queries: &[[f64; 3]]) -> Result<Vec<u32>, MappingError> {
+    if queries.is_empty() {
+        return Ok(Vec::new());
+    }
+    fn search<const K: usize>(positions: &[f64], queries: &[[f64; 3]]) -> Result<Vec<u32>, MappingError> {
+        let points: Vec<[f64; K]> = positions
+            .chunks_exact(K)
+            .map(|c| std::array::from_fn(|k| c[k]))
+            .collect();
+        let tree = ImmutableKdTree::<f64, K>::new_from_slice(&points)
+            .map_err(|e| MappingError::Search(format!("{e:?}")))?;
+        Ok(queries
+            .iter()
+            .map(|q| {
+                let q: [f64; K] = std::array::from_fn(|k| q[k]);
+                tree.query(&q).nearest_one::<SquaredEuclidean<f64>>().execute().item
+            })
+            .collect())
+    }
+    match dim {
+        2 => search::<2>(positions, queries),
+        3 => search::<3>(positions, queries),
+        d => Err(MappingError::Dimension(d)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use mesh::{generate, CellKind};
+
+    /// Particles at the centres of an `n x m` lattice over the rectangle.
+    fn lattice(x: [f64; 2], y: [f64; 2], n: usize, m: usize) -> (Vec<f64>, Vec<f64>) {
+        let (hx, hy) = ((x[1] - x[0]) / n as f64, (y[1] - y[0]) / m as f64);
+        let mut pos = Vec::new();
+        for j in 0..m {
+            for i in 0..n {
+                pos.push(x[0] + (i as f64 + 0.5) * hx);
+                pos.push(y[0] + (j as f64 + 0.5) * hy);
+            }
+        }
+        (pos, vec![hx * hy; n * m])
+    }
+
+    #[test]
+    fn nodal_to_particles_reproduces_a_linear_field_exactly() {
+        for kind in [CellKind::Tri3, CellKind::Quad4] {
+            let mesh = generate::rectangle([0.0, 2.0], [-1.0, 0.5], 7, 5, kind).unwrap();
+            let locator = PointLocator::new(&mesh);
+            let (pos, _) = lattice([0.0, 2.0], [-1.0, 0.5], 23, 17);
+            let map = NodalToParticles::build(&mesh, &locator, &pos, -99.0);
+            assert_eq!(map.outside_count(), 0);
+            let f = |p: &[f64]| 3.0 - 2.0 * p[0] + 5.5 * p[1];
+            let nodal: Vec<f64> = (0..mesh.num_nodes()).map(|i| f(mesh.point(i))).collect();
+            let mapped = map.apply(&nodal);
+            for (i, p) in pos.chunks_exact(2).enumerate() {
+                assert!((mapped[i] - f(p)).abs() < 1e-12, "{kind:?} particle {i}: {} vs {}", mapped[i], f(p));
+            }
+        }
+    }
+
+    #[test]
+    fn particles_outside_the_mesh_take_the_outside_value() {
+        let mesh = generate::rectangle([0.0, 1.0], [0.0, 1.0], 2, 2, CellKind::Quad4).unwrap();
+        let locator = PointLocator::new(&mesh);
+        let map = NodalToParticles::build(&mesh, &locator, &[0.5, 0.5, 2.0, 0.5], 7.0);
+        assert_eq!(map.outside_count(), 1);
+        let v = map.apply(&vec![1.0; mesh.num_nodes()]);
+        assert!((v[0] - 1.0).abs() < 1e-14);
+        assert_eq!(v[1], 7.0);
+    }
+
+    #[test]
+    fn particles_to_cells_keeps_constants_and_conserves_the_integral() {
+        for kind in [CellKind::Tri3, CellKind::Quad4] {
+            // 4x4 particles per quad: particles nest in the cells of a 5x3 mesh.
+            let mesh = generate::rectangle([0.0, 1.0], [0.0, 0.6], 5, 3, kind).unwrap();
+            let locator = PointLocator::new(&mesh);
+            let (pos, vol) = lattice([0.0, 1.0], [0.0, 0.6], 20, 12);
+            let map = CellsFromParticles::build(&mesh, &locator, &pos, &vol).unwrap();
+            assert_eq!(map.targets(), mesh.num_cells());
+            let constant = map.apply(&vec![0.37; vol.len()]);
+            assert!(constant.iter().all(|v| (v - 0.37).abs() < 1e-15), "{kind:?}");
+            // A varying field: the volume integral over the particles equals the
+            // integral of the cell field weighted by the particle volume in each cell.
+            let field: Vec<f64> = pos.chunks_exact(2).map(|p| (7.0 * p[0]).sin() + p[1] * p[1]).collect();
+            let cells = map.apply(&field);
+            let particle_integral: f64 = field.iter().zip(&vol).map(|(f, v)| f * v).sum();
+            let cell_integral: f64 = cells.iter().zip(map.covered_volume()).map(|(f, v)| f * v).sum();
+            assert!((particle_integral - cell_integral).abs() < 1e-14, "{kind:?}");
+            if kind == CellKind::Quad4 {
+                // Particles tile each quad, so the covered volume is the cell volume.
+                for c in 0..mesh.num_cells() {
+                    assert!((map.covered_volume()[c] - mesh.cell_volume(c)).abs() < 1e-14);
+                }
+                let fe_integral: f64 = (0..mesh.num_cells()).map(|c| cells[c] * mesh.cell_volume(c)).sum();
+                assert!((particle_integral - fe_integral).abs() < 1e-14);
+            }
+        }
+    }
+
+    #[test]
+    fn an_empty_cell_takes_its_nearest_particle() {
+        let mesh = generate::rectangle([0.0, 3.0], [0.0, 1.0], 3, 1, CellKind::Quad4).unwrap();
+        let locator = PointLocator::new(&mesh);
+        // particles only in the first and last cell
+        let pos = [0.5, 0.5, 2.5, 0.5, 2.9, 0.5];
+        let map = CellsFromParticles::build(&mesh, &locator, &pos, &[1.0, 1.0, 1.0]).unwrap();
+        assert_eq!(map.empty_cells(), 1);
+        let v = map.apply(&[10.0, 20.0, 30.0]);
+        assert_eq!(v[0], 10.0);
+        assert_eq!(v[2], 25.0);
+        assert!(v[1] == 10.0 || v[1] == 20.0, "middle cell got {}", v[1]);
+    }
+}

@@ -1,0 +1,67 @@
+//! `summary.json`: what ran, how far it got, how long each part took, final QoIs.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use serde::Serialize;
+
+#[derive(Debug, Default, Serialize)]
+pub struct Summary {
+    pub run_id: String,
+    pub config: String,
+    /// `completed` or `failed`.
+    pub status: String,
+    /// The error that stopped a failed run.
+    pub error: Option<String>,
+    pub servers: Vec<ServerInfo>,
+    pub discretization: Discretization,
+    pub windows_planned: u64,
+    pub windows_completed: u64,
+    /// End time of the last completed window, s.
+    pub final_time: f64,
+    pub wall_seconds: f64,
+    pub timing: Timing,
+    /// `<server>.<qoi>` of the last completed window.
+    pub final_qois: BTreeMap<String, f64>,
+    /// Solver counters summed over the windows.
+    pub counters: BTreeMap<String, u64>,
+}
+
+#[derive(Debug, Default, Serialize)]
+pub struct ServerInfo {
+    pub role: String,
+    pub executable: String,
+    pub build_id: String,
+    pub protocol_version: u32,
+    pub pid: u32,
+}
+
+#[derive(Debug, Default, Serialize)]
+pub struct Discretization {
+    pub nodes: usize,
+    pub cells: usize,
+    pub particles: usize,
+}
+
+/// Where the time went, s. `exchange` is the coupling loop minus both servers'
+/// physics: mapping, shared-memory hand-offs, messages and wake-ups.
+#[derive(Debug, Default, Clone, Serialize)]
+pub struct Timing {
+    pub setup_seconds: f64,
+    pub coupling_seconds: f64,
+    pub flow_compute_seconds: f64,
+    pub solid_compute_seconds: f64,
+    pub exchange_seconds: f64,
+    pub mapping_seconds: f64,
+    pub flow_round_trip_seconds: f64,
+    pub solid_round_trip_seconds: f64,
+}
+
+impl Summary {
+    pub fn write(&self, dir: &Path) -> std::io::Result<()> {
+        let text = serde_json::to_string_pretty(self).map_err(std::io::Error::other)?;
+        let tmp = dir.join("summary.json.tmp");
+        std::fs::write(&tmp, text + "\n")?;
+        std::fs::rename(tmp, dir.join("summary.json"))
+    }
+}

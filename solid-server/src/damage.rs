@@ -1,0 +1,231 @@
+//! Irreversible bond breaking (critical stretch), pre-notches, per-particle damage.
+//!
+//! Both directed copies of a bond see the bitwise-identical stretch (the kinematics are
+//! exactly antisymmetric, see [`crate::lps`]), and both are checked in the same pass, so a
+//! bond always breaks in both families in the same step. The check runs after the force
+//! pass with the stretch of that step, as LAMMPS peri/lps does: a bond that breaks still
+//! carried force in the step that broke it.
+
+use crate::lps::{dispatch, kinematics, Reference, MIN_PARTICLES_PER_TASK};
+use crate::neighbors::Bonds;
+use rayon::prelude::*;
+
+/// Runs `f(i, bonds_of_i)` for every particle in `lo..hi` in parallel, handing each particle
+/// the mutable slice of its own per-bond data (`data` covers bonds `offsets[lo]..`), and sums
+/// the returned counts. Allocation-free; the result does not depend on the thread count.
+pub(crate) fn par_for_each_family<T, F>(
+    offsets: &[usize],
+    lo: usize,
+    hi: usize,
+    data: &mut [T],
+    f: &F,
+) -> u64
+where
+    T: Send,
+    F: Fn(usize, &mut [T]) -> u64 + Sync,
+{
+    if hi - lo <= MIN_PARTICLES_PER_TASK {
+        let base = offsets[lo];
+        (lo..hi)
+            .map(|i| f(i, &mut data[offsets[i] - base..offsets[i + 1] - base]))
+            .sum()
+    } else {
+        let mid = lo + (hi - lo) / 2;
+        let (left, right) = data.split_at_mut(offsets[mid] - offsets[lo]);
+        let (a, b) = rayon::join(
+            || par_for_each_family(offsets, lo, mid, left, f),
+            || par_for_each_family(offsets, mid, hi, right, f),
+        );
+        a + b
+    }
+}
+
+/// Breaks every intact bond whose stretch (|Y| − |ξ|)/|ξ| exceeds `critical_stretch`.
+/// Returns the number of directed bonds newly broken (twice the number of bonds).
+pub fn break_bonds(r: &Reference, u: &[f64], intact: &mut [bool], critical_stretch: f64) -> u64 {
+    if critical_stretch.is_infinite() {
+        return 0;
+    }
+    dispatch!(r.dim, break_bonds_d(r, u, intact, critical_stretch))
+}
+
+fn break_bonds_d<const D: usize>(r: &Reference, u: &[f64], intact: &mut [bool], sc: f64) -> u64 {
+    let bonds = r.bonds;
+    let x = r.positions;
+    let n = bonds.num_particles();
+    if n == 0 {
+        return 0;
+    }
+    par_for_each_family(&bonds.offsets, 0, n, intact, &|i, fam: &mut [bool]| {
+        let start = bonds.offsets[i];
+        let mut broke = 0;
+        for (k, ok) in fam.iter_mut().enumerate() {
+            if *ok {
+                let b = start + k;
+                let j = bonds.neighbor[b] as usize;
+                let r0 = bonds.length[b];
+                let (_, _, e) = kinematics::<D>(x, u, i, j, r0);
+                // NaN stretch (non-finite displacement) also breaks; the model reports it.
+                if !(e / r0 <= sc) {
+                    *ok = false;
+                    broke += 1;
+                }
+            }
+        }
+        broke
+    })
+}
+
+/// Per-particle damage φ_i = 1 − Σ_intact w / Σ_all w (w = ω V_j); 0 for an empty family.
+pub fn damage(bonds: &Bonds, weight: &[f64], intact: &[bool], damage_out: &mut [f64]) {
+    damage_out
+        .par_iter_mut()
+        .with_min_len(MIN_PARTICLES_PER_TASK)
+        .enumerate()
+        .for_each(|(i, d)| {
+            let (mut all, mut ok) = (0.0, 0.0);
+            for b in bonds.range(i) {
+                all += weight[b];
+                if intact[b] {
+                    ok += weight[b];
+                }
+            }
+            *d = if all > 0.0 { 1.0 - ok / all } else { 0.0 };
+        });
+}
+
+/// Number of broken directed bonds.
+pub fn count_broken(intact: &[bool]) -> u64 {
+    intact.par_iter().filter(|ok| !**ok).count() as u64
+}
+
+/// 2D orientation of c relative to the line a→b (twice the signed triangle area).
+fn orient(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> f64 {
+    (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
+}
+
+fn within(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> bool {
+    c[0] >= a[0].min(b[0]) && c[0] <= a[0].max(b[0]) && c[1] >= a[1].min(b[1]) && c[1] <= a[1].max(b[1])
+}
+
+/// True when the closed segments p–q and a–b share a point (touching and collinear
+/// overlap count).
+pub fn segments_intersect(p: [f64; 2], q: [f64; 2], a: [f64; 2], b: [f64; 2]) -> bool {
+    let d1 = orient(a, b, p);
+    let d2 = orient(a, b, q);
+    let d3 = orient(p, q, a);
+    let d4 = orient(p, q, b);
+    if ((d1 > 0.0 && d2 < 0.0) || (d1 < 0.0 && d2 > 0.0)) && ((d3 > 0.0 && d4 < 0.0) || (d3 < 0.0 && d4 > 0.0)) {
+        return true;
+    }
+    (d1 == 0.0 && within(a, b, p))
+        || (d2 == 0.0 && within(a, b, q))
+        || (d3 == 0.0 && within(p, q, a))
+        || (d4 == 0.0 && within(p, q, b))
+}
+
+/// Breaks (2D) every bond whose reference segment X_i–X_j meets the closed notch segment
+/// `from`–`to`. Both copies test the same canonically ordered segment (lower index first),
+/// so they always agree. Returns the number of directed bonds newly broken.
+pub fn apply_notch(positions: &[f64], bonds: &Bonds, from: [f64; 2], to: [f64; 2], intact: &mut [bool]) -> u64 {
+    let n = bonds.num_particles();
+    if n == 0 {
+        return 0;
+    }
+    let pt = |i: usize| [positions[2 * i], positions[2 * i + 1]];
+    par_for_each_family(&bonds.offsets, 0, n, intact, &|i, fam: &mut [bool]| {
+        let start = bonds.offsets[i];
+        let mut broke = 0;
+        for (k, ok) in fam.iter_mut().enumerate() {
+            let j = bonds.neighbor[start + k] as usize;
+            let (lo, hi) = if i < j { (i, j) } else { (j, i) };
+            if *ok && segments_intersect(pt(lo), pt(hi), from, to) {
+                *ok = false;
+                broke += 1;
+            }
+        }
+        broke
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::Influence;
+    use crate::lps::{bond_weights, Reference};
+    use crate::neighbors::{build_bonds, reverse_index};
+
+    #[test]
+    fn segment_intersection_cases() {
+        let (a, b) = ([0.0, 0.0], [0.0, 1.0]);
+        assert!(segments_intersect([-1.0, 0.5], [1.0, 0.5], a, b));
+        assert!(!segments_intersect([-1.0, 1.5], [1.0, 1.5], a, b));
+        assert!(segments_intersect([-1.0, 0.0], [1.0, 2.0], a, b)); // through the end point... at y = 1
+        assert!(segments_intersect([-1.0, 1.0], [0.0, 1.0], a, b)); // touching the end
+        assert!(!segments_intersect([0.5, 0.0], [1.0, 0.0], a, b));
+        assert!(segments_intersect([0.0, 0.5], [0.0, 2.0], a, b)); // collinear overlap
+        assert!(!segments_intersect([0.0, 1.5], [0.0, 2.0], a, b)); // collinear, apart
+    }
+
+    #[test]
+    fn notch_breaks_symmetric_pairs() {
+        let h = 1.0;
+        let mut x = Vec::new();
+        for iy in 0..8 {
+            for ix in 0..8 {
+                x.push((ix as f64 + 0.5) * h);
+                x.push((iy as f64 + 0.5) * h);
+            }
+        }
+        let bonds = build_bonds(2, &x, 3.015);
+        let mut intact = vec![true; bonds.num_directed()];
+        let broke = apply_notch(&x, &bonds, [4.0, 0.0], [4.0, 2.0], &mut intact);
+        assert!(broke > 0 && broke % 2 == 0);
+        let rev = reverse_index(&bonds);
+        for (b, &r) in rev.iter().enumerate() {
+            assert_eq!(intact[b], intact[r]);
+        }
+        // A bond far above the notch is intact; a bond straddling it low down is broken.
+        let find = |i: usize, j: usize| bonds.range(i).find(|&b| bonds.neighbor[b] as usize == j);
+        let (i, j) = (3, 4); // (3.5, 0.5) – (4.5, 0.5)
+        assert!(!intact[find(i, j).expect("bond")]);
+        let (i, j) = (7 * 8 + 3, 7 * 8 + 4);
+        assert!(intact[find(i, j).expect("bond")]);
+        let vol = vec![1.0; 64];
+        let w = bond_weights(&bonds, &vol, Influence::One);
+        let mut d = vec![0.0; 64];
+        damage(&bonds, &w, &intact, &mut d);
+        assert!(d[3] > 0.0 && d[7 * 8 + 3] == 0.0);
+        assert_eq!(count_broken(&intact), broke);
+    }
+
+    #[test]
+    fn stretched_bond_breaks_and_stays_broken() {
+        // Two particles 1 mm apart, one bond; stretch it past s_c, then bring it back.
+        let x = vec![0.0, 0.0, 1.0e-3, 0.0];
+        let bonds = build_bonds(2, &x, 1.5e-3);
+        assert_eq!(bonds.num_directed(), 2);
+        let w = bond_weights(&bonds, &[1e-6, 1e-6], Influence::One);
+        let r = Reference { dim: 2, positions: &x, bonds: &bonds, weight: &w };
+        let mut intact = vec![true; 2];
+        let sc = 1.0e-3;
+        // Below critical: nothing breaks.
+        let u = vec![0.0, 0.0, 0.9e-6, 0.0];
+        assert_eq!(break_bonds(&r, &u, &mut intact, sc), 0);
+        // Past critical.
+        let u = vec![0.0, 0.0, 1.1e-6, 0.0];
+        assert_eq!(break_bonds(&r, &u, &mut intact, sc), 2);
+        assert_eq!(intact, vec![false, false]);
+        // Back to the reference: stays broken.
+        let u = vec![0.0; 4];
+        assert_eq!(break_bonds(&r, &u, &mut intact, sc), 0);
+        assert_eq!(intact, vec![false, false]);
+        let mut d = vec![0.0; 2];
+        damage(&bonds, &w, &intact, &mut d);
+        assert_eq!(d, vec![1.0, 1.0]);
+        // Compression never breaks.
+        let mut intact = vec![true; 2];
+        let u = vec![0.0, 0.0, -0.5e-3, 0.0];
+        assert_eq!(break_bonds(&r, &u, &mut intact, sc), 0);
+    }
+}

@@ -1,0 +1,60 @@
+//! Errors of the solid model (small, exact, with indices).
+
+use crate::config::ConfigError;
+
+/// Everything [`crate::SolidModel`] can refuse or detect.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SolidError {
+    /// Configuration out of range, or a boundary box that selects no particle.
+    #[error("{0}")]
+    Config(#[from] ConfigError),
+    /// An input field has the wrong number of values.
+    #[error("field `{field}` has {got} values, expected {expected}")]
+    FieldLength {
+        /// Field name (`pore_pressure`, `displacement`, `velocity`).
+        field: &'static str,
+        /// Required length.
+        expected: usize,
+        /// Given length.
+        got: usize,
+    },
+    /// An input field holds a NaN or infinity.
+    #[error("field `{field}` is not finite at index {index} (value {value})")]
+    NonFiniteField {
+        /// Field name.
+        field: &'static str,
+        /// Index of the first offending value.
+        index: usize,
+        /// The value.
+        value: f64,
+    },
+    /// Non-finite displacement or velocity after a sub-step (time step too large, or a
+    /// bad input). The state is left as it was at detection.
+    #[error("unstable: non-finite displacement or velocity at particle {particle}, t = {time} s (sub-step {dt} s)")]
+    Unstable {
+        /// Lowest-index offending particle.
+        particle: usize,
+        /// End time of the sub-step, s.
+        time: f64,
+        /// Sub-step size, s.
+        dt: f64,
+    },
+    /// `advance` needs finite times with `t_end >= t_start`.
+    #[error("invalid time window [{t_start}, {t_end}] s")]
+    InvalidWindow {
+        /// Window start, s.
+        t_start: f64,
+        /// Window end, s.
+        t_end: f64,
+    },
+    /// The window would need more sub-steps than a `u32` counts.
+    #[error("window of {window} s needs {required:e} sub-steps of at most {dt_stable} s, more than u32::MAX")]
+    TooManySubsteps {
+        /// Window length, s.
+        window: f64,
+        /// Sub-steps required.
+        required: f64,
+        /// Stable step, s.
+        dt_stable: f64,
+    },
+}

@@ -1,0 +1,105 @@
+//! Explicit velocity Verlet with mass-proportional damping, and the stable-step estimate.
+//!
+//! a = f/ρ − c v. One step of size Δt, with f_n from the previous force pass:
+//! 1. v ← v + Δt/2 (f_n/ρ − c v);  u ← u + Δt v           ([`kick_drift`])
+//! 2. prescribed components set at t + Δt; force pass → f_{n+1}
+//! 3. v ← (v + Δt/2 f_{n+1}/ρ) / (1 + c Δt/2)             ([`kick`], damping implicit in
+//!    the second half so c Δt may be large without an instability)
+//!
+//! Prescribed components are skipped here (the boundary module sets them).
+
+use crate::boundary::Dof;
+use crate::neighbors::Bonds;
+use rayon::prelude::*;
+
+const MIN_DOFS_PER_TASK: usize = 1024;
+
+/// First half-kick and drift over the free components.
+pub fn kick_drift(dt: f64, damping: f64, density: f64, dofs: &[Dof], f: &[f64], u: &mut [f64], v: &mut [f64]) {
+    let h = 0.5 * dt;
+    let inv_rho = 1.0 / density;
+    u.par_iter_mut()
+        .zip(v.par_iter_mut())
+        .zip(f.par_iter())
+        .zip(dofs.par_iter())
+        .with_min_len(MIN_DOFS_PER_TASK)
+        .for_each(|(((u, v), f), d)| {
+            if let Dof::Free = d {
+                *v += h * (f * inv_rho - damping * *v);
+                *u += dt * *v;
+            }
+        });
+}
+
+/// Second half-kick over the free components (damping taken implicitly at t + Δt).
+pub fn kick(dt: f64, damping: f64, density: f64, dofs: &[Dof], f: &[f64], v: &mut [f64]) {
+    let h = 0.5 * dt;
+    let inv_rho = 1.0 / density;
+    let denom = 1.0 / (1.0 + h * damping);
+    v.par_iter_mut()
+        .zip(f.par_iter())
+        .zip(dofs.par_iter())
+        .with_min_len(MIN_DOFS_PER_TASK)
+        .for_each(|((v, f), d)| {
+            if let Dof::Free = d {
+                *v = (*v + h * f * inv_rho) * denom;
+            }
+        });
+}
+
+/// 2D bond-based equivalent micromodulus c = 12κ'/(πδ³), N/m^5 per unit thickness.
+///
+/// This is the bond-based (PMB) estimate with the same bulk response; the LPS deviatoric
+/// term is not in it, and the safety factor (default 0.5) is what covers the difference.
+pub fn micromodulus_2d(kappa: f64, horizon: f64) -> f64 {
+    12.0 * kappa / (std::f64::consts::PI * horizon.powi(3))
+}
+
+/// Silling & Askari (2005) stable step: min_i sqrt(2ρ / Σ_j V_j c/|ξ_ij|) over the initial
+/// families (s; not multiplied by the safety factor). `f64::INFINITY` if no particle has
+/// a bond.
+pub fn stable_time_step(bonds: &Bonds, volumes: &[f64], density: f64, micromodulus: f64) -> f64 {
+    (0..bonds.num_particles())
+        .into_par_iter()
+        .map(|i| {
+            let s: f64 = bonds
+                .range(i)
+                .map(|b| volumes[bonds.neighbor[b] as usize] * micromodulus / bonds.length[b])
+                .sum();
+            if s > 0.0 {
+                (2.0 * density / s).sqrt()
+            } else {
+                f64::INFINITY
+            }
+        })
+        .reduce(|| f64::INFINITY, f64::min)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn harmonic_oscillator_damped_and_undamped() {
+        // One dof, f = −k u per unit volume, ρ = 1: ω = sqrt(k). Velocity Verlet conserves
+        // the energy to O(Δt²) and damping decays it.
+        let k = 4.0;
+        let dofs = [Dof::Free];
+        for (damping, decays) in [(0.0, false), (1.0, true)] {
+            let (mut u, mut v) = ([1.0], [0.0]);
+            let mut f = [-k * u[0]];
+            let dt = 0.01;
+            for _ in 0..10_000 {
+                kick_drift(dt, damping, 1.0, &dofs, &f, &mut u, &mut v);
+                f[0] = -k * u[0];
+                kick(dt, damping, 1.0, &dofs, &f, &mut v);
+            }
+            let e = 0.5 * v[0] * v[0] + 0.5 * k * u[0] * u[0];
+            if decays {
+                assert!(e < 1e-10, "{e}");
+            } else {
+                assert!((e - 2.0).abs() < 1e-3, "{e}");
+            }
+        }
+    }
+}

@@ -1,0 +1,265 @@
+//! Families (bonds) in CSR order, built by a cell-list search in O(N).
+//!
+//! The family of particle i is every j ≠ i with |X_j − X_i| ≤ δ·(1 + [`HORIZON_REL_TOL`]);
+//! the tiny tolerance keeps lattice sites lying exactly on the horizon (δ = 3h, say) from
+//! dropping in or out through round-off. Within a family bonds are sorted by j, so the
+//! layout (and every sum over it) is independent of the thread count. Every bond is stored
+//! twice, once in each particle's family (directed bonds).
+
+use rayon::prelude::*;
+
+/// Relative tolerance on the horizon for family membership.
+pub const HORIZON_REL_TOL: f64 = 1.0e-10;
+
+/// Directed bonds in compressed-sparse-row layout.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Bonds {
+    /// Bonds of particle i are `offsets[i]..offsets[i + 1]`; length N + 1.
+    pub offsets: Vec<usize>,
+    /// Neighbour index j of each bond.
+    pub neighbor: Vec<u32>,
+    /// Reference length |ξ| = |X_j − X_i| of each bond, m.
+    pub length: Vec<f64>,
+}
+
+impl Bonds {
+    /// Number of particles.
+    pub fn num_particles(&self) -> usize {
+        self.offsets.len().saturating_sub(1)
+    }
+
+    /// Number of directed bonds (twice the number of bonds).
+    pub fn num_directed(&self) -> usize {
+        self.neighbor.len()
+    }
+
+    /// Bond index range of particle `i`.
+    pub fn range(&self, i: usize) -> std::ops::Range<usize> {
+        self.offsets[i]..self.offsets[i + 1]
+    }
+}
+
+/// Squared distance between particles `i` and `j`, summed in component order.
+#[inline]
+fn dist2(dim: usize, x: &[f64], i: usize, j: usize) -> f64 {
+    let mut s = 0.0;
+    for k in 0..dim {
+        let d = x[j * dim + k] - x[i * dim + k];
+        s += d * d;
+    }
+    s
+}
+
+/// Builds the families of `positions` (`dim` per particle) for horizon `horizon` with a
+/// cell list of cell size ≥ δ. Panics only if `dim` is 0 or `positions.len()` is not a
+/// multiple of `dim` (programming errors); the particle count must fit in `u32`.
+pub fn build_bonds(dim: usize, positions: &[f64], horizon: f64) -> Bonds {
+    assert!(dim > 0 && positions.len() % dim == 0, "positions must hold dim values per particle");
+    let n = positions.len() / dim;
+    assert!(n <= u32::MAX as usize, "particle count must fit in u32");
+    let cut = horizon * (1.0 + HORIZON_REL_TOL);
+    let cut2 = cut * cut;
+    if n == 0 {
+        return Bonds { offsets: vec![0], neighbor: Vec::new(), length: Vec::new() };
+    }
+
+    // Bounding box and grid.
+    let mut lo = vec![f64::INFINITY; dim];
+    let mut hi = vec![f64::NEG_INFINITY; dim];
+    for p in positions.chunks_exact(dim) {
+        for k in 0..dim {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    let cell = cut.max(f64::MIN_POSITIVE);
+    let ncell: Vec<usize> = (0..dim)
+        .map(|k| (((hi[k] - lo[k]) / cell).floor() as usize).saturating_add(1))
+        .collect();
+    let cell_of = |p: &[f64]| -> usize {
+        let mut c = 0;
+        for k in (0..dim).rev() {
+            let ck = (((p[k] - lo[k]) / cell).floor() as usize).min(ncell[k] - 1);
+            c = c * ncell[k] + ck;
+        }
+        c
+    };
+    let total_cells: usize = ncell.iter().product();
+
+    // Counting sort of particles into cells (particle order kept within a cell).
+    let cells: Vec<usize> = positions.par_chunks_exact(dim).map(cell_of).collect();
+    let mut start = vec![0usize; total_cells + 1];
+    for &c in &cells {
+        start[c + 1] += 1;
+    }
+    for c in 0..total_cells {
+        start[c + 1] += start[c];
+    }
+    let mut fill = start.clone();
+    let mut sorted = vec![0u32; n];
+    for (i, &c) in cells.iter().enumerate() {
+        sorted[fill[c]] = i as u32;
+        fill[c] += 1;
+    }
+
+    // Per-particle search over the 3^dim surrounding cells.
+    let families: Vec<Vec<(u32, f64)>> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            let p = &positions[i * dim..(i + 1) * dim];
+            let mut home = vec![0usize; dim];
+            for k in 0..dim {
+                home[k] = (((p[k] - lo[k]) / cell).floor() as usize).min(ncell[k] - 1);
+            }
+            let mut fam = Vec::new();
+            let mut offset = vec![0i64; dim];
+            let combos = 3usize.pow(dim as u32);
+            'combo: for mut code in 0..combos {
+                for o in offset.iter_mut() {
+                    *o = (code % 3) as i64 - 1;
+                    code /= 3;
+                }
+                let mut c = 0usize;
+                for k in (0..dim).rev() {
+                    let ck = home[k] as i64 + offset[k];
+                    if ck < 0 || ck >= ncell[k] as i64 {
+                        continue 'combo;
+                    }
+                    c = c * ncell[k] + ck as usize;
+                }
+                for &j in &sorted[start[c]..start[c + 1]] {
+                    let j = j as usize;
+                    if j == i {
+                        continue;
+                    }
+                    let d2 = dist2(dim, positions, i, j);
+                    if d2 <= cut2 {
+                        fam.push((j as u32, d2.sqrt()));
+                    }
+                }
+            }
+            fam.sort_unstable_by_key(|&(j, _)| j);
+            fam
+        })
+        .collect();
+
+    let mut offsets = Vec::with_capacity(n + 1);
+    offsets.push(0);
+    let total: usize = families.iter().map(Vec::len).sum();
+    let mut neighbor = Vec::with_capacity(total);
+    let mut length = Vec::with_capacity(total);
+    for fam in families {
+        for (j, r) in fam {
+            neighbor.push(j);
+            length.push(r);
+        }
+        offsets.push(neighbor.len());
+    }
+    Bonds { offsets, neighbor, length }
+}
+
+/// Reference O(N²) search with the same membership rule (for tests and checks).
+pub fn build_bonds_brute_force(dim: usize, positions: &[f64], horizon: f64) -> Bonds {
+    let n = positions.len() / dim;
+    let cut = horizon * (1.0 + HORIZON_REL_TOL);
+    let cut2 = cut * cut;
+    let mut offsets = vec![0];
+    let mut neighbor = Vec::new();
+    let mut length = Vec::new();
+    for i in 0..n {
+        for j in 0..n {
+            if j != i {
+                let d2 = dist2(dim, positions, i, j);
+                if d2 <= cut2 {
+                    neighbor.push(j as u32);
+                    length.push(d2.sqrt());
+                }
+            }
+        }
+        offsets.push(neighbor.len());
+    }
+    Bonds { offsets, neighbor, length }
+}
+
+/// For every directed bond i→j, the index of its twin j→i (always exists: the membership
+/// rule is symmetric).
+pub fn reverse_index(bonds: &Bonds) -> Vec<usize> {
+    let n = bonds.num_particles();
+    (0..n)
+        .into_par_iter()
+        .flat_map_iter(|i| {
+            bonds.range(i).map(move |b| {
+                let j = bonds.neighbor[b] as usize;
+                let r = bonds.range(j);
+                let fam = &bonds.neighbor[r.clone()];
+                match fam.binary_search(&(i as u32)) {
+                    Ok(k) => r.start + k,
+                    Err(_) => usize::MAX,
+                }
+            })
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lattice(nx: usize, ny: usize, h: f64) -> Vec<f64> {
+        let mut x = Vec::new();
+        for iy in 0..ny {
+            for ix in 0..nx {
+                x.push((ix as f64 + 0.5) * h);
+                x.push((iy as f64 + 0.5) * h);
+            }
+        }
+        x
+    }
+
+    #[test]
+    fn cell_list_matches_brute_force_on_lattice() {
+        let h = 1.0e-3;
+        let x = lattice(13, 9, h);
+        for delta in [1.0 * h, 1.5 * h, 2.0 * h, 3.0 * h, 3.015 * h, 4.2 * h] {
+            let a = build_bonds(2, &x, delta);
+            let b = build_bonds_brute_force(2, &x, delta);
+            assert_eq!(a, b, "delta = {delta}");
+        }
+        // Interior family sizes for the usual horizons of a square lattice.
+        let a = build_bonds(2, &x, 3.015 * h);
+        let centre = 4 * 13 + 6;
+        assert_eq!(a.range(centre).len(), 28);
+        let a = build_bonds(2, &x, 1.0 * h);
+        assert_eq!(a.range(centre).len(), 4, "sites exactly on the horizon are included");
+    }
+
+    #[test]
+    fn cell_list_matches_brute_force_on_scattered_points() {
+        // Deterministic pseudo-random points (LCG), 2D and 3D.
+        let mut s: u64 = 12345;
+        let mut rnd = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for dim in [2usize, 3] {
+            let x: Vec<f64> = (0..300 * dim).map(|_| rnd()).collect();
+            for delta in [0.05, 0.17, 0.6] {
+                let a = build_bonds(dim, &x, delta);
+                let b = build_bonds_brute_force(dim, &x, delta);
+                assert_eq!(a, b, "dim {dim} delta {delta}");
+            }
+        }
+    }
+
+    #[test]
+    fn twins_exist_and_lengths_match_bitwise() {
+        let x = lattice(10, 7, 1.0e-3);
+        let b = build_bonds(2, &x, 3.015e-3);
+        let rev = reverse_index(&b);
+        for (k, &r) in rev.iter().enumerate() {
+            assert_ne!(r, usize::MAX);
+            assert_eq!(rev[r], k);
+            assert_eq!(b.length[k].to_bits(), b.length[r].to_bits());
+        }
+    }
+}
