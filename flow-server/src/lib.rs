@@ -31,7 +31,10 @@ mod assembly;
 mod qoi;
 mod solver;
 
-pub use config::{BcKind, BoundaryConfig, ConfigError, FlowConfig, MeshConfig, QoiConfig};
+pub use config::{
+    BcKind, BoundaryConfig, ConfigError, FlowConfig, FluidConfig, InitialConfig, MeshConfig,
+    QoiConfig, RockConfig, TimeConfig,
+};
 pub use model::FlowModel;
 
 /// One quantity of interest with its value.

@@ -405,7 +405,7 @@ impl Mesh {
         Some(nodes)
     }
 
-    /// Length (2D) of facet `f` of boundary `b`, m.
+    /// Measure (length in 2D) of one facet given by its node indices, m^(dim−1).
     pub fn facet_measure(&self, facet: &[u32]) -> f64 {
         let a = self.point(facet[0] as usize);
         let b = self.point(facet[1] as usize);

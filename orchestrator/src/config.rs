@@ -183,7 +183,7 @@ fn validate(path: &Path, config: RunConfig, beside: &Path) -> Result<ValidatedCo
     }
     let ticks = c.window / c.tick;
     let ticks_per_window = ticks.round();
-    if ticks_per_window < 1.0 || (ticks - ticks_per_window).abs() > 1e-6 * ticks_per_window {
+    if ticks_per_window < 1.0 || (ticks - ticks_per_window).abs() > 1e-9 * ticks_per_window {
         return Err(format!(
             "`coupling.window`: {} s is not a whole number of ticks of {} s (`coupling.tick`)",
             c.window, c.tick

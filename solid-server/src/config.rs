@@ -510,7 +510,8 @@ rate = 1.0e-3
         assert_eq!(err.key, "material.bulk_modulus");
         assert!(err.to_string().starts_with("`material.bulk_modulus`: "), "{err}");
 
-        let cases: Vec<(Box<dyn Fn(&mut SolidConfig)>, &str)> = vec![
+        type Mutation = (Box<dyn Fn(&mut SolidConfig)>, &'static str);
+        let cases: Vec<Mutation> = vec![
             (Box::new(|c| c.material.density = 0.0), "material.density"),
             (Box::new(|c| c.material.shear_modulus = f64::NAN), "material.shear_modulus"),
             (Box::new(|c| c.material.biot_coefficient = 1.5), "material.biot_coefficient"),

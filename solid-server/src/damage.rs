@@ -10,31 +10,38 @@ use crate::lps::{dispatch, kinematics, Reference, MIN_PARTICLES_PER_TASK};
 use crate::neighbors::Bonds;
 use rayon::prelude::*;
 
-/// Runs `f(i, bonds_of_i)` for every particle in `lo..hi` in parallel, handing each particle
-/// the mutable slice of its own per-bond data (`data` covers bonds `offsets[lo]..`), and sums
-/// the returned counts. Allocation-free; the result does not depend on the thread count.
+/// Runs `f(i, node_i, bonds_of_i)` for every particle in `lo..hi` in parallel, handing each
+/// particle its own `stride` values of `node` (which covers particles `lo..`) and the mutable
+/// slice of its own per-bond data (`data` covers bonds `offsets[lo]..`), and sums the
+/// returned counts. Allocation-free; the result does not depend on the thread count.
 pub(crate) fn par_for_each_family<T, F>(
     offsets: &[usize],
     lo: usize,
     hi: usize,
+    node: &mut [f64],
+    stride: usize,
     data: &mut [T],
     f: &F,
 ) -> u64
 where
     T: Send,
-    F: Fn(usize, &mut [T]) -> u64 + Sync,
+    F: Fn(usize, &mut [f64], &mut [T]) -> u64 + Sync,
 {
     if hi - lo <= MIN_PARTICLES_PER_TASK {
         let base = offsets[lo];
         (lo..hi)
-            .map(|i| f(i, &mut data[offsets[i] - base..offsets[i + 1] - base]))
+            .map(|i| {
+                let k = (i - lo) * stride;
+                f(i, &mut node[k..k + stride], &mut data[offsets[i] - base..offsets[i + 1] - base])
+            })
             .sum()
     } else {
         let mid = lo + (hi - lo) / 2;
         let (left, right) = data.split_at_mut(offsets[mid] - offsets[lo]);
+        let (nl, nr) = node.split_at_mut((mid - lo) * stride);
         let (a, b) = rayon::join(
-            || par_for_each_family(offsets, lo, mid, left, f),
-            || par_for_each_family(offsets, mid, hi, right, f),
+            || par_for_each_family(offsets, lo, mid, nl, stride, left, f),
+            || par_for_each_family(offsets, mid, hi, nr, stride, right, f),
         );
         a + b
     }
@@ -56,7 +63,7 @@ fn break_bonds_d<const D: usize>(r: &Reference, u: &[f64], intact: &mut [bool], 
     if n == 0 {
         return 0;
     }
-    par_for_each_family(&bonds.offsets, 0, n, intact, &|i, fam: &mut [bool]| {
+    par_for_each_family(&bonds.offsets, 0, n, &mut [], 0, intact, &|i, _, fam: &mut [bool]| {
         let start = bonds.offsets[i];
         let mut broke = 0;
         for (k, ok) in fam.iter_mut().enumerate() {
@@ -65,8 +72,9 @@ fn break_bonds_d<const D: usize>(r: &Reference, u: &[f64], intact: &mut [bool], 
                 let j = bonds.neighbor[b] as usize;
                 let r0 = bonds.length[b];
                 let (_, _, e) = kinematics::<D>(x, u, i, j, r0);
-                // NaN stretch (non-finite displacement) also breaks; the model reports it.
-                if !(e / r0 <= sc) {
+                // A NaN stretch also breaks (the model reports non-finite states first).
+                let stretch = e / r0;
+                if stretch > sc || stretch.is_nan() {
                     *ok = false;
                     broke += 1;
                 }
@@ -133,7 +141,7 @@ pub fn apply_notch(positions: &[f64], bonds: &Bonds, from: [f64; 2], to: [f64; 2
         return 0;
     }
     let pt = |i: usize| [positions[2 * i], positions[2 * i + 1]];
-    par_for_each_family(&bonds.offsets, 0, n, intact, &|i, fam: &mut [bool]| {
+    par_for_each_family(&bonds.offsets, 0, n, &mut [], 0, intact, &|i, _, fam: &mut [bool]| {
         let start = bonds.offsets[i];
         let mut broke = 0;
         for (k, ok) in fam.iter_mut().enumerate() {
@@ -180,7 +188,7 @@ mod tests {
         let bonds = build_bonds(2, &x, 3.015);
         let mut intact = vec![true; bonds.num_directed()];
         let broke = apply_notch(&x, &bonds, [4.0, 0.0], [4.0, 2.0], &mut intact);
-        assert!(broke > 0 && broke % 2 == 0);
+        assert!(broke > 0 && broke.is_multiple_of(2));
         let rev = reverse_index(&bonds);
         for (b, &r) in rev.iter().enumerate() {
             assert_eq!(intact[b], intact[r]);

@@ -22,6 +22,7 @@
 //! zero coefficients.
 
 use crate::config::{Influence, Plane};
+use crate::damage::par_for_each_family;
 use crate::neighbors::Bonds;
 use rayon::prelude::*;
 
@@ -268,6 +269,67 @@ fn force_density_d<const D: usize>(
         });
 }
 
+/// [`force_density`] fused with [`crate::damage::break_bonds`] (the pass the model uses):
+/// each intact bond adds its force, then breaks if the stretch of this same state exceeds
+/// `critical_stretch` (so it still carried force in the step that broke it, as in LAMMPS).
+/// Returns the number of directed bonds newly broken. Same results as the two kernels
+/// called in sequence, one pass over the bonds fewer.
+#[allow(clippy::too_many_arguments)]
+pub fn force_density_and_break(
+    r: &Reference,
+    intact: &mut [bool],
+    u: &[f64],
+    a: &[f64],
+    b: &[f64],
+    critical_stretch: f64,
+    f_out: &mut [f64],
+) -> u64 {
+    dispatch!(r.dim, force_density_and_break_d(r, intact, u, a, b, critical_stretch, f_out))
+}
+
+fn force_density_and_break_d<const D: usize>(
+    r: &Reference,
+    intact: &mut [bool],
+    u: &[f64],
+    a: &[f64],
+    bc: &[f64],
+    sc: f64,
+    f_out: &mut [f64],
+) -> u64 {
+    let (x, bonds, w) = (r.positions, r.bonds, r.weight);
+    let n = bonds.num_particles();
+    if n == 0 {
+        return 0;
+    }
+    par_for_each_family(&bonds.offsets, 0, n, f_out, D, intact, &|i, fi, fam: &mut [bool]| {
+        let start = bonds.offsets[i];
+        let mut acc = [0.0; D];
+        let (ai, bi) = (a[i], bc[i]);
+        let mut broke = 0;
+        for (k, ok) in fam.iter_mut().enumerate() {
+            if *ok {
+                let bd = start + k;
+                let j = bonds.neighbor[bd] as usize;
+                let r0 = bonds.length[bd];
+                let (y, ylen, e) = kinematics::<D>(x, u, i, j, r0);
+                if ylen > 0.0 {
+                    let t = w[bd] * ((ai + a[j]) * r0 + (bi + bc[j]) * e) / ylen;
+                    for c in 0..D {
+                        acc[c] += t * y[c];
+                    }
+                }
+                let stretch = e / r0;
+                if stretch > sc || stretch.is_nan() {
+                    *ok = false;
+                    broke += 1;
+                }
+            }
+        }
+        fi.copy_from_slice(&acc);
+        broke
+    })
+}
+
 /// LPS strain-energy density W_i = κθ_i²/2 + (c_d μ/(2 m_i)) Σ_intact w e_d², J/m^3
 /// (θ as given, normally from [`dilatation`] of the same state). The pore-pressure work
 /// −αpθ is not included: this is the stored elastic energy. For an intact family it is the
@@ -430,7 +492,8 @@ mod tests {
         let pr = vec![0.0; n];
         let eps = 1.0e-6;
         // (field, expected θ in the bulk, θ tolerance)
-        let cases: [(fn(f64, f64, f64) -> (f64, f64), f64, f64); 3] = [
+        type Field = fn(f64, f64, f64) -> (f64, f64);
+        let cases: [(Field, f64, f64); 3] = [
             (|e, x, y| (e * x, e * y), 2.0 * eps, 1e-9 * eps),       // isotropic stretch
             (|e, x, y| (e * x, -e * y), 0.0, 10.0 * eps * eps),      // pure shear
             (|e, x, y| (e * y, e * x), 0.0, 10.0 * eps * eps),       // pure shear at 45°
@@ -542,9 +605,41 @@ mod tests {
             // orientation dependent (like the cubic lattice of bench/lammps).
             let u: Vec<f64> = s.x.chunks(2).flat_map(|x| [eps * x[0], -eps * x[1]]).collect();
             let sig = site_stress(&s, &p, &u, &zero, c);
+            // Interior anchors (ω = 1, δ = 3.015h, direct summation): μ_eff/μ = 88/85 along
+            // the lattice axes and 82/85 at 45°; their mean is exactly 1.
             let ratio = sig[0] / (2.0 * MU * eps);
-            assert!((0.8..1.2).contains(&ratio) && (sig[0] + sig[1]).abs() < 1e-6 * sig[0], "{ratio} {sig:?}");
+            assert!((ratio - 88.0 / 85.0).abs() < 1e-5 && (sig[0] + sig[1]).abs() < 1e-6 * sig[0], "{ratio} {sig:?}");
+            let u: Vec<f64> = s.x.chunks(2).flat_map(|x| [eps * x[1], eps * x[0]]).collect();
+            let sig = site_stress(&s, &p, &u, &zero, c);
+            let ratio = sig[2] / (2.0 * MU * eps);
+            assert!((ratio - 82.0 / 85.0).abs() < 1e-5, "{ratio} {sig:?}");
         }
+    }
+
+    #[test]
+    fn fused_force_and_break_equals_sequence() {
+        let s = setup(14, 11, Influence::InverseDistance);
+        let n = s.nx * s.ny;
+        let p = LpsParams::plane(Plane::Strain, K, MU, 0.8);
+        let u: Vec<f64> = (0..2 * n).map(|k| 2e-6 * ((k * 7919 % 97) as f64 / 97.0 - 0.5)).collect();
+        let pr: Vec<f64> = (0..n).map(|i| 1e5 * (i % 3) as f64).collect();
+        let r = s.reference();
+        let mut th = vec![0.0; n];
+        dilatation(&r, &s.intact, &u, &s.m, &mut th);
+        let (mut a, mut b) = (vec![0.0; n], vec![0.0; n]);
+        force_coefficients(&p, &s.m, &th, &pr, &mut a, &mut b);
+        let sc = 1.0e-3;
+        let mut f1 = vec![0.0; 2 * n];
+        force_density(&r, &s.intact, &u, &a, &b, &mut f1);
+        let mut intact1 = s.intact.clone();
+        let broke1 = crate::damage::break_bonds(&r, &u, &mut intact1, sc);
+        let mut f2 = vec![0.0; 2 * n];
+        let mut intact2 = s.intact.clone();
+        let broke2 = force_density_and_break(&r, &mut intact2, &u, &a, &b, sc, &mut f2);
+        assert!(broke1 > 0 && broke1 < s.bonds.num_directed() as u64 / 2, "{broke1}");
+        assert_eq!(broke1, broke2);
+        assert_eq!(intact1, intact2);
+        assert!(f1.iter().zip(&f2).all(|(x, y)| x.to_bits() == y.to_bits()));
     }
 
     #[test]

@@ -2,12 +2,13 @@
 
 use crate::boundary::{apply_prescribed, build_constraints, Dof};
 use crate::config::SolidConfig;
-use crate::damage::{apply_notch, break_bonds, count_broken, damage};
+use crate::damage::{apply_notch, count_broken, damage};
 use crate::error::SolidError;
 use crate::integrator::{kick, kick_drift, micromodulus_2d, stable_time_step};
 use crate::lattice::square_lattice;
 use crate::lps::{
-    bond_weights, dilatation, force_coefficients, force_density, strain_energy_density, weighted_volume,
+    bond_weights, dilatation, force_coefficients, force_density, force_density_and_break, strain_energy_density,
+    weighted_volume,
     LpsParams, Reference,
 };
 use crate::neighbors::{build_bonds, Bonds};
@@ -308,19 +309,35 @@ impl SolidModel {
             self.compute_forces();
         }
         let mut directed_broken = 0u64;
+        let dim = self.geo.dim;
+        let first_bad = |a: &[f64]| a.par_iter().position_first(|x| !x.is_finite()).map(|k| k / dim);
         for k in 1..=n {
             let t = if k == n { t_end } else { t_start + k as f64 * dt };
             kick_drift(dt, self.damping, self.density, &self.dofs, &self.st.f, &mut self.st.u, &mut self.st.v);
             apply_prescribed(&self.dofs, t, &mut self.st.u, &mut self.st.v);
-            self.compute_forces();
-            kick(dt, self.damping, self.density, &self.dofs, &self.st.f, &mut self.st.v);
-            let dim = self.geo.dim;
-            let bad = self.st.u.par_iter().zip(self.st.v.par_iter()).position_first(|(u, v)| !(u.is_finite() && v.is_finite()));
-            if let Some(idx) = bad {
-                return Err(SolidError::Unstable { particle: idx / dim, time: t, dt });
+            if let Some(particle) = first_bad(&self.st.u) {
+                self.st.forces_current = false;
+                return Err(SolidError::Unstable { particle, time: t, dt });
             }
-            directed_broken +=
-                break_bonds(&self.geo.reference(), &self.st.u, &mut self.st.intact, self.critical_stretch);
+            // Dilatation pass, then force pass fused with the bond-breaking check.
+            let r = self.geo.reference();
+            let st = &mut self.st;
+            dilatation(&r, &st.intact, &st.u, &self.geo.m, &mut st.theta);
+            force_coefficients(&self.params, &self.geo.m, &st.theta, &st.pressure, &mut st.coef_a, &mut st.coef_b);
+            directed_broken += force_density_and_break(
+                &r,
+                &mut st.intact,
+                &st.u,
+                &st.coef_a,
+                &st.coef_b,
+                self.critical_stretch,
+                &mut st.f,
+            );
+            kick(dt, self.damping, self.density, &self.dofs, &self.st.f, &mut self.st.v);
+            if let Some(particle) = first_bad(&self.st.v) {
+                self.st.forces_current = false;
+                return Err(SolidError::Unstable { particle, time: t, dt });
+            }
         }
         // Both copies of a bond break in the same pass, so the directed count is even.
         debug_assert_eq!(directed_broken % 2, 0);

@@ -54,7 +54,7 @@ fn dist2(dim: usize, x: &[f64], i: usize, j: usize) -> f64 {
 /// cell list of cell size ≥ δ. Panics only if `dim` is 0 or `positions.len()` is not a
 /// multiple of `dim` (programming errors); the particle count must fit in `u32`.
 pub fn build_bonds(dim: usize, positions: &[f64], horizon: f64) -> Bonds {
-    assert!(dim > 0 && positions.len() % dim == 0, "positions must hold dim values per particle");
+    assert!(dim > 0 && positions.len().is_multiple_of(dim), "positions must hold dim values per particle");
     let n = positions.len() / dim;
     assert!(n <= u32::MAX as usize, "particle count must fit in u32");
     let cut = horizon * (1.0 + HORIZON_REL_TOL);

@@ -1,0 +1,322 @@
+//! Cross-process tests: they start the real `orchestrator`, which starts the
+//! real `flow-server` and `solid-server`. Build the binaries first
+//! (`cargo build --workspace`, done by `scripts/test.sh`). Every test uses its
+//! own run id, so the tests run in parallel without sharing a service.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn bin_dir() -> PathBuf {
+    // target/<profile>/deps/<this test> -> target/<profile>
+    let exe = std::env::current_exe().expect("test executable path");
+    exe.parent().and_then(Path::parent).expect("target dir").to_path_buf()
+}
+
+fn orchestrator() -> Command {
+    let path = bin_dir().join("orchestrator");
+    assert!(
+        path.exists() && bin_dir().join("flow-server").exists() && bin_dir().join("solid-server").exists(),
+        "the binaries are not built in {}: run `cargo build --workspace` first (scripts/test.sh does)",
+        bin_dir().display()
+    );
+    let mut cmd = Command::new(path);
+    cmd.env("RUST_LOG", "warn");
+    cmd
+}
+
+fn example_config() -> String {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/caprock_tension.toml");
+    std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// The example with `windows` windows and extra TOML appended.
+fn variant(windows: u64, extra: &str) -> String {
+    let text = example_config();
+    assert!(text.contains("\nwindows = 24\n"), "the example's window count moved");
+    format!("{}\n{extra}\n", text.replace("\nwindows = 24\n", &format!("\nwindows = {windows}\n")))
+}
+
+struct Case {
+    dir: tempfile::TempDir,
+    run_id: String,
+}
+
+impl Case {
+    fn new(name: &str) -> Self {
+        Self {
+            dir: tempfile::Builder::new().prefix(&format!("continua-{name}-")).tempdir().unwrap(),
+            run_id: format!("test-{name}-{}", std::process::id()),
+        }
+    }
+    fn write_config(&self, text: &str) -> PathBuf {
+        let p = self.dir.path().join("run.toml");
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+    fn out(&self) -> PathBuf {
+        self.dir.path().join("out")
+    }
+    fn run_command(&self, config: &Path) -> Command {
+        let mut cmd = orchestrator();
+        cmd.arg("run")
+            .arg(config)
+            .arg("--out")
+            .arg(self.out())
+            .arg("--run-id")
+            .arg(&self.run_id)
+            .arg("--no-progress");
+        cmd
+    }
+    fn run(&self, config: &Path) -> Output {
+        output_within(self.run_command(config), Duration::from_secs(300))
+    }
+}
+
+/// Runs `cmd` to completion, failing the test if it takes longer than `limit`.
+fn output_within(mut cmd: Command, limit: Duration) -> Output {
+    let child = cmd.stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+    wait_with_limit(child, limit)
+}
+
+fn wait_with_limit(mut child: Child, limit: Duration) -> Output {
+    let start = Instant::now();
+    loop {
+        if child.try_wait().unwrap().is_some() {
+            return child.wait_with_output().unwrap();
+        }
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            let out = child.wait_with_output().unwrap();
+            panic!(
+                "still running after {limit:?}; stderr:\n{}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// qoi.csv as column name -> values.
+fn read_qoi(dir: &Path) -> (Vec<String>, HashMap<String, Vec<f64>>) {
+    let text = std::fs::read_to_string(dir.join("qoi.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<String> = lines.next().unwrap().split(',').map(str::to_string).collect();
+    let mut cols: HashMap<String, Vec<f64>> = HashMap::new();
+    for line in lines {
+        for (h, v) in header.iter().zip(line.split(',')) {
+            cols.entry(h.clone()).or_default().push(v.parse().unwrap());
+        }
+    }
+    (header, cols)
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn example_runs_and_the_top_flux_rises_once_damage_appears() {
+    let case = Case::new("example");
+    let config = case.write_config(&example_config());
+    let out = case.run(&config);
+    assert!(out.status.success(), "run failed:\n{}", stderr(&out));
+
+    let (header, q) = read_qoi(&case.out());
+    assert_eq!(header[0], "window");
+    assert_eq!(header[1], "time [s]");
+    assert!(header.contains(&"flow.flux_top [m^2/s]".to_string()), "{header:?}");
+    let flux = &q["flow.flux_top [m^2/s]"];
+    let broken = &q["solid.broken_bonds [-]"];
+    assert_eq!(flux.len(), 24);
+    // The notch's bonds are broken from the start; the crack grows later.
+    let growth = broken
+        .iter()
+        .position(|b| *b > broken[0])
+        .expect("the crack never grew");
+    assert!(growth >= 2, "the crack grew at once (window {})", growth + 1);
+    let before = flux[growth - 1];
+    // Before the crack grows the flow is (quasi-)steady...
+    assert!((flux[growth - 1] - flux[growth - 2]).abs() < 0.01 * before, "{flux:?}");
+    // ...and once it has grown the flux through the top is far higher.
+    let last = *flux.last().unwrap();
+    assert!(last > 10.0 * before, "flux went from {before} to {last} only");
+    for w in growth..flux.len() {
+        assert!(flux[w] > 0.999 * flux[w - 1], "flux fell at window {}: {flux:?}", w + 1);
+    }
+
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(case.out().join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["status"], "completed");
+    assert_eq!(summary["run_id"], case.run_id.as_str());
+    assert_eq!(summary["windows_completed"], 24);
+    assert_eq!(summary["servers"][0]["role"], "flow-server");
+    assert!(summary["servers"][1]["build_id"].as_str().unwrap().starts_with("solid-server "));
+    let t = &summary["timing"];
+    let split = t["flow_compute_seconds"].as_f64().unwrap()
+        + t["solid_compute_seconds"].as_f64().unwrap()
+        + t["exchange_seconds"].as_f64().unwrap();
+    assert!((split - t["coupling_seconds"].as_f64().unwrap()).abs() < 1e-6);
+    assert_eq!(summary["final_qois"]["flow.flux_top"].as_f64().unwrap(), last);
+}
+
+#[test]
+fn the_same_config_gives_the_same_numbers_for_any_thread_count() {
+    let text = variant(10, "");
+    let mut csvs = Vec::new();
+    for threads in ["1", "2"] {
+        let case = Case::new(&format!("determinism-{threads}"));
+        let config = case.write_config(&text);
+        let mut cmd = case.run_command(&config);
+        cmd.env("RAYON_NUM_THREADS", threads);
+        let out = output_within(cmd, Duration::from_secs(300));
+        assert!(out.status.success(), "run failed:\n{}", stderr(&out));
+        csvs.push(std::fs::read_to_string(case.out().join("qoi.csv")).unwrap());
+    }
+    assert_eq!(csvs[0].lines().count(), 11);
+    assert_eq!(csvs[0], csvs[1], "1 and 2 threads differ");
+}
+
+fn check(text: &str, name: &str) -> (Output, PathBuf) {
+    let case = Case::new(name);
+    let config = case.write_config(text);
+    let mut cmd = orchestrator();
+    cmd.arg("check").arg(&config);
+    let out = output_within(cmd, Duration::from_secs(30));
+    // keep the dir alive until the output is inspected
+    let dir = case.dir.keep();
+    (out, dir.join("run.toml"))
+}
+
+#[test]
+fn check_accepts_the_example() {
+    let (out, _) = check(&example_config(), "check-ok");
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("ok"));
+}
+
+#[test]
+fn check_rejects_a_bad_config_naming_the_file_and_key() {
+    let cases = [
+        // unknown key (a typo)
+        (example_config().replace("step_timeout = 120.0", "step_timeout = 120.0\nwindowz = 3"), "windowz"),
+        // out of range in a server table
+        (example_config().replace("permeability = 1.0e-15", "permeability = -1.0e-15"), "flow.rock.permeability"),
+        (example_config().replace("bulk_modulus = 1.0e10", "bulk_modulus = -1.0"), "solid.material.bulk_modulus"),
+        // wrong type
+        (example_config().replace("windows = 24", "windows = \"many\""), "windows"),
+        // missing key
+        (example_config().replace("window = 5.0e-5", ""), "window"),
+        // window not a whole number of ticks
+        (example_config().replace("window = 5.0e-5", "window = 5.00000001e-5"), "coupling.window"),
+        // a missing executable
+        (
+            format!("{}\n[servers.solid]\nexecutable = \"no/such/solid-server\"\n", example_config()),
+            "servers.solid.executable",
+        ),
+    ];
+    for (i, (text, key)) in cases.iter().enumerate() {
+        let (out, path) = check(text, &format!("check-bad-{i}"));
+        let err = stderr(&out);
+        assert!(!out.status.success(), "case {i} ({key}) was accepted");
+        assert!(err.contains(key), "case {i}: the error does not name `{key}`:\n{err}");
+        assert!(err.contains(&path.display().to_string()), "case {i}: the error does not name the file:\n{err}");
+        std::fs::remove_dir_all(path.parent().unwrap()).unwrap();
+    }
+}
+
+/// Children of `pid`, with their process names.
+fn children(pid: u32) -> Vec<(u32, String)> {
+    let mut found = Vec::new();
+    for entry in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(child) = entry.file_name().to_string_lossy().parse::<u32>() else { continue };
+        let Ok(stat) = std::fs::read_to_string(format!("/proc/{child}/stat")) else { continue };
+        // pid (comm) state ppid ...
+        let Some(close) = stat.rfind(')') else { continue };
+        let comm = stat[stat.find('(').unwrap() + 1..close].to_string();
+        let ppid: u32 = stat[close + 2..].split_whitespace().nth(1).unwrap().parse().unwrap();
+        if ppid == pid {
+            found.push((child, comm));
+        }
+    }
+    found
+}
+
+fn alive(pid: u32) -> bool {
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        Ok(stat) => !stat[stat.rfind(')').unwrap() + 2..].starts_with('Z'),
+        Err(_) => false,
+    }
+}
+
+#[test]
+fn a_killed_solid_server_stops_the_run_naming_it() {
+    let case = Case::new("kill-solid");
+    let config = case.write_config(&variant(100_000, ""));
+    let child = case
+        .run_command(&config)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let orch = child.id();
+    // Wait until two windows are in qoi.csv, so the run is well under way.
+    let start = Instant::now();
+    loop {
+        let rows = std::fs::read_to_string(case.out().join("qoi.csv"))
+            .map(|t| t.lines().count())
+            .unwrap_or(0);
+        if rows >= 3 {
+            break;
+        }
+        assert!(start.elapsed() < Duration::from_secs(120), "the run never got going");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let kids = children(orch);
+    let solid = kids.iter().find(|(_, n)| n == "solid-server").expect("no solid-server child").0;
+    let flow = kids.iter().find(|(_, n)| n == "flow-server").expect("no flow-server child").0;
+    let rows_before = std::fs::read_to_string(case.out().join("qoi.csv")).unwrap().lines().count();
+    unsafe { libc::kill(solid as i32, libc::SIGKILL) };
+    let killed_at = Instant::now();
+    let out = wait_with_limit(child, Duration::from_secs(20));
+    assert!(killed_at.elapsed() < Duration::from_secs(10), "took {:?} to stop", killed_at.elapsed());
+    let err = stderr(&out);
+    assert!(!out.status.success());
+    assert!(err.contains("solid-server"), "{err}");
+    assert!(err.contains("SIGKILL"), "{err}");
+    assert!(!alive(flow), "flow-server {flow} outlived the run");
+    assert!(!alive(solid));
+    // Nothing lost: every finished window is still in qoi.csv, and the summary says why it stopped.
+    let rows_after = std::fs::read_to_string(case.out().join("qoi.csv")).unwrap().lines().count();
+    assert!(rows_after >= rows_before);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(case.out().join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["status"], "failed");
+    assert!(summary["error"].as_str().unwrap().contains("solid-server"));
+    assert_eq!(summary["windows_completed"].as_u64().unwrap() as usize, rows_after - 1);
+}
+
+#[test]
+fn a_server_of_another_protocol_version_is_refused() {
+    let case = Case::new("protocol");
+    let config = case.write_config(&variant(
+        3,
+        "[servers.solid]\nargs = [\"--announce-protocol-version\", \"999\"]",
+    ));
+    let start = Instant::now();
+    let out = case.run(&config);
+    let err = stderr(&out);
+    assert!(!out.status.success(), "a version-999 server was accepted:\n{err}");
+    assert!(err.contains("solid-server"), "{err}");
+    assert!(err.contains("protocol version 999"), "{err}");
+    assert!(err.contains(&format!("protocol version {}", proto_version())), "{err}");
+    assert!(start.elapsed() < Duration::from_secs(30));
+    assert!(!case.out().join("qoi.csv").exists(), "windows ran with a refused server");
+}
+
+fn proto_version() -> u32 {
+    // The tests do not link proto; the orchestrator prints its version in `--version`-independent
+    // form in the refusal, and this is the one it speaks.
+    1
+}
