@@ -159,8 +159,10 @@ pub fn load(path: &Path, beside: &Path) -> Result<ValidatedConfig, ConfigFileErr
         file: path.to_path_buf(),
         message,
     };
-    let text = std::fs::read_to_string(path).map_err(|e| err(format!("cannot read the file: {e}")))?;
-    let config: RunConfig = toml::from_str(&text).map_err(|e| err(format!("{e}").trim_end().to_string()))?;
+    let text =
+        std::fs::read_to_string(path).map_err(|e| err(format!("cannot read the file: {e}")))?;
+    let config: RunConfig =
+        toml::from_str(&text).map_err(|e| err(format!("{e}").trim_end().to_string()))?;
     validate(path, config, beside).map_err(err)
 }
 
@@ -168,7 +170,9 @@ fn positive(key: &str, v: f64) -> Result<(), String> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
-        Err(format!("`{key}`: must be a positive finite number (got {v})"))
+        Err(format!(
+            "`{key}`: must be a positive finite number (got {v})"
+        ))
     }
 }
 
@@ -190,7 +194,10 @@ fn validate(path: &Path, config: RunConfig, beside: &Path) -> Result<ValidatedCo
         ));
     }
     let ticks_per_window = ticks_per_window as u64;
-    if ticks_per_window.checked_mul(c.windows).is_none_or(|t| t > u64::MAX / 2) {
+    if ticks_per_window
+        .checked_mul(c.windows)
+        .is_none_or(|t| t > u64::MAX / 2)
+    {
         return Err("`coupling.windows`: the run is longer than the tick counter can hold".into());
     }
     if !config.mapping.outside_pressure.is_finite() {
@@ -219,7 +226,12 @@ fn validate(path: &Path, config: RunConfig, beside: &Path) -> Result<ValidatedCo
     })
 }
 
-fn resolve_executable(base: &Path, beside: &Path, role: Role, p: &ServerProcess) -> Result<PathBuf, String> {
+fn resolve_executable(
+    base: &Path,
+    beside: &Path,
+    role: Role,
+    p: &ServerProcess,
+) -> Result<PathBuf, String> {
     let (key, candidate) = match &p.executable {
         Some(e) if e.is_absolute() => (format!("servers.{}.executable", role.key()), e.clone()),
         Some(e) => (format!("servers.{}.executable", role.key()), base.join(e)),
@@ -232,7 +244,10 @@ fn resolve_executable(base: &Path, beside: &Path, role: Role, p: &ServerProcess)
         .map_err(|e| format!("`{key}`: {} cannot be used: {e}", candidate.display()))?;
     use std::os::unix::fs::PermissionsExt;
     if !meta.is_file() || meta.permissions().mode() & 0o111 == 0 {
-        return Err(format!("`{key}`: {} is not an executable file", candidate.display()));
+        return Err(format!(
+            "`{key}`: {} is not an executable file",
+            candidate.display()
+        ));
     }
     Ok(candidate)
 }
@@ -243,7 +258,57 @@ mod tests {
 
     #[test]
     fn unknown_coupling_key_is_named() {
-        let e = toml::from_str::<CouplingSection>("window = 1.0\nwindows = 2\nwindowz = 3\n").unwrap_err();
+        let e = toml::from_str::<CouplingSection>("window = 1.0\nwindows = 2\nwindowz = 3\n")
+            .unwrap_err();
         assert!(e.to_string().contains("windowz"), "{e}");
+    }
+}
+
+#[cfg(test)]
+mod load_tests {
+    use super::*;
+    use std::os::unix::fs::PermissionsExt;
+
+    fn fake_servers() -> tempfile::TempDir {
+        let dir = tempfile::tempdir().unwrap();
+        for name in ["flow-server", "solid-server"] {
+            let p = dir.path().join(name);
+            std::fs::write(&p, "#!/bin/sh\n").unwrap();
+            std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o755)).unwrap();
+        }
+        dir
+    }
+
+    fn example() -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/caprock_tension.toml")
+    }
+
+    #[test]
+    fn the_example_validates_with_whole_ticks_per_window() {
+        let bin = fake_servers();
+        let cfg = load(&example(), bin.path()).unwrap();
+        assert_eq!(cfg.ticks_per_window, 50_000);
+        assert_eq!(cfg.executable(Role::Solid), bin.path().join("solid-server"));
+        // the server tables survive the round trip to TOML text
+        let flow: FlowConfig = toml::from_str(&cfg.server_table(Role::Flow).unwrap()).unwrap();
+        flow.validate().unwrap();
+        let solid: SolidConfig = toml::from_str(&cfg.server_table(Role::Solid).unwrap()).unwrap();
+        solid.validate().unwrap();
+    }
+
+    #[test]
+    fn a_missing_default_executable_is_named() {
+        let empty = tempfile::tempdir().unwrap();
+        let e = load(&example(), empty.path()).unwrap_err().to_string();
+        assert!(e.contains("servers.flow.executable (default)"), "{e}");
+        assert!(e.contains("caprock_tension.toml"), "{e}");
+    }
+
+    #[test]
+    fn a_file_that_is_not_there_is_named() {
+        let e = load(Path::new("/no/such/run.toml"), Path::new("/"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("/no/such/run.toml: cannot read"), "{e}");
     }
 }

@@ -15,8 +15,8 @@ use anyhow::{anyhow, bail, Context, Result};
 use iceoryx2::node::Node;
 use proto::channel::{self, ControlLink, FieldChannel, FieldReader, FieldWriter, Stamp, Svc};
 use proto::{
-    codec, FieldId, Geometry, Hello, MeshGeometry, ParticleGeometry, QoiValue, Ready, Role, ServiceNames, Setup,
-    StepCommand, StepResult, ToOrchestrator, ToServer, PROTOCOL_VERSION,
+    codec, FieldId, Geometry, Hello, MeshGeometry, ParticleGeometry, QoiValue, Ready, Role,
+    ServiceNames, Setup, StepCommand, StepResult, ToOrchestrator, ToServer, PROTOCOL_VERSION,
 };
 
 use crate::config::ValidatedConfig;
@@ -66,7 +66,13 @@ impl Session<'_> {
     }
 
     /// Waits for `role`'s next message, watching every child and the deadline.
-    fn receive(&mut self, role: Role, timeout: Duration, what: &str, timeout_key: &str) -> Result<ToOrchestrator> {
+    fn receive(
+        &mut self,
+        role: Role,
+        timeout: Duration,
+        what: &str,
+        timeout_key: &str,
+    ) -> Result<ToOrchestrator> {
         let deadline = Instant::now() + timeout;
         loop {
             if let Some(raw) = self.peer(role).link.rx.try_recv()? {
@@ -85,7 +91,9 @@ impl Session<'_> {
                 }
                 return Ok(msg);
             }
-            self.servers.check_alive().with_context(|| format!("while {what}"))?;
+            self.servers
+                .check_alive()
+                .with_context(|| format!("while {what}"))?;
             if self.node.wait(Duration::ZERO).is_err() {
                 bail!("interrupted by a signal while {what}");
             }
@@ -110,7 +118,12 @@ fn check_hello(role: Role, hello: &Hello, exe: &std::path::Path) -> Result<()> {
         );
     }
     if hello.server != role.process_name() {
-        bail!("{} answered as `{}`, expected `{}`", exe.display(), hello.server, role.process_name());
+        bail!(
+            "{} answered as `{}`, expected `{}`",
+            exe.display(),
+            hello.server,
+            role.process_name()
+        );
     }
     let (gives, takes) = match role {
         Role::Flow => (vec![FieldId::Pressure], vec![FieldId::DamageOnCells]),
@@ -118,7 +131,11 @@ fn check_hello(role: Role, hello: &Hello, exe: &std::path::Path) -> Result<()> {
     };
     for g in gives {
         if !hello.gives.contains(&g) {
-            bail!("{role} ({}) does not publish the `{}` field this coupling needs", hello.build_id, g.key());
+            bail!(
+                "{role} ({}) does not publish the `{}` field this coupling needs",
+                hello.build_id,
+                g.key()
+            );
         }
     }
     if hello.takes != takes {
@@ -138,8 +155,14 @@ fn mesh_from(g: &MeshGeometry) -> Result<mesh::Mesh> {
         proto::CellKind::Quad4 => mesh::CellKind::Quad4,
         other => bail!("the orchestrator cannot map fields on {other:?} cells yet"),
     };
-    mesh::Mesh::new(g.dim as usize, kind, g.points.clone(), g.cells.clone(), Vec::new())
-        .map_err(|e| anyhow!("the flow-server's mesh is invalid: {e}"))
+    mesh::Mesh::new(
+        g.dim as usize,
+        kind,
+        g.points.clone(),
+        g.cells.clone(),
+        Vec::new(),
+    )
+    .map_err(|e| anyhow!("the flow-server's mesh is invalid: {e}"))
 }
 
 struct Mappings {
@@ -156,14 +179,23 @@ fn build_mappings(cfg: &ValidatedConfig, flow: &Ready, solid: &Ready) -> Result<
     let Geometry::Particles(pg) = &solid.geometry else {
         bail!("solid-server sent a mesh, expected particles");
     };
-    let ParticleGeometry { dim, positions, volumes, .. } = pg;
+    let ParticleGeometry {
+        dim,
+        positions,
+        volumes,
+        ..
+    } = pg;
     if *dim != mg.dim {
         bail!("flow-server runs in {}D, solid-server in {dim}D", mg.dim);
     }
     let mesh = mesh_from(mg)?;
     let locator = mesh::PointLocator::new(&mesh);
-    let to_particles =
-        NodalToParticles::build(&mesh, &locator, positions, cfg.config.mapping.outside_pressure);
+    let to_particles = NodalToParticles::build(
+        &mesh,
+        &locator,
+        positions,
+        cfg.config.mapping.outside_pressure,
+    );
     let to_cells = CellsFromParticles::build(&mesh, &locator, positions, volumes)?;
     tracing::info!(
         nodes = mesh.num_nodes(),
@@ -195,16 +227,32 @@ fn check_output(ready: &Ready, role: Role, id: FieldId, entities: usize) -> Resu
 }
 
 /// Reads the sample of `window` from `reader`, checks its length, and hands it to `f`.
-fn with_field<T>(reader: &FieldReader, window: u64, len: usize, f: impl FnOnce(&[f64]) -> T) -> Result<T> {
-    let sample = reader
-        .latest()?
-        .ok_or_else(|| anyhow!("no `{}` field arrived for window {window}", reader.id().key()))?;
+fn with_field<T>(
+    reader: &FieldReader,
+    window: u64,
+    len: usize,
+    f: impl FnOnce(&[f64]) -> T,
+) -> Result<T> {
+    let sample = reader.latest()?.ok_or_else(|| {
+        anyhow!(
+            "no `{}` field arrived for window {window}",
+            reader.id().key()
+        )
+    })?;
     let h = *sample.user_header();
     if h.window != window {
-        bail!("`{}` field is for window {}, expected window {window}", reader.id().key(), h.window);
+        bail!(
+            "`{}` field is for window {}, expected window {window}",
+            reader.id().key(),
+            h.window
+        );
     }
     if sample.payload().len() != len {
-        bail!("`{}` field has {} values, expected {len}", reader.id().key(), sample.payload().len());
+        bail!(
+            "`{}` field has {} values, expected {len}",
+            reader.id().key(),
+            sample.payload().len()
+        );
     }
     Ok(f(sample.payload()))
 }
@@ -212,7 +260,9 @@ fn with_field<T>(reader: &FieldReader, window: u64, len: usize, f: impl FnOnce(&
 fn qois_and_compute(msg: ToOrchestrator, role: Role, window: u64) -> Result<StepResult> {
     match msg {
         ToOrchestrator::StepDone(r) if r.window == window => Ok(r),
-        ToOrchestrator::StepDone(r) => bail!("{role} finished window {}, expected {window}", r.window),
+        ToOrchestrator::StepDone(r) => {
+            bail!("{role} finished window {}, expected {window}", r.window)
+        }
         other => bail!("{role} sent {other:?} instead of finishing window {window}"),
     }
 }
@@ -221,8 +271,12 @@ fn qois_and_compute(msg: ToOrchestrator, role: Role, window: u64) -> Result<Step
 /// and whatever windows finished are already in qoi.csv.
 pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> Result<()> {
     let started = Instant::now();
-    std::fs::create_dir_all(&opts.out_dir)
-        .with_context(|| format!("cannot create the output directory {}", opts.out_dir.display()))?;
+    std::fs::create_dir_all(&opts.out_dir).with_context(|| {
+        format!(
+            "cannot create the output directory {}",
+            opts.out_dir.display()
+        )
+    })?;
     let names = ServiceNames::new(&opts.run_id)?;
     let node = channel::create_node("orchestrator")?;
     let flow = Peer {
@@ -246,7 +300,9 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
         solid,
     };
     for role in Role::ALL {
-        let pid = s.servers.spawn(role, cfg.executable(role), cfg.args(role), &opts.run_id)?;
+        let pid = s
+            .servers
+            .spawn(role, cfg.executable(role), cfg.args(role), &opts.run_id)?;
         tracing::info!(%role, pid, exe = %cfg.executable(role).display(), "started");
     }
     let setup_timeout = Duration::from_secs_f64(cfg.config.coupling.setup_timeout);
@@ -268,11 +324,17 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
         });
     }
     if dims[0] != dims[1] {
-        bail!("flow-server runs in {}D, solid-server in {}D", dims[0], dims[1]);
+        bail!(
+            "flow-server runs in {}D, solid-server in {}D",
+            dims[0],
+            dims[1]
+        );
     }
     let tick = cfg.config.coupling.tick;
     for role in Role::ALL {
-        let config_toml = cfg.server_table(role).context("cannot serialise a server table")?;
+        let config_toml = cfg
+            .server_table(role)
+            .context("cannot serialise a server table")?;
         s.send(
             role,
             &ToServer::Setup(Setup {
@@ -300,7 +362,8 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
     summary.discretization.cells = maps.cells;
     summary.discretization.particles = maps.particles;
     let damage_to_flow: FieldWriter = fields[&FieldId::DamageOnCells].writer(maps.cells, 1)?;
-    let pressure_to_solid: FieldWriter = fields[&FieldId::PressureOnParticles].writer(maps.particles, 1)?;
+    let pressure_to_solid: FieldWriter =
+        fields[&FieldId::PressureOnParticles].writer(maps.particles, 1)?;
     let mut csv = QoiCsv::create(&opts.out_dir)?;
     summary.timing.setup_seconds = started.elapsed().as_secs_f64();
 
@@ -334,35 +397,59 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
 
         let t = Instant::now();
         s.send(Role::Flow, &ToServer::Step(cmd))?;
-        let flow_msg = s.receive(Role::Flow, step_timeout, &format!("stepping window {window}"), "coupling.step_timeout")?;
+        let flow_msg = s.receive(
+            Role::Flow,
+            step_timeout,
+            &format!("stepping window {window}"),
+            "coupling.step_timeout",
+        )?;
         let flow_result = qois_and_compute(flow_msg, Role::Flow, window)?;
         timing.flow_round_trip_seconds += t.elapsed().as_secs_f64();
         timing.flow_compute_seconds += flow_result.compute_seconds;
 
         let t = Instant::now();
         with_field(&pressure_reader, window, nodes, |pressure| {
-            pressure_to_solid.publish_from_fn(stamp, maps.particles, |i| maps.to_particles.value(pressure, i))
+            pressure_to_solid.publish_from_fn(stamp, maps.particles, |i| {
+                maps.to_particles.value(pressure, i)
+            })
         })??;
         timing.mapping_seconds += t.elapsed().as_secs_f64();
 
         let t = Instant::now();
         s.send(Role::Solid, &ToServer::Step(cmd))?;
-        let solid_msg = s.receive(Role::Solid, step_timeout, &format!("stepping window {window}"), "coupling.step_timeout")?;
+        let solid_msg = s.receive(
+            Role::Solid,
+            step_timeout,
+            &format!("stepping window {window}"),
+            "coupling.step_timeout",
+        )?;
         let solid_result = qois_and_compute(solid_msg, Role::Solid, window)?;
         timing.solid_round_trip_seconds += t.elapsed().as_secs_f64();
         timing.solid_compute_seconds += solid_result.compute_seconds;
 
         let time = end_tick as f64 * tick;
-        csv.write_row(window, time, &[("flow", &flow_result.qois), ("solid", &solid_result.qois)])
-            .with_context(|| format!("cannot write {}", csv.path().display()))?;
+        csv.write_row(
+            window,
+            time,
+            &[("flow", &flow_result.qois), ("solid", &solid_result.qois)],
+        )
+        .with_context(|| format!("cannot write {}", csv.path().display()))?;
         summary.windows_completed = window;
         summary.final_time = time;
         summary.final_qois = prefixed(&flow_result.qois, "flow")
             .chain(prefixed(&solid_result.qois, "solid"))
             .collect();
-        for (name, v) in flow_result.counters.iter().map(|(n, v)| (format!("flow.{n}"), v)).chain(
-            solid_result.counters.iter().map(|(n, v)| (format!("solid.{n}"), v)),
-        ) {
+        for (name, v) in flow_result
+            .counters
+            .iter()
+            .map(|(n, v)| (format!("flow.{n}"), v))
+            .chain(
+                solid_result
+                    .counters
+                    .iter()
+                    .map(|(n, v)| (format!("solid.{n}"), v)),
+            )
+        {
             *summary.counters.entry(name).or_insert(0) += v;
         }
         bar.inc(1);
@@ -370,7 +457,8 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
     bar.finish_and_clear();
     timing.coupling_seconds = loop_start.elapsed().as_secs_f64();
     timing.setup_seconds = summary.timing.setup_seconds;
-    timing.exchange_seconds = timing.coupling_seconds - timing.flow_compute_seconds - timing.solid_compute_seconds;
+    timing.exchange_seconds =
+        timing.coupling_seconds - timing.flow_compute_seconds - timing.solid_compute_seconds;
     summary.timing = timing;
 
     for role in Role::ALL {
@@ -391,7 +479,8 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
 }
 
 fn prefixed<'a>(qois: &'a [QoiValue], prefix: &'a str) -> impl Iterator<Item = (String, f64)> + 'a {
-    qois.iter().map(move |q| (format!("{prefix}.{}", q.name), q.value))
+    qois.iter()
+        .map(move |q| (format!("{prefix}.{}", q.name), q.value))
 }
 
 fn progress_bar(windows: u64, enabled: bool) -> indicatif::ProgressBar {

@@ -19,7 +19,11 @@ pub enum LaunchError {
         source: std::io::Error,
     },
     #[error("{role} (pid {pid}) exited {status}")]
-    Exited { role: Role, pid: u32, status: String },
+    Exited {
+        role: Role,
+        pid: u32,
+        status: String,
+    },
 }
 
 /// Describes an exit status the way a user wants to read it.
@@ -56,9 +60,18 @@ pub struct Servers {
 impl Servers {
     /// Starts `exe args... --run-id RUN_ID` as `role`. Its stdout and stderr are
     /// the orchestrator's, so its logs reach the user.
-    pub fn spawn(&mut self, role: Role, exe: &Path, args: &[String], run_id: &str) -> Result<u32, LaunchError> {
+    pub fn spawn(
+        &mut self,
+        role: Role,
+        exe: &Path,
+        args: &[String],
+        run_id: &str,
+    ) -> Result<u32, LaunchError> {
         let mut cmd = Command::new(exe);
-        cmd.arg("--run-id").arg(run_id).args(args).stdin(Stdio::null());
+        cmd.arg("--run-id")
+            .arg(run_id)
+            .args(args)
+            .stdin(Stdio::null());
         // SAFETY: prctl is async-signal-safe; nothing else runs between fork and exec.
         unsafe {
             cmd.pre_exec(|| {
@@ -102,7 +115,9 @@ impl Servers {
             loop {
                 match s.child.try_wait() {
                     Ok(Some(_)) => break,
-                    Ok(None) if Instant::now() < deadline => std::thread::sleep(Duration::from_millis(10)),
+                    Ok(None) if Instant::now() < deadline => {
+                        std::thread::sleep(Duration::from_millis(10))
+                    }
                     _ => {
                         let _ = s.child.kill();
                         let _ = s.child.wait();

@@ -12,7 +12,11 @@ use orchestrator::coupling::{self, RunOptions};
 use orchestrator::summary::Summary;
 
 #[derive(Parser)]
-#[command(name = "orchestrator", version, about = "Runs a coupled continua simulation")]
+#[command(
+    name = "orchestrator",
+    version,
+    about = "Runs a coupled continua simulation"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -51,7 +55,12 @@ fn load(path: &Path) -> Result<ValidatedConfig> {
 }
 
 fn default_run_id(cfg: &ValidatedConfig) -> String {
-    let name = cfg.config.run.name.clone().unwrap_or_else(|| "run".to_string());
+    let name = cfg
+        .config
+        .run
+        .name
+        .clone()
+        .unwrap_or_else(|| "run".to_string());
     let nanos = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map(|d| d.as_nanos())

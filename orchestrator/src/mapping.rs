@@ -14,7 +14,11 @@ use mesh::{Mesh, PointLocator};
 #[derive(Debug, thiserror::Error)]
 pub enum MappingError {
     #[error("the particle geometry has {positions} coordinates for {volumes} volumes in {dim}D")]
-    Inconsistent { positions: usize, volumes: usize, dim: usize },
+    Inconsistent {
+        positions: usize,
+        volumes: usize,
+        dim: usize,
+    },
     #[error("mapping in {0}D is not supported")]
     Dimension(usize),
     #[error("there are no particles to map from")]
@@ -74,7 +78,12 @@ pub struct NodalToParticles {
 impl NodalToParticles {
     /// `positions`: `mesh.dim` coordinates per particle. Particles outside the
     /// mesh get `outside_value`.
-    pub fn build(mesh: &Mesh, locator: &PointLocator, positions: &[f64], outside_value: f64) -> Self {
+    pub fn build(
+        mesh: &Mesh,
+        locator: &PointLocator,
+        positions: &[f64],
+        outside_value: f64,
+    ) -> Self {
         let dim = mesh.dim;
         let mut rows = SparseRows::new();
         let mut outside = 0;
@@ -147,7 +156,10 @@ impl CellsFromParticles {
         let nearest = nearest_particles(
             positions,
             dim,
-            &empty.iter().map(|c| mesh.cell_centroid(*c)).collect::<Vec<_>>(),
+            &empty
+                .iter()
+                .map(|c| mesh.cell_centroid(*c))
+                .collect::<Vec<_>>(),
         )?;
         let mut nearest_of = vec![u32::MAX; cells];
         for (c, p) in empty.iter().zip(nearest) {
@@ -162,7 +174,11 @@ impl CellsFromParticles {
             }
             let total: f64 = members[c].iter().map(|p| volumes[*p as usize]).sum();
             covered_volume[c] = total;
-            rows.push_row(members[c].iter().map(|p| (*p, volumes[*p as usize] / total)));
+            rows.push_row(
+                members[c]
+                    .iter()
+                    .map(|p| (*p, volumes[*p as usize] / total)),
+            );
         }
         Ok(Self {
             rows,
@@ -187,15 +203,24 @@ impl CellsFromParticles {
             .expect("every cell has a row with at least one particle")
     }
     pub fn apply(&self, particle_values: &[f64]) -> Vec<f64> {
-        (0..self.targets()).map(|c| self.value(particle_values, c)).collect()
+        (0..self.targets())
+            .map(|c| self.value(particle_values, c))
+            .collect()
     }
 }
 
-fn nearest_particles(positions: &[f64], dim: usize, queries: &[[f64; 3]]) -> Result<Vec<u32>, MappingError> {
+fn nearest_particles(
+    positions: &[f64],
+    dim: usize,
+    queries: &[[f64; 3]],
+) -> Result<Vec<u32>, MappingError> {
     if queries.is_empty() {
         return Ok(Vec::new());
     }
-    fn search<const K: usize>(positions: &[f64], queries: &[[f64; 3]]) -> Result<Vec<u32>, MappingError> {
+    fn search<const K: usize>(
+        positions: &[f64],
+        queries: &[[f64; 3]],
+    ) -> Result<Vec<u32>, MappingError> {
         let points: Vec<[f64; K]> = positions
             .chunks_exact(K)
             .map(|c| std::array::from_fn(|k| c[k]))
@@ -206,7 +231,10 @@ fn nearest_particles(positions: &[f64], dim: usize, queries: &[[f64; 3]]) -> Res
             .iter()
             .map(|q| {
                 let q: [f64; K] = std::array::from_fn(|k| q[k]);
-                tree.query(&q).nearest_one::<SquaredEuclidean<f64>>().execute().item
+                tree.query(&q)
+                    .nearest_one::<SquaredEuclidean<f64>>()
+                    .execute()
+                    .item
             })
             .collect())
     }
@@ -247,7 +275,12 @@ mod tests {
             let nodal: Vec<f64> = (0..mesh.num_nodes()).map(|i| f(mesh.point(i))).collect();
             let mapped = map.apply(&nodal);
             for (i, p) in pos.chunks_exact(2).enumerate() {
-                assert!((mapped[i] - f(p)).abs() < 1e-12, "{kind:?} particle {i}: {} vs {}", mapped[i], f(p));
+                assert!(
+                    (mapped[i] - f(p)).abs() < 1e-12,
+                    "{kind:?} particle {i}: {} vs {}",
+                    mapped[i],
+                    f(p)
+                );
             }
         }
     }
@@ -273,20 +306,35 @@ mod tests {
             let map = CellsFromParticles::build(&mesh, &locator, &pos, &vol).unwrap();
             assert_eq!(map.targets(), mesh.num_cells());
             let constant = map.apply(&vec![0.37; vol.len()]);
-            assert!(constant.iter().all(|v| (v - 0.37).abs() < 1e-15), "{kind:?}");
+            assert!(
+                constant.iter().all(|v| (v - 0.37).abs() < 1e-15),
+                "{kind:?}"
+            );
             // A varying field: the volume integral over the particles equals the
             // integral of the cell field weighted by the particle volume in each cell.
-            let field: Vec<f64> = pos.chunks_exact(2).map(|p| (7.0 * p[0]).sin() + p[1] * p[1]).collect();
+            let field: Vec<f64> = pos
+                .chunks_exact(2)
+                .map(|p| (7.0 * p[0]).sin() + p[1] * p[1])
+                .collect();
             let cells = map.apply(&field);
             let particle_integral: f64 = field.iter().zip(&vol).map(|(f, v)| f * v).sum();
-            let cell_integral: f64 = cells.iter().zip(map.covered_volume()).map(|(f, v)| f * v).sum();
-            assert!((particle_integral - cell_integral).abs() < 1e-14, "{kind:?}");
+            let cell_integral: f64 = cells
+                .iter()
+                .zip(map.covered_volume())
+                .map(|(f, v)| f * v)
+                .sum();
+            assert!(
+                (particle_integral - cell_integral).abs() < 1e-14,
+                "{kind:?}"
+            );
             if kind == CellKind::Quad4 {
                 // Particles tile each quad, so the covered volume is the cell volume.
                 for c in 0..mesh.num_cells() {
                     assert!((map.covered_volume()[c] - mesh.cell_volume(c)).abs() < 1e-14);
                 }
-                let fe_integral: f64 = (0..mesh.num_cells()).map(|c| cells[c] * mesh.cell_volume(c)).sum();
+                let fe_integral: f64 = (0..mesh.num_cells())
+                    .map(|c| cells[c] * mesh.cell_volume(c))
+                    .sum();
                 assert!((particle_integral - fe_integral).abs() < 1e-14);
             }
         }

@@ -32,7 +32,12 @@ impl QoiCsv {
 
     /// Appends one row; the first row fixes the columns and writes the header.
     /// `groups` are (prefix, qois) pairs, e.g. ("flow", [...]).
-    pub fn write_row(&mut self, window: u64, time: f64, groups: &[(&str, &[QoiValue])]) -> std::io::Result<()> {
+    pub fn write_row(
+        &mut self,
+        window: u64,
+        time: f64,
+        groups: &[(&str, &[QoiValue])],
+    ) -> std::io::Result<()> {
         let names: Vec<String> = groups
             .iter()
             .flat_map(|(prefix, qois)| qois.iter().map(move |q| format!("{prefix}.{}", q.name)))
@@ -41,7 +46,8 @@ impl QoiCsv {
             None => {
                 let mut header = vec!["window".to_string(), "time [s]".to_string()];
                 header.extend(groups.iter().flat_map(|(prefix, qois)| {
-                    qois.iter().map(move |q| format!("{prefix}.{} [{}]", q.name, q.unit))
+                    qois.iter()
+                        .map(move |q| format!("{prefix}.{} [{}]", q.name, q.unit))
                 }));
                 writeln!(self.out, "{}", header.join(","))?;
                 self.columns = Some(names);
@@ -54,7 +60,11 @@ impl QoiCsv {
             Some(_) => {}
         }
         let mut row = vec![window.to_string(), format!("{time:e}")];
-        row.extend(groups.iter().flat_map(|(_, qois)| qois.iter().map(|q| format!("{:e}", q.value))));
+        row.extend(
+            groups
+                .iter()
+                .flat_map(|(_, qois)| qois.iter().map(|q| format!("{:e}", q.value))),
+        );
         writeln!(self.out, "{}", row.join(","))?;
         self.out.flush()
     }
@@ -79,13 +89,20 @@ mod tests {
         let mut csv = QoiCsv::create(&dir).unwrap();
         let flow = [q("flux_top", "m^2/s", 1.5)];
         let solid = [q("max_damage", "-", 0.0)];
-        csv.write_row(1, 0.5, &[("flow", &flow), ("solid", &solid)]).unwrap();
-        csv.write_row(2, 1.0, &[("flow", &flow), ("solid", &solid)]).unwrap();
+        csv.write_row(1, 0.5, &[("flow", &flow), ("solid", &solid)])
+            .unwrap();
+        csv.write_row(2, 1.0, &[("flow", &flow), ("solid", &solid)])
+            .unwrap();
         let renamed = [q("other", "-", 0.0)];
-        assert!(csv.write_row(3, 1.5, &[("flow", &renamed), ("solid", &solid)]).is_err());
+        assert!(csv
+            .write_row(3, 1.5, &[("flow", &renamed), ("solid", &solid)])
+            .is_err());
         let text = std::fs::read_to_string(csv.path()).unwrap();
         let lines: Vec<&str> = text.lines().collect();
-        assert_eq!(lines[0], "window,time [s],flow.flux_top [m^2/s],solid.max_damage [-]");
+        assert_eq!(
+            lines[0],
+            "window,time [s],flow.flux_top [m^2/s],solid.max_damage [-]"
+        );
         assert_eq!(lines[1], "1,5e-1,1.5e0,0e0");
         assert_eq!(lines.len(), 3);
         std::fs::remove_dir_all(&dir).unwrap();

@@ -150,8 +150,10 @@ fn control_service(
     node: &Node<Svc>,
     name: &str,
     create: bool,
-) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, [u8], ControlHeader>, ProtoError>
-{
+) -> Result<
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, [u8], ControlHeader>,
+    ProtoError,
+> {
     let builder = node
         .service_builder(&service_name(name)?)
         .publish_subscribe::<[u8]>()
@@ -214,7 +216,11 @@ fn sender(
     })
 }
 
-fn receiver(node: &Node<Svc>, dir: &Direction, create: bool) -> Result<ControlReceiver, ProtoError> {
+fn receiver(
+    node: &Node<Svc>,
+    dir: &Direction,
+    create: bool,
+) -> Result<ControlReceiver, ProtoError> {
     let data = control_service(node, &dir.data, create)?;
     let event = event_service(node, &dir.event, create)?;
     let subscriber = data
@@ -264,14 +270,20 @@ impl ControlLink {
 
 /// One field channel (a pub-sub service of `[f64]` with a [`FieldHeader`]).
 pub struct FieldChannel {
-    factory: iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, [f64], FieldHeader>,
+    factory:
+        iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, [f64], FieldHeader>,
     id: FieldId,
     run_id_hash: u64,
     service: String,
 }
 
 impl FieldChannel {
-    fn build(node: &Node<Svc>, names: &ServiceNames, id: FieldId, create: bool) -> Result<Self, ProtoError> {
+    fn build(
+        node: &Node<Svc>,
+        names: &ServiceNames,
+        id: FieldId,
+        create: bool,
+    ) -> Result<Self, ProtoError> {
         let name = names.field(id);
         let builder = node
             .service_builder(&service_name(&name)?)

@@ -14,12 +14,11 @@ pub fn encode<T: Serialize>(msg: &T) -> Result<Vec<u8>, ProtoError> {
 
 /// Decodes a message of protocol `version`; trailing bytes are an error.
 pub fn decode<T: DeserializeOwned>(bytes: &[u8], version: u32) -> Result<T, ProtoError> {
-    let (msg, used) = bincode::serde::decode_from_slice(bytes, config()).map_err(|e| {
-        ProtoError::Decode {
+    let (msg, used) =
+        bincode::serde::decode_from_slice(bytes, config()).map_err(|e| ProtoError::Decode {
             version,
             detail: e.to_string(),
-        }
-    })?;
+        })?;
     if used != bytes.len() {
         return Err(ProtoError::Decode {
             version,

@@ -48,7 +48,11 @@ pub enum ProtoError {
     #[error("could not decode a control message (protocol version {version}): {detail}")]
     Decode { version: u32, detail: String },
     #[error("field `{field}` has {got} values, this channel takes at most {max}")]
-    FieldTooLong { field: String, got: usize, max: usize },
+    FieldTooLong {
+        field: String,
+        got: usize,
+        max: usize,
+    },
 }
 
 pub(crate) fn ipc_err(

@@ -73,7 +73,11 @@ struct Outputs {
 }
 
 /// Runs the server until the orchestrator says `Shutdown` (Ok) or something fails (Err).
-pub fn run<S: Solver>(role: Role, opts: &ServerOptions, solver: &mut S) -> Result<(), ServerLoopError> {
+pub fn run<S: Solver>(
+    role: Role,
+    opts: &ServerOptions,
+    solver: &mut S,
+) -> Result<(), ServerLoopError> {
     let names = ServiceNames::new(&opts.run_id)?;
     let node = channel::create_node(role.process_name())?;
     let parent = unsafe { libc::getppid() };
@@ -95,7 +99,16 @@ pub fn run<S: Solver>(role: Role, opts: &ServerOptions, solver: &mut S) -> Resul
     let mut tick_seconds = 0.0;
     let mut first = true;
     loop {
-        let msg = next_command(&node, &link, parent, if first { Some(FIRST_COMMAND_TIMEOUT) } else { None })?;
+        let msg = next_command(
+            &node,
+            &link,
+            parent,
+            if first {
+                Some(FIRST_COMMAND_TIMEOUT)
+            } else {
+                None
+            },
+        )?;
         first = false;
         if msg.header.protocol_version != opts.announced_version {
             return Err(ServerLoopError::VersionMismatch {
@@ -116,7 +129,12 @@ pub fn run<S: Solver>(role: Role, opts: &ServerOptions, solver: &mut S) -> Resul
                     }
                     // The initial state (window 0, tick 0) goes out before `Ready`,
                     // so the orchestrator can map it for the first window.
-                    let initial = Stamp { window: 0, iteration: 0, tick: 0, time: 0.0 };
+                    let initial = Stamp {
+                        window: 0,
+                        iteration: 0,
+                        tick: 0,
+                        time: 0.0,
+                    };
                     for (id, writer) in &writers {
                         writer.publish(initial, solver.output(*id))?;
                     }
@@ -129,20 +147,26 @@ pub fn run<S: Solver>(role: Role, opts: &ServerOptions, solver: &mut S) -> Resul
                     link.tx.send(&ToOrchestrator::Ready(ready))?;
                 }
                 Err(message) => {
-                    link.tx.send(&ToOrchestrator::Error(ServerError { message: message.clone() }))?;
+                    link.tx.send(&ToOrchestrator::Error(ServerError {
+                        message: message.clone(),
+                    }))?;
                     return Err(ServerLoopError::Refused(message));
                 }
             },
             ToServer::Step(step) => {
                 let Some(outs) = outputs.as_ref() else {
                     let message = "a step command came before setup".to_string();
-                    link.tx.send(&ToOrchestrator::Error(ServerError { message: message.clone() }))?;
+                    link.tx.send(&ToOrchestrator::Error(ServerError {
+                        message: message.clone(),
+                    }))?;
                     return Err(ServerLoopError::Refused(message));
                 };
                 match run_step(solver, &step, tick_seconds, &inputs, outs) {
                     Ok(result) => link.tx.send(&ToOrchestrator::StepDone(result))?,
                     Err(message) => {
-                        link.tx.send(&ToOrchestrator::Error(ServerError { message: message.clone() }))?;
+                        link.tx.send(&ToOrchestrator::Error(ServerError {
+                            message: message.clone(),
+                        }))?;
                         return Err(ServerLoopError::Refused(message));
                     }
                 }
@@ -166,10 +190,13 @@ fn run_step<S: Solver>(
     // Hold the samples (zero-copy views into shared memory) while the solver reads them.
     let mut samples = Vec::with_capacity(inputs.len());
     for reader in inputs {
-        let sample = reader
-            .latest()
-            .map_err(|e| e.to_string())?
-            .ok_or_else(|| format!("no `{}` field arrived for window {}", reader.id().key(), step.window))?;
+        let sample = reader.latest().map_err(|e| e.to_string())?.ok_or_else(|| {
+            format!(
+                "no `{}` field arrived for window {}",
+                reader.id().key(),
+                step.window
+            )
+        })?;
         let h = *sample.user_header();
         if h.window != step.window || h.iteration != step.iteration {
             return Err(format!(
@@ -196,7 +223,9 @@ fn run_step<S: Solver>(
         time: t_end,
     };
     for (id, writer) in &outputs.writers {
-        writer.publish(stamp, solver.output(*id)).map_err(|e| e.to_string())?;
+        writer
+            .publish(stamp, solver.output(*id))
+            .map_err(|e| e.to_string())?;
     }
     Ok(result)
 }
@@ -263,7 +292,9 @@ pub fn main<S: Solver>(role: Role, build_id: String, solver: &mut S) -> std::pro
     channel::quiet_iceoryx_logs();
     let opts = ServerOptions {
         run_id: args.run_id,
-        announced_version: args.announce_protocol_version.unwrap_or(crate::PROTOCOL_VERSION),
+        announced_version: args
+            .announce_protocol_version
+            .unwrap_or(crate::PROTOCOL_VERSION),
         build_id,
     };
     match run(role, &opts, solver) {

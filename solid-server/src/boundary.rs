@@ -42,12 +42,18 @@ pub fn build_constraints(
             match b.kind {
                 BoundaryKind::Fixed => {
                     for d in &mut dofs[i * dim..(i + 1) * dim] {
-                        *d = Dof::Prescribed { value: 0.0, rate: 0.0 };
+                        *d = Dof::Prescribed {
+                            value: 0.0,
+                            rate: 0.0,
+                        };
                     }
                 }
                 BoundaryKind::Displacement => {
                     let c = b.component.ok_or_else(|| {
-                        ConfigError::new(format!("boundary[{bi}].component"), "required with kind = \"displacement\"")
+                        ConfigError::new(
+                            format!("boundary[{bi}].component"),
+                            "required with kind = \"displacement\"",
+                        )
                     })?;
                     dofs[i * dim + c.index()] = Dof::Prescribed {
                         value: b.value.unwrap_or(0.0),
@@ -92,7 +98,10 @@ mod tests {
         let bcs = vec![
             BoundaryConfig {
                 name: "a".into(),
-                region: RegionConfig { x: [0.0, 1.5], y: [0.0, 1.0] },
+                region: RegionConfig {
+                    x: [0.0, 1.5],
+                    y: [0.0, 1.0],
+                },
                 kind: BoundaryKind::Fixed,
                 component: None,
                 value: None,
@@ -100,7 +109,10 @@ mod tests {
             },
             BoundaryConfig {
                 name: "b".into(),
-                region: RegionConfig { x: [1.5, 3.0], y: [0.5, 0.5] },
+                region: RegionConfig {
+                    x: [1.5, 3.0],
+                    y: [0.5, 0.5],
+                },
                 kind: BoundaryKind::Displacement,
                 component: Some(Component::Y),
                 value: Some(1.0),
@@ -108,8 +120,14 @@ mod tests {
             },
         ];
         let d = build_constraints(2, &x, &bcs, 1e-12).expect("ok");
-        let fixed = Dof::Prescribed { value: 0.0, rate: 0.0 };
-        let moving = Dof::Prescribed { value: 1.0, rate: 2.0 };
+        let fixed = Dof::Prescribed {
+            value: 0.0,
+            rate: 0.0,
+        };
+        let moving = Dof::Prescribed {
+            value: 1.0,
+            rate: 2.0,
+        };
         assert_eq!(d, vec![fixed, fixed, fixed, moving, Dof::Free, moving]);
         let (mut u, mut v) = (vec![0.0; 6], vec![0.0; 6]);
         assert!(apply_prescribed(&d, 0.5, &mut u, &mut v));

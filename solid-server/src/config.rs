@@ -237,13 +237,19 @@ fn positive(key: &str, v: f64) -> Result<(), ConfigError> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
-        Err(ConfigError::new(key, format!("must be positive and finite, got {v}")))
+        Err(ConfigError::new(
+            key,
+            format!("must be positive and finite, got {v}"),
+        ))
     }
 }
 
 fn interval(key: &str, v: [f64; 2], allow_empty: bool) -> Result<(), ConfigError> {
     if !(v[0].is_finite() && v[1].is_finite()) {
-        return Err(ConfigError::new(key, format!("bounds must be finite, got {v:?}")));
+        return Err(ConfigError::new(
+            key,
+            format!("bounds must be finite, got {v:?}"),
+        ));
     }
     if v[1] < v[0] || (!allow_empty && v[1] == v[0]) {
         return Err(ConfigError::new(
@@ -289,7 +295,11 @@ impl SolidConfig {
             if n < 1.0 {
                 return Err(ConfigError::new(
                     key,
-                    format!("extent {} is shorter than one spacing {}", range[1] - range[0], l.spacing),
+                    format!(
+                        "extent {} is shorter than one spacing {}",
+                        range[1] - range[0],
+                        l.spacing
+                    ),
                 ));
             }
             if (cells - n).abs() > CELL_COUNT_TOLERANCE {
@@ -324,7 +334,10 @@ impl SolidConfig {
         if m.critical_stretch.is_nan() || m.critical_stretch <= 0.0 {
             return Err(ConfigError::new(
                 "material.critical_stretch",
-                format!("must be positive (inf disables fracture), got {}", m.critical_stretch),
+                format!(
+                    "must be positive (inf disables fracture), got {}",
+                    m.critical_stretch
+                ),
             ));
         }
 
@@ -402,7 +415,10 @@ impl SolidConfig {
                     for (k, v) in [("value", b.value), ("rate", b.rate)] {
                         if let Some(v) = v {
                             if !v.is_finite() {
-                                return Err(ConfigError::new(key(k), format!("must be finite, got {v}")));
+                                return Err(ConfigError::new(
+                                    key(k),
+                                    format!("must be finite, got {v}"),
+                                ));
                             }
                         }
                     }
@@ -478,7 +494,10 @@ rate = 1.0e-3
         let back: Deck = toml::from_str(&s).expect("reparses");
         assert_eq!(back.solid, deck.solid);
         let inner = back.solid.to_toml_string().expect("serialises");
-        assert_eq!(SolidConfig::from_toml_str(&inner).expect("reparses"), deck.solid);
+        assert_eq!(
+            SolidConfig::from_toml_str(&inner).expect("reparses"),
+            deck.solid
+        );
     }
 
     #[test]
@@ -508,27 +527,60 @@ rate = 1.0e-3
         cfg.material.bulk_modulus = -1.0e10;
         let err = cfg.validate().expect_err("negative K");
         assert_eq!(err.key, "material.bulk_modulus");
-        assert!(err.to_string().starts_with("`material.bulk_modulus`: "), "{err}");
+        assert!(
+            err.to_string().starts_with("`material.bulk_modulus`: "),
+            "{err}"
+        );
 
         type Mutation = (Box<dyn Fn(&mut SolidConfig)>, &'static str);
         let cases: Vec<Mutation> = vec![
             (Box::new(|c| c.material.density = 0.0), "material.density"),
-            (Box::new(|c| c.material.shear_modulus = f64::NAN), "material.shear_modulus"),
-            (Box::new(|c| c.material.biot_coefficient = 1.5), "material.biot_coefficient"),
-            (Box::new(|c| c.material.critical_stretch = 0.0), "material.critical_stretch"),
+            (
+                Box::new(|c| c.material.shear_modulus = f64::NAN),
+                "material.shear_modulus",
+            ),
+            (
+                Box::new(|c| c.material.biot_coefficient = 1.5),
+                "material.biot_coefficient",
+            ),
+            (
+                Box::new(|c| c.material.critical_stretch = 0.0),
+                "material.critical_stretch",
+            ),
             (Box::new(|c| c.model.horizon = 0.5e-3), "model.horizon"),
             (Box::new(|c| c.lattice.spacing = -1.0), "lattice.spacing"),
             (Box::new(|c| c.lattice.spacing = 3.0e-3), "lattice.x"),
             (Box::new(|c| c.lattice.y = [0.05, 0.0]), "lattice.y"),
             (Box::new(|c| c.lattice.spacing = 1.0e-6), "lattice.spacing"),
-            (Box::new(|c| c.integrator.safety_factor = 1.5), "integrator.safety_factor"),
-            (Box::new(|c| c.integrator.damping = -1.0), "integrator.damping"),
+            (
+                Box::new(|c| c.integrator.safety_factor = 1.5),
+                "integrator.safety_factor",
+            ),
+            (
+                Box::new(|c| c.integrator.damping = -1.0),
+                "integrator.damping",
+            ),
             (Box::new(|c| c.notch[0].to = c.notch[0].from), "notch[0]"),
-            (Box::new(|c| c.boundary[1].name = "left_grip".into()), "boundary[1].name"),
-            (Box::new(|c| c.boundary[0].region.x = [1.0, 0.0]), "boundary[0].region"),
-            (Box::new(|c| c.boundary[1].component = None), "boundary[1].component"),
-            (Box::new(|c| c.boundary[0].rate = Some(1.0)), "boundary[0].rate"),
-            (Box::new(|c| c.boundary[1].rate = Some(f64::INFINITY)), "boundary[1].rate"),
+            (
+                Box::new(|c| c.boundary[1].name = "left_grip".into()),
+                "boundary[1].name",
+            ),
+            (
+                Box::new(|c| c.boundary[0].region.x = [1.0, 0.0]),
+                "boundary[0].region",
+            ),
+            (
+                Box::new(|c| c.boundary[1].component = None),
+                "boundary[1].component",
+            ),
+            (
+                Box::new(|c| c.boundary[0].rate = Some(1.0)),
+                "boundary[0].rate",
+            ),
+            (
+                Box::new(|c| c.boundary[1].rate = Some(f64::INFINITY)),
+                "boundary[1].rate",
+            ),
         ];
         for (mutate, key) in cases {
             let mut cfg = example();

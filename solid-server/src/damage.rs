@@ -4,7 +4,8 @@
 //! exactly antisymmetric, see [`crate::lps`]), and both are checked in the same pass, so a
 //! bond always breaks in both families in the same step. The check runs after the force
 //! pass with the stretch of that step, as LAMMPS peri/lps does: a bond that breaks still
-//! carried force in the step that broke it.
+//! carried force in the step that broke it. The model runs the check fused into the force
+//! pass ([`crate::lps::force_density_and_break`]); [`break_bonds`] is the stand-alone kernel.
 
 use crate::lps::{dispatch, kinematics, Reference, MIN_PARTICLES_PER_TASK};
 use crate::neighbors::Bonds;
@@ -32,7 +33,11 @@ where
         (lo..hi)
             .map(|i| {
                 let k = (i - lo) * stride;
-                f(i, &mut node[k..k + stride], &mut data[offsets[i] - base..offsets[i + 1] - base])
+                f(
+                    i,
+                    &mut node[k..k + stride],
+                    &mut data[offsets[i] - base..offsets[i + 1] - base],
+                )
             })
             .sum()
     } else {
@@ -63,25 +68,33 @@ fn break_bonds_d<const D: usize>(r: &Reference, u: &[f64], intact: &mut [bool], 
     if n == 0 {
         return 0;
     }
-    par_for_each_family(&bonds.offsets, 0, n, &mut [], 0, intact, &|i, _, fam: &mut [bool]| {
-        let start = bonds.offsets[i];
-        let mut broke = 0;
-        for (k, ok) in fam.iter_mut().enumerate() {
-            if *ok {
-                let b = start + k;
-                let j = bonds.neighbor[b] as usize;
-                let r0 = bonds.length[b];
-                let (_, _, e) = kinematics::<D>(x, u, i, j, r0);
-                // A NaN stretch also breaks (the model reports non-finite states first).
-                let stretch = e / r0;
-                if stretch > sc || stretch.is_nan() {
-                    *ok = false;
-                    broke += 1;
+    par_for_each_family(
+        &bonds.offsets,
+        0,
+        n,
+        &mut [],
+        0,
+        intact,
+        &|i, _, fam: &mut [bool]| {
+            let start = bonds.offsets[i];
+            let mut broke = 0;
+            for (k, ok) in fam.iter_mut().enumerate() {
+                if *ok {
+                    let b = start + k;
+                    let j = bonds.neighbor[b] as usize;
+                    let r0 = bonds.length[b];
+                    let (_, _, e) = kinematics::<D>(x, u, i, j, r0);
+                    // A NaN stretch also breaks (the model reports non-finite states first).
+                    let stretch = e / r0;
+                    if stretch > sc || stretch.is_nan() {
+                        *ok = false;
+                        broke += 1;
+                    }
                 }
             }
-        }
-        broke
-    })
+            broke
+        },
+    )
 }
 
 /// Per-particle damage φ_i = 1 − Σ_intact w / Σ_all w (w = ω V_j); 0 for an empty family.
@@ -113,7 +126,10 @@ fn orient(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> f64 {
 }
 
 fn within(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> bool {
-    c[0] >= a[0].min(b[0]) && c[0] <= a[0].max(b[0]) && c[1] >= a[1].min(b[1]) && c[1] <= a[1].max(b[1])
+    c[0] >= a[0].min(b[0])
+        && c[0] <= a[0].max(b[0])
+        && c[1] >= a[1].min(b[1])
+        && c[1] <= a[1].max(b[1])
 }
 
 /// True when the closed segments p–q and a–b share a point (touching and collinear
@@ -123,7 +139,9 @@ pub fn segments_intersect(p: [f64; 2], q: [f64; 2], a: [f64; 2], b: [f64; 2]) ->
     let d2 = orient(a, b, q);
     let d3 = orient(p, q, a);
     let d4 = orient(p, q, b);
-    if ((d1 > 0.0 && d2 < 0.0) || (d1 < 0.0 && d2 > 0.0)) && ((d3 > 0.0 && d4 < 0.0) || (d3 < 0.0 && d4 > 0.0)) {
+    if ((d1 > 0.0 && d2 < 0.0) || (d1 < 0.0 && d2 > 0.0))
+        && ((d3 > 0.0 && d4 < 0.0) || (d3 < 0.0 && d4 > 0.0))
+    {
         return true;
     }
     (d1 == 0.0 && within(a, b, p))
@@ -135,25 +153,39 @@ pub fn segments_intersect(p: [f64; 2], q: [f64; 2], a: [f64; 2], b: [f64; 2]) ->
 /// Breaks (2D) every bond whose reference segment X_i–X_j meets the closed notch segment
 /// `from`–`to`. Both copies test the same canonically ordered segment (lower index first),
 /// so they always agree. Returns the number of directed bonds newly broken.
-pub fn apply_notch(positions: &[f64], bonds: &Bonds, from: [f64; 2], to: [f64; 2], intact: &mut [bool]) -> u64 {
+pub fn apply_notch(
+    positions: &[f64],
+    bonds: &Bonds,
+    from: [f64; 2],
+    to: [f64; 2],
+    intact: &mut [bool],
+) -> u64 {
     let n = bonds.num_particles();
     if n == 0 {
         return 0;
     }
     let pt = |i: usize| [positions[2 * i], positions[2 * i + 1]];
-    par_for_each_family(&bonds.offsets, 0, n, &mut [], 0, intact, &|i, _, fam: &mut [bool]| {
-        let start = bonds.offsets[i];
-        let mut broke = 0;
-        for (k, ok) in fam.iter_mut().enumerate() {
-            let j = bonds.neighbor[start + k] as usize;
-            let (lo, hi) = if i < j { (i, j) } else { (j, i) };
-            if *ok && segments_intersect(pt(lo), pt(hi), from, to) {
-                *ok = false;
-                broke += 1;
+    par_for_each_family(
+        &bonds.offsets,
+        0,
+        n,
+        &mut [],
+        0,
+        intact,
+        &|i, _, fam: &mut [bool]| {
+            let start = bonds.offsets[i];
+            let mut broke = 0;
+            for (k, ok) in fam.iter_mut().enumerate() {
+                let j = bonds.neighbor[start + k] as usize;
+                let (lo, hi) = if i < j { (i, j) } else { (j, i) };
+                if *ok && segments_intersect(pt(lo), pt(hi), from, to) {
+                    *ok = false;
+                    broke += 1;
+                }
             }
-        }
-        broke
-    })
+            broke
+        },
+    )
 }
 
 #[cfg(test)]
@@ -214,7 +246,12 @@ mod tests {
         let bonds = build_bonds(2, &x, 1.5e-3);
         assert_eq!(bonds.num_directed(), 2);
         let w = bond_weights(&bonds, &[1e-6, 1e-6], Influence::One);
-        let r = Reference { dim: 2, positions: &x, bonds: &bonds, weight: &w };
+        let r = Reference {
+            dim: 2,
+            positions: &x,
+            bonds: &bonds,
+            weight: &w,
+        };
         let mut intact = vec![true; 2];
         let sc = 1.0e-3;
         // Below critical: nothing breaks.

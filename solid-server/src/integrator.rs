@@ -15,7 +15,15 @@ use rayon::prelude::*;
 const MIN_DOFS_PER_TASK: usize = 1024;
 
 /// First half-kick and drift over the free components.
-pub fn kick_drift(dt: f64, damping: f64, density: f64, dofs: &[Dof], f: &[f64], u: &mut [f64], v: &mut [f64]) {
+pub fn kick_drift(
+    dt: f64,
+    damping: f64,
+    density: f64,
+    dofs: &[Dof],
+    f: &[f64],
+    u: &mut [f64],
+    v: &mut [f64],
+) {
     let h = 0.5 * dt;
     let inv_rho = 1.0 / density;
     u.par_iter_mut()

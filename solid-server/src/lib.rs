@@ -27,8 +27,9 @@ pub mod model;
 pub mod neighbors;
 
 pub use config::{ConfigError, SolidConfig};
+pub use damage::break_bonds;
 pub use error::SolidError;
-pub use lps::{dilatation, force_density, LpsParams, Reference};
+pub use lps::{dilatation, force_density, force_density_and_break, LpsParams, Reference};
 pub use model::{Qoi, SolidModel, SolidStepStats};
 pub use neighbors::Bonds;
 

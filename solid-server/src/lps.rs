@@ -116,7 +116,10 @@ pub fn weighted_volume(bonds: &Bonds, weight: &[f64], m_out: &mut [f64]) {
         .with_min_len(MIN_PARTICLES_PER_TASK)
         .enumerate()
         .for_each(|(i, m)| {
-            *m = bonds.range(i).map(|b| weight[b] * bonds.length[b] * bonds.length[b]).sum();
+            *m = bonds
+                .range(i)
+                .map(|b| weight[b] * bonds.length[b] * bonds.length[b])
+                .sum();
         });
 }
 
@@ -284,7 +287,10 @@ pub fn force_density_and_break(
     critical_stretch: f64,
     f_out: &mut [f64],
 ) -> u64 {
-    dispatch!(r.dim, force_density_and_break_d(r, intact, u, a, b, critical_stretch, f_out))
+    dispatch!(
+        r.dim,
+        force_density_and_break_d(r, intact, u, a, b, critical_stretch, f_out)
+    )
 }
 
 fn force_density_and_break_d<const D: usize>(
@@ -301,33 +307,41 @@ fn force_density_and_break_d<const D: usize>(
     if n == 0 {
         return 0;
     }
-    par_for_each_family(&bonds.offsets, 0, n, f_out, D, intact, &|i, fi, fam: &mut [bool]| {
-        let start = bonds.offsets[i];
-        let mut acc = [0.0; D];
-        let (ai, bi) = (a[i], bc[i]);
-        let mut broke = 0;
-        for (k, ok) in fam.iter_mut().enumerate() {
-            if *ok {
-                let bd = start + k;
-                let j = bonds.neighbor[bd] as usize;
-                let r0 = bonds.length[bd];
-                let (y, ylen, e) = kinematics::<D>(x, u, i, j, r0);
-                if ylen > 0.0 {
-                    let t = w[bd] * ((ai + a[j]) * r0 + (bi + bc[j]) * e) / ylen;
-                    for c in 0..D {
-                        acc[c] += t * y[c];
+    par_for_each_family(
+        &bonds.offsets,
+        0,
+        n,
+        f_out,
+        D,
+        intact,
+        &|i, fi, fam: &mut [bool]| {
+            let start = bonds.offsets[i];
+            let mut acc = [0.0; D];
+            let (ai, bi) = (a[i], bc[i]);
+            let mut broke = 0;
+            for (k, ok) in fam.iter_mut().enumerate() {
+                if *ok {
+                    let bd = start + k;
+                    let j = bonds.neighbor[bd] as usize;
+                    let r0 = bonds.length[bd];
+                    let (y, ylen, e) = kinematics::<D>(x, u, i, j, r0);
+                    if ylen > 0.0 {
+                        let t = w[bd] * ((ai + a[j]) * r0 + (bi + bc[j]) * e) / ylen;
+                        for c in 0..D {
+                            acc[c] += t * y[c];
+                        }
+                    }
+                    let stretch = e / r0;
+                    if stretch > sc || stretch.is_nan() {
+                        *ok = false;
+                        broke += 1;
                     }
                 }
-                let stretch = e / r0;
-                if stretch > sc || stretch.is_nan() {
-                    *ok = false;
-                    broke += 1;
-                }
             }
-        }
-        fi.copy_from_slice(&acc);
-        broke
-    })
+            fi.copy_from_slice(&acc);
+            broke
+        },
+    )
 }
 
 /// LPS strain-energy density W_i = κθ_i²/2 + (c_d μ/(2 m_i)) Σ_intact w e_d², J/m^3
@@ -343,7 +357,10 @@ pub fn strain_energy_density(
     theta: &[f64],
     w_out: &mut [f64],
 ) {
-    dispatch!(r.dim, strain_energy_density_d(r, params, intact, u, m, theta, w_out))
+    dispatch!(
+        r.dim,
+        strain_energy_density_d(r, params, intact, u, m, theta, w_out)
+    )
 }
 
 fn strain_energy_density_d<const D: usize>(
@@ -414,12 +431,27 @@ mod tests {
         let mut m = vec![0.0; nx * ny];
         weighted_volume(&bonds, &w, &mut m);
         let intact = vec![true; bonds.num_directed()];
-        Setup { x, bonds, w, m, intact, nx, ny, h, delta }
+        Setup {
+            x,
+            bonds,
+            w,
+            m,
+            intact,
+            nx,
+            ny,
+            h,
+            delta,
+        }
     }
 
     impl Setup {
         fn reference(&self) -> Reference<'_> {
-            Reference { dim: 2, positions: &self.x, bonds: &self.bonds, weight: &self.w }
+            Reference {
+                dim: 2,
+                positions: &self.x,
+                bonds: &self.bonds,
+                weight: &self.w,
+            }
         }
         /// Distance from particle i to the lattice boundary.
         fn depth(&self, i: usize) -> f64 {
@@ -460,7 +492,10 @@ mod tests {
         assert_eq!(kappa_prime(Plane::Strain, K, MU), 1.2e10);
         assert!((kappa_prime(Plane::Stress, K, MU) - 1.0e10).abs() < 1.0);
         // Plane stress with E, ν: κ' = E/(2(1 − ν)).
-        let (e, nu) = (9.0 * K * MU / (3.0 * K + MU), (3.0 * K - 2.0 * MU) / (2.0 * (3.0 * K + MU)));
+        let (e, nu) = (
+            9.0 * K * MU / (3.0 * K + MU),
+            (3.0 * K - 2.0 * MU) / (2.0 * (3.0 * K + MU)),
+        );
         assert!((kappa_prime(Plane::Stress, K, MU) - e / (2.0 * (1.0 - nu))).abs() < 1.0);
         // Plane strain: κ' = λ + μ.
         let lambda = K - 2.0 * MU / 3.0;
@@ -494,9 +529,9 @@ mod tests {
         // (field, expected θ in the bulk, θ tolerance)
         type Field = fn(f64, f64, f64) -> (f64, f64);
         let cases: [(Field, f64, f64); 3] = [
-            (|e, x, y| (e * x, e * y), 2.0 * eps, 1e-9 * eps),       // isotropic stretch
-            (|e, x, y| (e * x, -e * y), 0.0, 10.0 * eps * eps),      // pure shear
-            (|e, x, y| (e * y, e * x), 0.0, 10.0 * eps * eps),       // pure shear at 45°
+            (|e, x, y| (e * x, e * y), 2.0 * eps, 1e-9 * eps), // isotropic stretch
+            (|e, x, y| (e * x, -e * y), 0.0, 10.0 * eps * eps), // pure shear
+            (|e, x, y| (e * y, e * x), 0.0, 10.0 * eps * eps), // pure shear at 45°
         ];
         for (ci, (field, theta_exp, tol)) in cases.iter().enumerate() {
             let mut u = vec![0.0; 2 * n];
@@ -512,12 +547,19 @@ mod tests {
                 // θ needs the family of i complete (depth > δ); f also needs the families of
                 // i's neighbours complete (depth > 2δ).
                 if s.depth(i) > s.delta {
-                    assert!((th[i] - theta_exp).abs() <= *tol, "case {ci} i {i}: θ = {}", th[i]);
+                    assert!(
+                        (th[i] - theta_exp).abs() <= *tol,
+                        "case {ci} i {i}: θ = {}",
+                        th[i]
+                    );
                     checked.0 += 1;
                 }
                 if s.depth(i) > 2.0 * s.delta {
                     let fmag = f[2 * i].hypot(f[2 * i + 1]);
-                    assert!(fmag <= 1e-9 * scale, "case {ci} i {i}: |f| = {fmag}, scale {scale}");
+                    assert!(
+                        fmag <= 1e-9 * scale,
+                        "case {ci} i {i}: |f| = {fmag}, scale {scale}"
+                    );
                     checked.1 += 1;
                 }
             }
@@ -552,7 +594,10 @@ mod tests {
         assert!((w[c] - exact).abs() < 1e-8 * exact, "{} vs {exact}", w[c]);
         // Pure shear: W ≈ 2με² (continuum); the square lattice is anisotropic, so only
         // roughly (the ratio depends on the shear orientation).
-        let u: Vec<f64> = s.x.chunks(2).flat_map(|x| [eps * x[0], -eps * x[1]]).collect();
+        let u: Vec<f64> =
+            s.x.chunks(2)
+                .flat_map(|x| [eps * x[0], -eps * x[1]])
+                .collect();
         dilatation(&s.reference(), &s.intact, &u, &s.m, &mut th);
         strain_energy_density(&s.reference(), &p, &s.intact, &u, &s.m, &th, &mut w);
         let ratio = w[c] / (2.0 * MU * eps * eps);
@@ -596,20 +641,32 @@ mod tests {
             let u: Vec<f64> = s.x.iter().map(|x| eps * x).collect();
             let sig = site_stress(&s, &p, &u, &zero, c);
             let exact = 2.0 * p.kappa * eps;
-            assert!((sig[0] - exact).abs() < 1e-6 * exact && (sig[1] - exact).abs() < 1e-6 * exact, "{sig:?}");
+            assert!(
+                (sig[0] - exact).abs() < 1e-6 * exact && (sig[1] - exact).abs() < 1e-6 * exact,
+                "{sig:?}"
+            );
             assert!(sig[2].abs() < 1e-6 * exact);
             // Pore pressure alone: σ = −α' p I.
             let sig = site_stress(&s, &p, &vec![0.0; 2 * n], &vec![1.0e6; n], c);
             assert!((sig[0] + p.alpha * 1.0e6).abs() < 1e-9 * 1.0e6, "{sig:?}");
             // Pure shear: σ_xx = −σ_yy = 2μ_eff ε; the square lattice makes μ_eff/μ
             // orientation dependent (like the cubic lattice of bench/lammps).
-            let u: Vec<f64> = s.x.chunks(2).flat_map(|x| [eps * x[0], -eps * x[1]]).collect();
+            let u: Vec<f64> =
+                s.x.chunks(2)
+                    .flat_map(|x| [eps * x[0], -eps * x[1]])
+                    .collect();
             let sig = site_stress(&s, &p, &u, &zero, c);
             // Interior anchors (ω = 1, δ = 3.015h, direct summation): μ_eff/μ = 88/85 along
             // the lattice axes and 82/85 at 45°; their mean is exactly 1.
             let ratio = sig[0] / (2.0 * MU * eps);
-            assert!((ratio - 88.0 / 85.0).abs() < 1e-5 && (sig[0] + sig[1]).abs() < 1e-6 * sig[0], "{ratio} {sig:?}");
-            let u: Vec<f64> = s.x.chunks(2).flat_map(|x| [eps * x[1], eps * x[0]]).collect();
+            assert!(
+                (ratio - 88.0 / 85.0).abs() < 1e-5 && (sig[0] + sig[1]).abs() < 1e-6 * sig[0],
+                "{ratio} {sig:?}"
+            );
+            let u: Vec<f64> =
+                s.x.chunks(2)
+                    .flat_map(|x| [eps * x[1], eps * x[0]])
+                    .collect();
             let sig = site_stress(&s, &p, &u, &zero, c);
             let ratio = sig[2] / (2.0 * MU * eps);
             assert!((ratio - 82.0 / 85.0).abs() < 1e-5, "{ratio} {sig:?}");
@@ -621,7 +678,9 @@ mod tests {
         let s = setup(14, 11, Influence::InverseDistance);
         let n = s.nx * s.ny;
         let p = LpsParams::plane(Plane::Strain, K, MU, 0.8);
-        let u: Vec<f64> = (0..2 * n).map(|k| 2e-6 * ((k * 7919 % 97) as f64 / 97.0 - 0.5)).collect();
+        let u: Vec<f64> = (0..2 * n)
+            .map(|k| 2e-6 * ((k * 7919 % 97) as f64 / 97.0 - 0.5))
+            .collect();
         let pr: Vec<f64> = (0..n).map(|i| 1e5 * (i % 3) as f64).collect();
         let r = s.reference();
         let mut th = vec![0.0; n];
@@ -636,7 +695,10 @@ mod tests {
         let mut f2 = vec![0.0; 2 * n];
         let mut intact2 = s.intact.clone();
         let broke2 = force_density_and_break(&r, &mut intact2, &u, &a, &b, sc, &mut f2);
-        assert!(broke1 > 0 && broke1 < s.bonds.num_directed() as u64 / 2, "{broke1}");
+        assert!(
+            broke1 > 0 && broke1 < s.bonds.num_directed() as u64 / 2,
+            "{broke1}"
+        );
         assert_eq!(broke1, broke2);
         assert_eq!(intact1, intact2);
         assert!(f1.iter().zip(&f2).all(|(x, y)| x.to_bits() == y.to_bits()));
@@ -662,10 +724,14 @@ mod tests {
         let s = setup(10, 9, Influence::InverseDistance);
         let n = s.nx * s.ny;
         let p = LpsParams::plane(Plane::Stress, K, MU, 0.5);
-        let u: Vec<f64> = (0..2 * n).map(|k| 1e-6 * ((k * 7919 % 97) as f64 / 97.0 - 0.5)).collect();
+        let u: Vec<f64> = (0..2 * n)
+            .map(|k| 1e-6 * ((k * 7919 % 97) as f64 / 97.0 - 0.5))
+            .collect();
         let pr: Vec<f64> = (0..n).map(|i| 1e5 * (i % 5) as f64).collect();
         let (_, f, scale) = s.evaluate(&p, &u, &pr);
-        let (sx, sy) = f.chunks(2).fold((0.0, 0.0), |(a, b), c| (a + c[0], b + c[1]));
+        let (sx, sy) = f
+            .chunks(2)
+            .fold((0.0, 0.0), |(a, b), c| (a + c[0], b + c[1]));
         assert!(sx.abs() < 1e-10 * scale * n as f64 && sy.abs() < 1e-10 * scale * n as f64);
     }
 }

@@ -4,7 +4,9 @@
 use std::time::Instant;
 
 use proto::server::{field_spec, Solver};
-use proto::{FieldId, Geometry, ParticleGeometry, QoiValue, Ready, Role, Setup, StepCommand, StepResult};
+use proto::{
+    FieldId, Geometry, ParticleGeometry, QoiValue, Ready, Role, Setup, StepCommand, StepResult,
+};
 use solid_server::{SolidConfig, SolidModel};
 
 #[derive(Default)]
@@ -25,7 +27,8 @@ impl Solver for SolidSolver {
     fn setup(&mut self, setup: &Setup) -> Result<Ready, String> {
         let cfg: SolidConfig =
             toml::from_str(&setup.config_toml).map_err(|e| format!("bad `solid` table: {e}"))?;
-        cfg.validate().map_err(|e| format!("`solid.{}`: {}", e.key, e.reason))?;
+        cfg.validate()
+            .map_err(|e| format!("`solid.{}`: {}", e.key, e.reason))?;
         let model = SolidModel::new(&cfg).map_err(|e| e.to_string())?;
         let n = model.num_particles();
         let ready = Ready {
@@ -40,14 +43,26 @@ impl Solver for SolidSolver {
                 field_spec(FieldId::Displacement, n, model.dim() as u32),
             ],
         };
-        tracing::info!(particles = n, stable_dt = model.stable_time_step(), "solid model built");
+        tracing::info!(
+            particles = n,
+            stable_dt = model.stable_time_step(),
+            "solid model built"
+        );
         self.model = Some(model);
         Ok(ready)
     }
-    fn step(&mut self, cmd: &StepCommand, t_start: f64, t_end: f64, inputs: &[&[f64]]) -> Result<StepResult, String> {
+    fn step(
+        &mut self,
+        cmd: &StepCommand,
+        t_start: f64,
+        t_end: f64,
+        inputs: &[&[f64]],
+    ) -> Result<StepResult, String> {
         let model = self.model.as_mut().ok_or("not set up")?;
         let started = Instant::now();
-        model.set_pore_pressure(inputs[0]).map_err(|e| e.to_string())?;
+        model
+            .set_pore_pressure(inputs[0])
+            .map_err(|e| e.to_string())?;
         let stats = model.advance(t_start, t_end).map_err(|e| e.to_string())?;
         let qois = model
             .qois()

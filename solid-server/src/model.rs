@@ -7,9 +7,8 @@ use crate::error::SolidError;
 use crate::integrator::{kick, kick_drift, micromodulus_2d, stable_time_step};
 use crate::lattice::square_lattice;
 use crate::lps::{
-    bond_weights, dilatation, force_coefficients, force_density, force_density_and_break, strain_energy_density,
-    weighted_volume,
-    LpsParams, Reference,
+    bond_weights, dilatation, force_coefficients, force_density, force_density_and_break,
+    strain_energy_density, weighted_volume, LpsParams, Reference,
 };
 use crate::neighbors::{build_bonds, Bonds};
 use rayon::prelude::*;
@@ -57,7 +56,12 @@ struct Geometry {
 
 impl Geometry {
     fn reference(&self) -> Reference<'_> {
-        Reference { dim: self.dim, positions: &self.positions, bonds: &self.bonds, weight: &self.weight }
+        Reference {
+            dim: self.dim,
+            positions: &self.positions,
+            bonds: &self.bonds,
+            weight: &self.weight,
+        }
     }
 }
 
@@ -98,10 +102,18 @@ pub struct SolidModel {
 
 fn check_field(field: &'static str, values: &[f64], expected: usize) -> Result<(), SolidError> {
     if values.len() != expected {
-        return Err(SolidError::FieldLength { field, expected, got: values.len() });
+        return Err(SolidError::FieldLength {
+            field,
+            expected,
+            got: values.len(),
+        });
     }
     if let Some(index) = values.iter().position(|v| !v.is_finite()) {
-        return Err(SolidError::NonFiniteField { field, index, value: values[index] });
+        return Err(SolidError::NonFiniteField {
+            field,
+            index,
+            value: values[index],
+        });
     }
     Ok(())
 }
@@ -120,19 +132,35 @@ impl SolidModel {
 
         let mut intact = vec![true; bonds.num_directed()];
         for notch in &cfg.notch {
-            apply_notch(&particles.positions, &bonds, notch.from, notch.to, &mut intact);
+            apply_notch(
+                &particles.positions,
+                &bonds,
+                notch.from,
+                notch.to,
+                &mut intact,
+            );
         }
         let mut dmg = vec![0.0; n];
         damage(&bonds, &weight, &intact, &mut dmg);
         let broken = count_broken(&intact) / 2;
 
-        let dofs = build_constraints(dim, &particles.positions, &cfg.boundary, REGION_REL_TOL * cfg.lattice.spacing)?;
+        let dofs = build_constraints(
+            dim,
+            &particles.positions,
+            &cfg.boundary,
+            REGION_REL_TOL * cfg.lattice.spacing,
+        )?;
 
         let mat = &cfg.material;
-        let params = LpsParams::plane(cfg.model.plane, mat.bulk_modulus, mat.shear_modulus, mat.biot_coefficient);
+        let params = LpsParams::plane(
+            cfg.model.plane,
+            mat.bulk_modulus,
+            mat.shear_modulus,
+            mat.biot_coefficient,
+        );
         let c = micromodulus_2d(params.kappa, cfg.model.horizon);
-        let dt_stable =
-            cfg.integrator.safety_factor * stable_time_step(&bonds, &particles.volumes, mat.density, c);
+        let dt_stable = cfg.integrator.safety_factor
+            * stable_time_step(&bonds, &particles.volumes, mat.density, c);
 
         Ok(SolidModel {
             geo: Geometry {
@@ -276,7 +304,14 @@ impl SolidModel {
         let r = self.geo.reference();
         let st = &mut self.st;
         dilatation(&r, &st.intact, &st.u, &self.geo.m, &mut st.theta);
-        force_coefficients(&self.params, &self.geo.m, &st.theta, &st.pressure, &mut st.coef_a, &mut st.coef_b);
+        force_coefficients(
+            &self.params,
+            &self.geo.m,
+            &st.theta,
+            &st.pressure,
+            &mut st.coef_a,
+            &mut st.coef_b,
+        );
         force_density(&r, &st.intact, &st.u, &st.coef_a, &st.coef_b, &mut st.f);
         st.forces_current = true;
     }
@@ -295,35 +330,70 @@ impl SolidModel {
         }
         // The tolerance keeps a window of exactly k stable steps (up to round-off) at k.
         let required = if self.dt_stable.is_finite() {
-            (window / self.dt_stable - SUBSTEP_ROUNDING_TOL).ceil().max(1.0)
+            (window / self.dt_stable - SUBSTEP_ROUNDING_TOL)
+                .ceil()
+                .max(1.0)
         } else {
             1.0
         };
         if required > u32::MAX as f64 {
-            return Err(SolidError::TooManySubsteps { window, required, dt_stable: self.dt_stable });
+            return Err(SolidError::TooManySubsteps {
+                window,
+                required,
+                dt_stable: self.dt_stable,
+            });
         }
         let n = required as u32;
         let dt = window / n as f64;
 
-        if apply_prescribed(&self.dofs, t_start, &mut self.st.u, &mut self.st.v) || !self.st.forces_current {
+        if apply_prescribed(&self.dofs, t_start, &mut self.st.u, &mut self.st.v)
+            || !self.st.forces_current
+        {
             self.compute_forces();
         }
         let mut directed_broken = 0u64;
         let dim = self.geo.dim;
-        let first_bad = |a: &[f64]| a.par_iter().position_first(|x| !x.is_finite()).map(|k| k / dim);
+        let first_bad = |a: &[f64]| {
+            a.par_iter()
+                .position_first(|x| !x.is_finite())
+                .map(|k| k / dim)
+        };
         for k in 1..=n {
-            let t = if k == n { t_end } else { t_start + k as f64 * dt };
-            kick_drift(dt, self.damping, self.density, &self.dofs, &self.st.f, &mut self.st.u, &mut self.st.v);
+            let t = if k == n {
+                t_end
+            } else {
+                t_start + k as f64 * dt
+            };
+            kick_drift(
+                dt,
+                self.damping,
+                self.density,
+                &self.dofs,
+                &self.st.f,
+                &mut self.st.u,
+                &mut self.st.v,
+            );
             apply_prescribed(&self.dofs, t, &mut self.st.u, &mut self.st.v);
             if let Some(particle) = first_bad(&self.st.u) {
                 self.st.forces_current = false;
-                return Err(SolidError::Unstable { particle, time: t, dt });
+                return Err(SolidError::Unstable {
+                    particle,
+                    time: t,
+                    dt,
+                });
             }
             // Dilatation pass, then force pass fused with the bond-breaking check.
             let r = self.geo.reference();
             let st = &mut self.st;
             dilatation(&r, &st.intact, &st.u, &self.geo.m, &mut st.theta);
-            force_coefficients(&self.params, &self.geo.m, &st.theta, &st.pressure, &mut st.coef_a, &mut st.coef_b);
+            force_coefficients(
+                &self.params,
+                &self.geo.m,
+                &st.theta,
+                &st.pressure,
+                &mut st.coef_a,
+                &mut st.coef_b,
+            );
             directed_broken += force_density_and_break(
                 &r,
                 &mut st.intact,
@@ -333,20 +403,39 @@ impl SolidModel {
                 self.critical_stretch,
                 &mut st.f,
             );
-            kick(dt, self.damping, self.density, &self.dofs, &self.st.f, &mut self.st.v);
+            kick(
+                dt,
+                self.damping,
+                self.density,
+                &self.dofs,
+                &self.st.f,
+                &mut self.st.v,
+            );
             if let Some(particle) = first_bad(&self.st.v) {
                 self.st.forces_current = false;
-                return Err(SolidError::Unstable { particle, time: t, dt });
+                return Err(SolidError::Unstable {
+                    particle,
+                    time: t,
+                    dt,
+                });
             }
         }
         // Both copies of a bond break in the same pass, so the directed count is even.
         debug_assert_eq!(directed_broken % 2, 0);
         let newly_broken = directed_broken / 2;
         if newly_broken > 0 {
-            damage(&self.geo.bonds, &self.geo.weight, &self.st.intact, &mut self.st.damage);
+            damage(
+                &self.geo.bonds,
+                &self.geo.weight,
+                &self.st.intact,
+                &mut self.st.damage,
+            );
             self.st.broken += newly_broken;
         }
-        Ok(SolidStepStats { substeps: n, newly_broken })
+        Ok(SolidStepStats {
+            substeps: n,
+            newly_broken,
+        })
     }
 
     /// Stored elastic energy Σ_i W_i V_i, J/m (per unit thickness), with
@@ -358,7 +447,15 @@ impl SolidModel {
         let mut theta = vec![0.0; n];
         dilatation(&r, &self.st.intact, &self.st.u, &self.geo.m, &mut theta);
         let mut w = vec![0.0; n];
-        strain_energy_density(&r, &self.params, &self.st.intact, &self.st.u, &self.geo.m, &theta, &mut w);
+        strain_energy_density(
+            &r,
+            &self.params,
+            &self.st.intact,
+            &self.st.u,
+            &self.geo.m,
+            &theta,
+            &mut w,
+        );
         w.iter().zip(&self.geo.volumes).map(|(w, v)| w * v).sum()
     }
 
@@ -378,8 +475,16 @@ impl SolidModel {
     pub fn qois(&self) -> Vec<Qoi> {
         let d = &self.st.damage;
         let max = d.iter().copied().fold(0.0, f64::max);
-        let mean = if d.is_empty() { 0.0 } else { d.iter().sum::<f64>() / d.len() as f64 };
-        let q = |name: &str, unit: &str, value: f64| Qoi { name: name.into(), unit: unit.into(), value };
+        let mean = if d.is_empty() {
+            0.0
+        } else {
+            d.iter().sum::<f64>() / d.len() as f64
+        };
+        let q = |name: &str, unit: &str, value: f64| Qoi {
+            name: name.into(),
+            unit: unit.into(),
+            value,
+        };
         vec![
             q("max_damage", "-", max),
             q("mean_damage", "-", mean),

@@ -54,13 +54,20 @@ fn dist2(dim: usize, x: &[f64], i: usize, j: usize) -> f64 {
 /// cell list of cell size ≥ δ. Panics only if `dim` is 0 or `positions.len()` is not a
 /// multiple of `dim` (programming errors); the particle count must fit in `u32`.
 pub fn build_bonds(dim: usize, positions: &[f64], horizon: f64) -> Bonds {
-    assert!(dim > 0 && positions.len().is_multiple_of(dim), "positions must hold dim values per particle");
+    assert!(
+        dim > 0 && positions.len().is_multiple_of(dim),
+        "positions must hold dim values per particle"
+    );
     let n = positions.len() / dim;
     assert!(n <= u32::MAX as usize, "particle count must fit in u32");
     let cut = horizon * (1.0 + HORIZON_REL_TOL);
     let cut2 = cut * cut;
     if n == 0 {
-        return Bonds { offsets: vec![0], neighbor: Vec::new(), length: Vec::new() };
+        return Bonds {
+            offsets: vec![0],
+            neighbor: Vec::new(),
+            length: Vec::new(),
+        };
     }
 
     // Bounding box and grid.
@@ -155,7 +162,11 @@ pub fn build_bonds(dim: usize, positions: &[f64], horizon: f64) -> Bonds {
         }
         offsets.push(neighbor.len());
     }
-    Bonds { offsets, neighbor, length }
+    Bonds {
+        offsets,
+        neighbor,
+        length,
+    }
 }
 
 /// Reference O(N²) search with the same membership rule (for tests and checks).
@@ -178,7 +189,11 @@ pub fn build_bonds_brute_force(dim: usize, positions: &[f64], horizon: f64) -> B
         }
         offsets.push(neighbor.len());
     }
-    Bonds { offsets, neighbor, length }
+    Bonds {
+        offsets,
+        neighbor,
+        length,
+    }
 }
 
 /// For every directed bond i→j, the index of its twin j→i (always exists: the membership
@@ -230,7 +245,11 @@ mod tests {
         let centre = 4 * 13 + 6;
         assert_eq!(a.range(centre).len(), 28);
         let a = build_bonds(2, &x, 1.0 * h);
-        assert_eq!(a.range(centre).len(), 4, "sites exactly on the horizon are included");
+        assert_eq!(
+            a.range(centre).len(),
+            4,
+            "sites exactly on the horizon are included"
+        );
     }
 
     #[test]
@@ -238,7 +257,9 @@ mod tests {
         // Deterministic pseudo-random points (LCG), 2D and 3D.
         let mut s: u64 = 12345;
         let mut rnd = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (s >> 11) as f64 / (1u64 << 53) as f64
         };
         for dim in [2usize, 3] {

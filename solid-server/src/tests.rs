@@ -3,14 +3,18 @@
 use crate::boundary::Dof;
 use crate::config::tests::example;
 use crate::config::{
-    BoundaryConfig, BoundaryKind, Component, Influence, IntegratorConfig, LatticeConfig, MaterialConfig,
-    ModelConfig, Plane, RegionConfig, SolidConfig,
+    BoundaryConfig, BoundaryKind, Component, Influence, IntegratorConfig, LatticeConfig,
+    MaterialConfig, ModelConfig, Plane, RegionConfig, SolidConfig,
 };
 use crate::{SolidError, SolidModel};
 
 fn plate(nx: usize, ny: usize, h: f64) -> SolidConfig {
     SolidConfig {
-        lattice: LatticeConfig { x: [0.0, nx as f64 * h], y: [0.0, ny as f64 * h], spacing: h },
+        lattice: LatticeConfig {
+            x: [0.0, nx as f64 * h],
+            y: [0.0, ny as f64 * h],
+            spacing: h,
+        },
         material: MaterialConfig {
             density: 2500.0,
             bulk_modulus: 1.0e10,
@@ -18,15 +22,33 @@ fn plate(nx: usize, ny: usize, h: f64) -> SolidConfig {
             biot_coefficient: 0.8,
             critical_stretch: f64::INFINITY,
         },
-        model: ModelConfig { plane: Plane::Strain, horizon: 3.015 * h, influence: Influence::One },
+        model: ModelConfig {
+            plane: Plane::Strain,
+            horizon: 3.015 * h,
+            influence: Influence::One,
+        },
         integrator: IntegratorConfig::default(),
         notch: Vec::new(),
         boundary: Vec::new(),
     }
 }
 
-fn bc(name: &str, x: [f64; 2], y: [f64; 2], kind: BoundaryKind, comp: Option<Component>, rate: Option<f64>) -> BoundaryConfig {
-    BoundaryConfig { name: name.into(), region: RegionConfig { x, y }, kind, component: comp, value: None, rate }
+fn bc(
+    name: &str,
+    x: [f64; 2],
+    y: [f64; 2],
+    kind: BoundaryKind,
+    comp: Option<Component>,
+    rate: Option<f64>,
+) -> BoundaryConfig {
+    BoundaryConfig {
+        name: name.into(),
+        region: RegionConfig { x, y },
+        kind,
+        component: comp,
+        value: None,
+        rate,
+    }
 }
 
 /// Deterministic pseudo-random numbers in [-0.5, 0.5).
@@ -34,7 +56,9 @@ fn noise(n: usize, seed: u64) -> Vec<f64> {
     let mut s = seed;
     (0..n)
         .map(|_| {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
         })
         .collect()
@@ -55,7 +79,16 @@ fn example_config_builds() {
     assert!(dt > 1.0e-7 && dt < 1.0e-6, "{dt}");
     let q = m.qois();
     let names: Vec<&str> = q.iter().map(|q| q.name.as_str()).collect();
-    assert_eq!(names, ["max_damage", "mean_damage", "broken_bonds", "strain_energy", "kinetic_energy"]);
+    assert_eq!(
+        names,
+        [
+            "max_damage",
+            "mean_damage",
+            "broken_bonds",
+            "strain_energy",
+            "kinetic_energy"
+        ]
+    );
     assert_eq!(q[2].value, m.broken_bonds() as f64);
     assert!(q[0].value > 0.0 && q[0].value <= 1.0);
 }
@@ -75,19 +108,36 @@ fn field_length_and_non_finite_pressure_rejected() {
     let mut m = SolidModel::new(&plate(6, 5, 1e-3)).expect("model");
     assert_eq!(
         m.set_pore_pressure(&[0.0; 3]),
-        Err(SolidError::FieldLength { field: "pore_pressure", expected: 30, got: 3 })
+        Err(SolidError::FieldLength {
+            field: "pore_pressure",
+            expected: 30,
+            got: 3
+        })
     );
     let mut p = vec![1.0; 30];
     p[7] = f64::NAN;
-    assert!(matches!(m.set_pore_pressure(&p), Err(SolidError::NonFiniteField { index: 7, .. })));
-    assert!(matches!(m.advance(1.0, 0.0), Err(SolidError::InvalidWindow { .. })));
+    assert!(matches!(
+        m.set_pore_pressure(&p),
+        Err(SolidError::NonFiniteField { index: 7, .. })
+    ));
+    assert!(matches!(
+        m.advance(1.0, 0.0),
+        Err(SolidError::InvalidWindow { .. })
+    ));
     assert_eq!(m.advance(1.0, 1.0).expect("empty").substeps, 0);
 }
 
 #[test]
 fn window_is_divided_exactly() {
     let mut cfg = plate(10, 4, 1e-3);
-    cfg.boundary.push(bc("pull", [0.0, 1e-3], [0.0, 4e-3], BoundaryKind::Displacement, Some(Component::X), Some(-1e-3)));
+    cfg.boundary.push(bc(
+        "pull",
+        [0.0, 1e-3],
+        [0.0, 4e-3],
+        BoundaryKind::Displacement,
+        Some(Component::X),
+        Some(-1e-3),
+    ));
     cfg.boundary[0].value = Some(1.0e-7);
     let mut m = SolidModel::new(&cfg).expect("model");
     let dt = m.stable_time_step();
@@ -104,22 +154,42 @@ fn stretched_bond_breaks_and_stays_broken_in_model() {
     let mut cfg = plate(2, 1, 1e-3);
     cfg.model.horizon = 1.5e-3;
     cfg.material.critical_stretch = 1.0e-3;
-    cfg.boundary.push(bc("left", [0.0, 1e-3], [0.0, 1e-3], BoundaryKind::Fixed, None, None));
-    cfg.boundary.push(bc("right", [1e-3, 2e-3], [0.0, 1e-3], BoundaryKind::Displacement, Some(Component::X), Some(1e-3)));
+    cfg.boundary.push(bc(
+        "left",
+        [0.0, 1e-3],
+        [0.0, 1e-3],
+        BoundaryKind::Fixed,
+        None,
+        None,
+    ));
+    cfg.boundary.push(bc(
+        "right",
+        [1e-3, 2e-3],
+        [0.0, 1e-3],
+        BoundaryKind::Displacement,
+        Some(Component::X),
+        Some(1e-3),
+    ));
     // Both boxes contain x = 1 mm exactly? Centres are at 0.5 and 1.5 mm: no overlap.
     let mut m = SolidModel::new(&cfg).expect("model");
     assert_eq!(m.bonds().num_directed(), 2);
     // Stretch 0.9e-3 at t = 0.9 ms: intact.
     m.advance(0.0, 0.9e-3).expect("advance");
     assert_eq!(m.broken_bonds(), 0);
-    assert!(m.force_density()[2] < 0.0, "stretched bond pulls the right particle back");
+    assert!(
+        m.force_density()[2] < 0.0,
+        "stretched bond pulls the right particle back"
+    );
     // Stretch 1.1e-3: breaks, both copies, in one step.
     let s = m.advance(0.9e-3, 1.1e-3).expect("advance");
     assert_eq!((s.newly_broken, m.broken_bonds()), (1, 1));
     assert_eq!(m.intact(), &[false, false]);
     assert_eq!(m.damage(), &[1.0, 1.0]);
     // Bring the particle back to the reference position (u = 2.2e-6 − 1e-3·t → 0 at 2.2 ms).
-    m.dofs[2] = Dof::Prescribed { value: 2.2e-6, rate: -1e-3 };
+    m.dofs[2] = Dof::Prescribed {
+        value: 2.2e-6,
+        rate: -1e-3,
+    };
     let s = m.advance(1.1e-3, 2.2e-3).expect("advance");
     assert!(m.displacement()[2].abs() < 1e-18);
     assert_eq!((s.newly_broken, m.broken_bonds()), (0, 1));
@@ -132,15 +202,35 @@ fn stretched_bond_breaks_and_stays_broken_in_model() {
 fn broken_bonds_are_always_symmetric() {
     let mut cfg = plate(30, 20, 1e-3);
     cfg.material.critical_stretch = 2.0e-4;
-    cfg.notch.push(crate::config::NotchConfig { from: [0.0, 0.01], to: [0.008, 0.01] });
-    cfg.boundary.push(bc("bottom", [0.0, 0.03], [0.0, 2e-3], BoundaryKind::Fixed, None, None));
-    cfg.boundary.push(bc("top", [0.0, 0.03], [0.018, 0.02], BoundaryKind::Displacement, Some(Component::Y), Some(0.5)));
+    cfg.notch.push(crate::config::NotchConfig {
+        from: [0.0, 0.01],
+        to: [0.008, 0.01],
+    });
+    cfg.boundary.push(bc(
+        "bottom",
+        [0.0, 0.03],
+        [0.0, 2e-3],
+        BoundaryKind::Fixed,
+        None,
+        None,
+    ));
+    cfg.boundary.push(bc(
+        "top",
+        [0.0, 0.03],
+        [0.018, 0.02],
+        BoundaryKind::Displacement,
+        Some(Component::Y),
+        Some(0.5),
+    ));
     let mut m = SolidModel::new(&cfg).expect("model");
     let notch = m.broken_bonds();
     let mut total = 0;
     for k in 0..40 {
         let dt = m.stable_time_step();
-        total += m.advance(k as f64 * 5.0 * dt, (k + 1) as f64 * 5.0 * dt).expect("advance").newly_broken;
+        total += m
+            .advance(k as f64 * 5.0 * dt, (k + 1) as f64 * 5.0 * dt)
+            .expect("advance")
+            .newly_broken;
     }
     assert!(total > 0, "the test must break bonds");
     assert_eq!(m.broken_bonds(), notch + total);
@@ -148,7 +238,10 @@ fn broken_bonds_are_always_symmetric() {
     for (b, &r) in rev.iter().enumerate() {
         assert_eq!(m.intact()[b], m.intact()[r]);
     }
-    assert_eq!(crate::damage::count_broken(m.intact()), 2 * m.broken_bonds());
+    assert_eq!(
+        crate::damage::count_broken(m.intact()),
+        2 * m.broken_bonds()
+    );
 }
 
 fn loaded_run() -> (Vec<u64>, Vec<u64>, u64) {
@@ -156,8 +249,22 @@ fn loaded_run() -> (Vec<u64>, Vec<u64>, u64) {
     cfg.material.critical_stretch = 1.0e-4;
     cfg.model.influence = Influence::InverseDistance;
     cfg.integrator.damping = 1.0e4;
-    cfg.boundary.push(bc("left", [0.0, 2e-3], [0.0, 0.025], BoundaryKind::Fixed, None, None));
-    cfg.boundary.push(bc("right", [0.038, 0.04], [0.0, 0.025], BoundaryKind::Displacement, Some(Component::X), Some(2.0)));
+    cfg.boundary.push(bc(
+        "left",
+        [0.0, 2e-3],
+        [0.0, 0.025],
+        BoundaryKind::Fixed,
+        None,
+        None,
+    ));
+    cfg.boundary.push(bc(
+        "right",
+        [0.038, 0.04],
+        [0.0, 0.025],
+        BoundaryKind::Displacement,
+        Some(Component::X),
+        Some(2.0),
+    ));
     let mut m = SolidModel::new(&cfg).expect("model");
     let n = m.num_particles();
     let p: Vec<f64> = noise(n, 7).iter().map(|r| 1.0e6 * (1.0 + r)).collect();
@@ -174,7 +281,12 @@ fn loaded_run() -> (Vec<u64>, Vec<u64>, u64) {
 
 #[test]
 fn bit_identical_for_one_and_two_threads() {
-    let pool = |n| rayon::ThreadPoolBuilder::new().num_threads(n).build().expect("pool");
+    let pool = |n| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .expect("pool")
+    };
     let a = pool(1).install(loaded_run);
     let b = pool(2).install(loaded_run);
     assert!(a.2 > 0, "the run should break bonds");
@@ -195,7 +307,9 @@ fn stable_step_keeps_energy_bounded() {
         let dt = m.stable_time_step();
         let mut emax: f64 = 0.0;
         for k in 0..2000 {
-            let s = m.advance(k as f64 * dt, (k + 1) as f64 * dt).expect("advance");
+            let s = m
+                .advance(k as f64 * dt, (k + 1) as f64 * dt)
+                .expect("advance");
             assert_eq!(s.substeps, 1);
             if k % 50 == 49 {
                 emax = emax.max(m.strain_energy() + m.kinetic_energy());
@@ -205,7 +319,10 @@ fn stable_step_keeps_energy_bounded() {
         // Velocity Verlet conserves a shadow energy; the measured one (v at full steps)
         // sits below it by O((ω Δt)²), large near the limit, so only bound it from below
         // loosely: there is no physical dissipation here.
-        assert!(emax <= 1.02 * e0 && e1 >= 0.75 * e0, "safety {safety}: e0 {e0}, max {emax}, end {e1}");
+        assert!(
+            emax <= 1.02 * e0 && e1 >= 0.75 * e0,
+            "safety {safety}: e0 {e0}, max {emax}, end {e1}"
+        );
     }
 }
 
@@ -249,7 +366,10 @@ fn pore_pressure_expands_free_lattice() {
             let th = m.dilatation()[i];
             assert!(th > 0.0, "{plane:?}: particle {i} θ = {th}");
             if depth > 2.0 * delta {
-                assert!((th - expected).abs() < 0.05 * expected, "{plane:?}: θ {th} vs {expected}");
+                assert!(
+                    (th - expected).abs() < 0.05 * expected,
+                    "{plane:?}: θ {th} vs {expected}"
+                );
                 checked += 1;
             }
         }
@@ -265,7 +385,10 @@ fn pore_pressure_expands_free_lattice() {
 #[ignore]
 fn perf_example_config() {
     for threads in [1, 2] {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("pool");
         pool.install(|| {
             let t = std::time::Instant::now();
             let mut m = SolidModel::new(&example()).expect("model");

@@ -11,7 +11,10 @@ use std::time::{Duration, Instant};
 fn bin_dir() -> PathBuf {
     // target/<profile>/deps/<this test> -> target/<profile>
     let exe = std::env::current_exe().expect("test executable path");
-    exe.parent().and_then(Path::parent).expect("target dir").to_path_buf()
+    exe.parent()
+        .and_then(Path::parent)
+        .expect("target dir")
+        .to_path_buf()
 }
 
 fn orchestrator() -> Command {
@@ -34,8 +37,14 @@ fn example_config() -> String {
 /// The example with `windows` windows and extra TOML appended.
 fn variant(windows: u64, extra: &str) -> String {
     let text = example_config();
-    assert!(text.contains("\nwindows = 24\n"), "the example's window count moved");
-    format!("{}\n{extra}\n", text.replace("\nwindows = 24\n", &format!("\nwindows = {windows}\n")))
+    assert!(
+        text.contains("\nwindows = 24\n"),
+        "the example's window count moved"
+    );
+    format!(
+        "{}\n{extra}\n",
+        text.replace("\nwindows = 24\n", &format!("\nwindows = {windows}\n"))
+    )
 }
 
 struct Case {
@@ -46,7 +55,10 @@ struct Case {
 impl Case {
     fn new(name: &str) -> Self {
         Self {
-            dir: tempfile::Builder::new().prefix(&format!("continua-{name}-")).tempdir().unwrap(),
+            dir: tempfile::Builder::new()
+                .prefix(&format!("continua-{name}-"))
+                .tempdir()
+                .unwrap(),
             run_id: format!("test-{name}-{}", std::process::id()),
         }
     }
@@ -76,7 +88,11 @@ impl Case {
 
 /// Runs `cmd` to completion, failing the test if it takes longer than `limit`.
 fn output_within(mut cmd: Command, limit: Duration) -> Output {
-    let child = cmd.stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+    let child = cmd
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
     wait_with_limit(child, limit)
 }
 
@@ -102,7 +118,12 @@ fn wait_with_limit(mut child: Child, limit: Duration) -> Output {
 fn read_qoi(dir: &Path) -> (Vec<String>, HashMap<String, Vec<f64>>) {
     let text = std::fs::read_to_string(dir.join("qoi.csv")).unwrap();
     let mut lines = text.lines();
-    let header: Vec<String> = lines.next().unwrap().split(',').map(str::to_string).collect();
+    let header: Vec<String> = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .map(str::to_string)
+        .collect();
     let mut cols: HashMap<String, Vec<f64>> = HashMap::new();
     for line in lines {
         for (h, v) in header.iter().zip(line.split(',')) {
@@ -126,7 +147,10 @@ fn example_runs_and_the_top_flux_rises_once_damage_appears() {
     let (header, q) = read_qoi(&case.out());
     assert_eq!(header[0], "window");
     assert_eq!(header[1], "time [s]");
-    assert!(header.contains(&"flow.flux_top [m^2/s]".to_string()), "{header:?}");
+    assert!(
+        header.contains(&"flow.flux_top [m^2/s]".to_string()),
+        "{header:?}"
+    );
     let flux = &q["flow.flux_top [m^2/s]"];
     let broken = &q["solid.broken_bonds [-]"];
     assert_eq!(flux.len(), 24);
@@ -135,30 +159,51 @@ fn example_runs_and_the_top_flux_rises_once_damage_appears() {
         .iter()
         .position(|b| *b > broken[0])
         .expect("the crack never grew");
-    assert!(growth >= 2, "the crack grew at once (window {})", growth + 1);
+    assert!(
+        growth >= 2,
+        "the crack grew at once (window {})",
+        growth + 1
+    );
     let before = flux[growth - 1];
     // Before the crack grows the flow is (quasi-)steady...
-    assert!((flux[growth - 1] - flux[growth - 2]).abs() < 0.01 * before, "{flux:?}");
+    assert!(
+        (flux[growth - 1] - flux[growth - 2]).abs() < 0.01 * before,
+        "{flux:?}"
+    );
     // ...and once it has grown the flux through the top is far higher.
     let last = *flux.last().unwrap();
-    assert!(last > 10.0 * before, "flux went from {before} to {last} only");
+    assert!(
+        last > 10.0 * before,
+        "flux went from {before} to {last} only"
+    );
     for w in growth..flux.len() {
-        assert!(flux[w] > 0.999 * flux[w - 1], "flux fell at window {}: {flux:?}", w + 1);
+        assert!(
+            flux[w] > 0.999 * flux[w - 1],
+            "flux fell at window {}: {flux:?}",
+            w + 1
+        );
     }
 
     let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(case.out().join("summary.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(case.out().join("summary.json")).unwrap())
+            .unwrap();
     assert_eq!(summary["status"], "completed");
     assert_eq!(summary["run_id"], case.run_id.as_str());
     assert_eq!(summary["windows_completed"], 24);
     assert_eq!(summary["servers"][0]["role"], "flow-server");
-    assert!(summary["servers"][1]["build_id"].as_str().unwrap().starts_with("solid-server "));
+    assert!(summary["servers"][1]["build_id"]
+        .as_str()
+        .unwrap()
+        .starts_with("solid-server "));
     let t = &summary["timing"];
     let split = t["flow_compute_seconds"].as_f64().unwrap()
         + t["solid_compute_seconds"].as_f64().unwrap()
         + t["exchange_seconds"].as_f64().unwrap();
     assert!((split - t["coupling_seconds"].as_f64().unwrap()).abs() < 1e-6);
-    assert_eq!(summary["final_qois"]["flow.flux_top"].as_f64().unwrap(), last);
+    assert_eq!(
+        summary["final_qois"]["flow.flux_top"].as_f64().unwrap(),
+        last
+    );
 }
 
 #[test]
@@ -200,19 +245,37 @@ fn check_accepts_the_example() {
 fn check_rejects_a_bad_config_naming_the_file_and_key() {
     let cases = [
         // unknown key (a typo)
-        (example_config().replace("step_timeout = 120.0", "step_timeout = 120.0\nwindowz = 3"), "windowz"),
+        (
+            example_config().replace("step_timeout = 120.0", "step_timeout = 120.0\nwindowz = 3"),
+            "windowz",
+        ),
         // out of range in a server table
-        (example_config().replace("permeability = 1.0e-15", "permeability = -1.0e-15"), "flow.rock.permeability"),
-        (example_config().replace("bulk_modulus = 1.0e10", "bulk_modulus = -1.0"), "solid.material.bulk_modulus"),
+        (
+            example_config().replace("permeability = 1.0e-15", "permeability = -1.0e-15"),
+            "flow.rock.permeability",
+        ),
+        (
+            example_config().replace("bulk_modulus = 1.0e10", "bulk_modulus = -1.0"),
+            "solid.material.bulk_modulus",
+        ),
         // wrong type
-        (example_config().replace("windows = 24", "windows = \"many\""), "windows"),
+        (
+            example_config().replace("windows = 24", "windows = \"many\""),
+            "windows",
+        ),
         // missing key
         (example_config().replace("window = 5.0e-5", ""), "window"),
         // window not a whole number of ticks
-        (example_config().replace("window = 5.0e-5", "window = 5.00000001e-5"), "coupling.window"),
+        (
+            example_config().replace("window = 5.0e-5", "window = 5.00000001e-5"),
+            "coupling.window",
+        ),
         // a missing executable
         (
-            format!("{}\n[servers.solid]\nexecutable = \"no/such/solid-server\"\n", example_config()),
+            format!(
+                "{}\n[servers.solid]\nexecutable = \"no/such/solid-server\"\n",
+                example_config()
+            ),
             "servers.solid.executable",
         ),
     ];
@@ -220,8 +283,14 @@ fn check_rejects_a_bad_config_naming_the_file_and_key() {
         let (out, path) = check(text, &format!("check-bad-{i}"));
         let err = stderr(&out);
         assert!(!out.status.success(), "case {i} ({key}) was accepted");
-        assert!(err.contains(key), "case {i}: the error does not name `{key}`:\n{err}");
-        assert!(err.contains(&path.display().to_string()), "case {i}: the error does not name the file:\n{err}");
+        assert!(
+            err.contains(key),
+            "case {i}: the error does not name `{key}`:\n{err}"
+        );
+        assert!(
+            err.contains(&path.display().to_string()),
+            "case {i}: the error does not name the file:\n{err}"
+        );
         std::fs::remove_dir_all(path.parent().unwrap()).unwrap();
     }
 }
@@ -230,12 +299,23 @@ fn check_rejects_a_bad_config_naming_the_file_and_key() {
 fn children(pid: u32) -> Vec<(u32, String)> {
     let mut found = Vec::new();
     for entry in std::fs::read_dir("/proc").unwrap().flatten() {
-        let Ok(child) = entry.file_name().to_string_lossy().parse::<u32>() else { continue };
-        let Ok(stat) = std::fs::read_to_string(format!("/proc/{child}/stat")) else { continue };
+        let Ok(child) = entry.file_name().to_string_lossy().parse::<u32>() else {
+            continue;
+        };
+        let Ok(stat) = std::fs::read_to_string(format!("/proc/{child}/stat")) else {
+            continue;
+        };
         // pid (comm) state ppid ...
-        let Some(close) = stat.rfind(')') else { continue };
+        let Some(close) = stat.rfind(')') else {
+            continue;
+        };
         let comm = stat[stat.find('(').unwrap() + 1..close].to_string();
-        let ppid: u32 = stat[close + 2..].split_whitespace().nth(1).unwrap().parse().unwrap();
+        let ppid: u32 = stat[close + 2..]
+            .split_whitespace()
+            .nth(1)
+            .unwrap()
+            .parse()
+            .unwrap();
         if ppid == pid {
             found.push((child, comm));
         }
@@ -270,17 +350,35 @@ fn a_killed_solid_server_stops_the_run_naming_it() {
         if rows >= 3 {
             break;
         }
-        assert!(start.elapsed() < Duration::from_secs(120), "the run never got going");
+        assert!(
+            start.elapsed() < Duration::from_secs(120),
+            "the run never got going"
+        );
         std::thread::sleep(Duration::from_millis(20));
     }
     let kids = children(orch);
-    let solid = kids.iter().find(|(_, n)| n == "solid-server").expect("no solid-server child").0;
-    let flow = kids.iter().find(|(_, n)| n == "flow-server").expect("no flow-server child").0;
-    let rows_before = std::fs::read_to_string(case.out().join("qoi.csv")).unwrap().lines().count();
+    let solid = kids
+        .iter()
+        .find(|(_, n)| n == "solid-server")
+        .expect("no solid-server child")
+        .0;
+    let flow = kids
+        .iter()
+        .find(|(_, n)| n == "flow-server")
+        .expect("no flow-server child")
+        .0;
+    let rows_before = std::fs::read_to_string(case.out().join("qoi.csv"))
+        .unwrap()
+        .lines()
+        .count();
     unsafe { libc::kill(solid as i32, libc::SIGKILL) };
     let killed_at = Instant::now();
     let out = wait_with_limit(child, Duration::from_secs(20));
-    assert!(killed_at.elapsed() < Duration::from_secs(10), "took {:?} to stop", killed_at.elapsed());
+    assert!(
+        killed_at.elapsed() < Duration::from_secs(10),
+        "took {:?} to stop",
+        killed_at.elapsed()
+    );
     let err = stderr(&out);
     assert!(!out.status.success());
     assert!(err.contains("solid-server"), "{err}");
@@ -288,13 +386,43 @@ fn a_killed_solid_server_stops_the_run_naming_it() {
     assert!(!alive(flow), "flow-server {flow} outlived the run");
     assert!(!alive(solid));
     // Nothing lost: every finished window is still in qoi.csv, and the summary says why it stopped.
-    let rows_after = std::fs::read_to_string(case.out().join("qoi.csv")).unwrap().lines().count();
+    let rows_after = std::fs::read_to_string(case.out().join("qoi.csv"))
+        .unwrap()
+        .lines()
+        .count();
     assert!(rows_after >= rows_before);
     let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(case.out().join("summary.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(case.out().join("summary.json")).unwrap())
+            .unwrap();
     assert_eq!(summary["status"], "failed");
     assert!(summary["error"].as_str().unwrap().contains("solid-server"));
-    assert_eq!(summary["windows_completed"].as_u64().unwrap() as usize, rows_after - 1);
+    assert_eq!(
+        summary["windows_completed"].as_u64().unwrap() as usize,
+        rows_after - 1
+    );
+
+    // The killed run's shared memory does not block the next run, even under the same run id.
+    let again = case.write_config(&variant(2, ""));
+    let out = case.run(&again);
+    assert!(
+        out.status.success(),
+        "a rerun after the kill failed:\n{}",
+        stderr(&out)
+    );
+}
+
+#[test]
+fn a_server_that_misses_its_step_deadline_stops_the_run() {
+    let case = Case::new("deadline");
+    let config =
+        case.write_config(&variant(24, "").replace("step_timeout = 120.0", "step_timeout = 0.002"));
+    let start = Instant::now();
+    let out = case.run(&config);
+    let err = stderr(&out);
+    assert!(!out.status.success(), "{err}");
+    assert!(err.contains("solid-server did not answer within"), "{err}");
+    assert!(err.contains("coupling.step_timeout"), "{err}");
+    assert!(start.elapsed() < Duration::from_secs(30));
 }
 
 #[test]
@@ -307,12 +435,21 @@ fn a_server_of_another_protocol_version_is_refused() {
     let start = Instant::now();
     let out = case.run(&config);
     let err = stderr(&out);
-    assert!(!out.status.success(), "a version-999 server was accepted:\n{err}");
+    assert!(
+        !out.status.success(),
+        "a version-999 server was accepted:\n{err}"
+    );
     assert!(err.contains("solid-server"), "{err}");
     assert!(err.contains("protocol version 999"), "{err}");
-    assert!(err.contains(&format!("protocol version {}", proto_version())), "{err}");
+    assert!(
+        err.contains(&format!("protocol version {}", proto_version())),
+        "{err}"
+    );
     assert!(start.elapsed() < Duration::from_secs(30));
-    assert!(!case.out().join("qoi.csv").exists(), "windows ran with a refused server");
+    assert!(
+        !case.out().join("qoi.csv").exists(),
+        "windows ran with a refused server"
+    );
 }
 
 fn proto_version() -> u32 {

@@ -1,0 +1,12 @@
+#!/usr/bin/env bash
+# Builds continua (release) and runs the caprock tension example.
+# Usage: scripts/run-example.sh [CONFIG] [OUT_DIR]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+config=${1:-configs/caprock_tension.toml}
+out=${2:-out/$(basename "$config" .toml)}
+bash scripts/install-system-deps.sh
+cargo build --release --workspace --locked
+./target/release/orchestrator check "$config"
+./target/release/orchestrator run "$config" --out "$out"
+echo "output: $out/qoi.csv and $out/summary.json"
