@@ -1,13 +1,9 @@
 //! `flow-server`: the FE flow physics of [`flow_server`] behind the continua
 //! protocol. This file only converts between the library and the wire types.
 
-use std::time::Instant;
-
 use flow_server::{FlowConfig, FlowModel};
-use proto::server::{field_spec, Solver};
-use proto::{
-    FieldId, Geometry, MeshGeometry, QoiValue, Ready, Role, Setup, StepCommand, StepResult,
-};
+use proto::server::{field_spec, Solver, StepReport};
+use proto::{FieldId, Geometry, MeshGeometry, QoiValue, Ready, Role, Setup};
 
 #[derive(Default)]
 struct FlowSolver {
@@ -61,30 +57,17 @@ impl Solver for FlowSolver {
         self.model = Some(model);
         Ok(ready)
     }
-    fn step(
-        &mut self,
-        cmd: &StepCommand,
-        t_start: f64,
-        t_end: f64,
-        inputs: &[&[f64]],
-    ) -> Result<StepResult, String> {
+    fn step(&mut self, t_start: f64, t_end: f64, inputs: &[&[f64]]) -> Result<StepReport, String> {
         let model = self.model()?;
-        let started = Instant::now();
         model.set_damage(inputs[0]).map_err(|e| e.to_string())?;
         let stats = model.advance(t_start, t_end).map_err(|e| e.to_string())?;
         let qois = model
             .qois()
             .into_iter()
-            .map(|q| QoiValue {
-                name: q.name,
-                unit: q.unit,
-                value: q.value,
-            })
+            .map(|q| QoiValue::new(q.name, q.unit, q.value))
             .collect();
-        Ok(StepResult {
-            window: cmd.window,
+        Ok(StepReport {
             qois,
-            compute_seconds: started.elapsed().as_secs_f64(),
             counters: vec![
                 ("substeps".into(), u64::from(stats.substeps)),
                 ("factorisations".into(), u64::from(stats.factorisations)),

@@ -134,6 +134,16 @@ pub struct QoiValue {
     pub value: f64,
 }
 
+impl QoiValue {
+    pub fn new(name: impl Into<String>, unit: impl Into<String>, value: f64) -> Self {
+        Self {
+            name: name.into(),
+            unit: unit.into(),
+            value,
+        }
+    }
+}
+
 /// Reply to [`StepCommand`], sent after the server published its fields.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StepResult {

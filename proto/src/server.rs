@@ -30,15 +30,17 @@ pub trait Solver {
     /// Builds the discretization from the server's config table (TOML text).
     fn setup(&mut self, setup: &Setup) -> Result<Ready, String>;
     /// Advances over `[t_start, t_end]` (s) with this window's input fields.
-    fn step(
-        &mut self,
-        cmd: &StepCommand,
-        t_start: f64,
-        t_end: f64,
-        inputs: &[&[f64]],
-    ) -> Result<StepResult, String>;
+    fn step(&mut self, t_start: f64, t_end: f64, inputs: &[&[f64]]) -> Result<StepReport, String>;
     /// The current values of an output field announced in [`Ready::outputs`].
     fn output(&self, id: FieldId) -> &[f64];
+}
+
+/// What a solver reports after a window; the loop adds the window and the compute time.
+#[derive(Debug, Clone, Default)]
+pub struct StepReport {
+    pub qois: Vec<crate::QoiValue>,
+    /// Solver counters (sub-steps, factorisations, newly broken bonds, ...).
+    pub counters: Vec<(String, u64)>,
 }
 
 /// Options of a server process, from its command line.
@@ -213,7 +215,14 @@ fn run_step<S: Solver>(
     let views: Vec<&[f64]> = samples.iter().map(|s| s.payload()).collect();
     let t_start = step.start_tick as f64 * tick_seconds;
     let t_end = step.end_tick as f64 * tick_seconds;
-    let result = solver.step(step, t_start, t_end, &views)?;
+    let started = Instant::now();
+    let report = solver.step(t_start, t_end, &views)?;
+    let result = StepResult {
+        window: step.window,
+        qois: report.qois,
+        compute_seconds: started.elapsed().as_secs_f64(),
+        counters: report.counters,
+    };
     drop(views);
     drop(samples);
     let stamp = Stamp {

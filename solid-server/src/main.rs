@@ -1,12 +1,8 @@
 //! `solid-server`: the peridynamics of [`solid_server`] behind the continua
 //! protocol. This file only converts between the library and the wire types.
 
-use std::time::Instant;
-
-use proto::server::{field_spec, Solver};
-use proto::{
-    FieldId, Geometry, ParticleGeometry, QoiValue, Ready, Role, Setup, StepCommand, StepResult,
-};
+use proto::server::{field_spec, Solver, StepReport};
+use proto::{FieldId, Geometry, ParticleGeometry, QoiValue, Ready, Role, Setup};
 use solid_server::{SolidConfig, SolidModel};
 
 #[derive(Default)]
@@ -51,15 +47,8 @@ impl Solver for SolidSolver {
         self.model = Some(model);
         Ok(ready)
     }
-    fn step(
-        &mut self,
-        cmd: &StepCommand,
-        t_start: f64,
-        t_end: f64,
-        inputs: &[&[f64]],
-    ) -> Result<StepResult, String> {
+    fn step(&mut self, t_start: f64, t_end: f64, inputs: &[&[f64]]) -> Result<StepReport, String> {
         let model = self.model.as_mut().ok_or("not set up")?;
-        let started = Instant::now();
         model
             .set_pore_pressure(inputs[0])
             .map_err(|e| e.to_string())?;
@@ -67,16 +56,10 @@ impl Solver for SolidSolver {
         let qois = model
             .qois()
             .into_iter()
-            .map(|q| QoiValue {
-                name: q.name,
-                unit: q.unit,
-                value: q.value,
-            })
+            .map(|q| QoiValue::new(q.name, q.unit, q.value))
             .collect();
-        Ok(StepResult {
-            window: cmd.window,
+        Ok(StepReport {
             qois,
-            compute_seconds: started.elapsed().as_secs_f64(),
             counters: vec![
                 ("substeps".into(), u64::from(stats.substeps)),
                 ("newly_broken_bonds".into(), stats.newly_broken),
