@@ -12,19 +12,22 @@ pub(crate) struct BadJacobian {
     pub(crate) det: f64,
 }
 
-/// Element matrices of one cell with node coordinates `coords`: the unit-conductivity
-/// stiffness `∫ ∇N_i · ∇N_j` and the unit-storage consistent mass `∫ N_i N_j`, row-major
-/// `npc × npc`.
+/// Element matrices of one cell with node coordinates `coords` (any [`CellKind`]): the
+/// unit-conductivity stiffness `∫ ∇N_i · ∇N_j` and the unit-storage consistent mass
+/// `∫ N_i N_j`, row-major `npc × npc`, and the gradient integrals `∫ ∇N_i` (`npc × dim`,
+/// node-major; the gravity load is `ρ_f (k/μ) g · ∫ ∇N_i`).
 pub(crate) fn element_matrices(
     kind: CellKind,
     coords: &[f64],
     stiff: &mut [f64],
     mass: &mut [f64],
+    grad: &mut [f64],
 ) -> Result<(), BadJacobian> {
     let npc = kind.nodes_per_cell();
     let dim = kind.dim();
     stiff[..npc * npc].fill(0.0);
     mass[..npc * npc].fill(0.0);
+    grad[..npc * dim].fill(0.0);
     let mut g = [0.0; MAX_NODES_PER_CELL * MAX_DIM];
     let mut n = [0.0; MAX_NODES_PER_CELL];
     for (xi, w) in shape::quadrature(kind) {
@@ -35,6 +38,9 @@ pub(crate) fn element_matrices(
         shape::values(kind, xi, &mut n);
         let wd = w * det;
         for i in 0..npc {
+            for d in 0..dim {
+                grad[i * dim + d] += wd * g[i * dim + d];
+            }
             for j in 0..npc {
                 let gij: f64 = (0..dim).map(|d| g[i * dim + d] * g[j * dim + d]).sum();
                 stiff[i * npc + j] += wd * gij;
@@ -43,6 +49,101 @@ pub(crate) fn element_matrices(
         }
     }
     Ok(())
+}
+
+/// Load vector `∫ f N_i` of one cell for a source density `f(x)` (cell quadrature).
+#[cfg(test)]
+pub(crate) fn element_load(
+    kind: CellKind,
+    coords: &[f64],
+    f: &dyn Fn(&[f64]) -> f64,
+    out: &mut [f64],
+) {
+    let npc = kind.nodes_per_cell();
+    out[..npc].fill(0.0);
+    let mut g = [0.0; MAX_NODES_PER_CELL * MAX_DIM];
+    let mut n = [0.0; MAX_NODES_PER_CELL];
+    for (xi, w) in shape::quadrature(kind) {
+        let det = shape::physical_gradients(kind, coords, xi, &mut g);
+        shape::values(kind, xi, &mut n);
+        let x = shape::map_point(kind, coords, xi);
+        let fx = f(&x[..kind.dim()]);
+        for i in 0..npc {
+            out[i] += w * det * fx * n[i];
+        }
+    }
+}
+
+/// Facet integrals of a boundary facet with `npf` nodes at `coords` (`dim` per node):
+/// the facet mass `∫ N_i N_j dΓ` (`npf × npf`) and the load `∫ N_i dΓ` (`npf`). Line2 (in
+/// 2D) and Tri3 facets are exact closed forms; Quad4 facets use 2×2 Gauss on the bilinear
+/// map (nodes counter-clockwise), also for warped facets.
+pub(crate) fn facet_integrals(
+    coords: &[f64],
+    npf: usize,
+    dim: usize,
+    mass: &mut [f64],
+    load: &mut [f64],
+) {
+    let p = |i: usize, d: usize| if d < dim { coords[i * dim + d] } else { 0.0 };
+    let sub = |i: usize, j: usize| [p(i, 0) - p(j, 0), p(i, 1) - p(j, 1), p(i, 2) - p(j, 2)];
+    let cross = |a: [f64; 3], b: [f64; 3]| {
+        [
+            a[1] * b[2] - a[2] * b[1],
+            a[2] * b[0] - a[0] * b[2],
+            a[0] * b[1] - a[1] * b[0],
+        ]
+    };
+    let norm = |a: [f64; 3]| (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+    match npf {
+        2 | 3 => {
+            let measure = if npf == 2 {
+                norm(sub(1, 0))
+            } else {
+                0.5 * norm(cross(sub(1, 0), sub(2, 0)))
+            };
+            let (diag, off) = if npf == 2 {
+                (measure / 3.0, measure / 6.0)
+            } else {
+                (measure / 6.0, measure / 12.0)
+            };
+            for i in 0..npf {
+                load[i] = measure / npf as f64;
+                for j in 0..npf {
+                    mass[i * npf + j] = if i == j { diag } else { off };
+                }
+            }
+        }
+        4 => {
+            const Q: [[f64; 2]; 4] = [[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]];
+            const G: f64 = 0.577_350_269_189_625_8;
+            mass[..16].fill(0.0);
+            load[..4].fill(0.0);
+            for (a, b) in [(-G, -G), (G, -G), (G, G), (-G, G)] {
+                let mut n = [0.0; 4];
+                let (mut xa, mut xb) = ([0.0; 3], [0.0; 3]);
+                for (i, q) in Q.iter().enumerate() {
+                    n[i] = 0.25 * (1.0 + a * q[0]) * (1.0 + b * q[1]);
+                    let (da, db) = (
+                        0.25 * q[0] * (1.0 + b * q[1]),
+                        0.25 * q[1] * (1.0 + a * q[0]),
+                    );
+                    for d in 0..3 {
+                        xa[d] += da * p(i, d);
+                        xb[d] += db * p(i, d);
+                    }
+                }
+                let da = norm(cross(xa, xb));
+                for i in 0..4 {
+                    load[i] += da * n[i];
+                    for j in 0..4 {
+                        mass[i * 4 + j] += da * n[i] * n[j];
+                    }
+                }
+            }
+        }
+        _ => unreachable!("facets have 2, 3 or 4 nodes"),
+    }
 }
 
 /// Full symmetric CSC pattern over all nodes, with per-cell scatter positions.
@@ -160,8 +261,13 @@ mod tests {
             (CellKind::Tri3, vec![0.1, 0.0, 1.0, 0.3, 0.2, 0.8]),
         ] {
             let npc = kind.nodes_per_cell();
-            let (mut k, mut m) = ([0.0; 16], [0.0; 16]);
-            element_matrices(kind, &coords, &mut k, &mut m).unwrap();
+            let (mut k, mut m, mut g) = ([0.0; 16], [0.0; 16], [0.0; 8]);
+            element_matrices(kind, &coords, &mut k, &mut m, &mut g).unwrap();
+            // ∫ ∇N_i sums to 0 (partition of unity).
+            for d in 0..2 {
+                let s: f64 = (0..npc).map(|i| g[i * 2 + d]).sum();
+                assert!(s.abs() < 1e-14);
+            }
             let area = {
                 let mesh =
                     mesh::Mesh::new(2, kind, coords.clone(), (0..npc as u32).collect(), vec![])
@@ -186,12 +292,13 @@ mod tests {
             assert!((e - area).abs() < 1e-13, "{kind:?}");
         }
         // Known P1 mass matrix: area/12 [2 1 1; 1 2 1; 1 1 2].
-        let (mut k, mut m) = ([0.0; 9], [0.0; 9]);
+        let (mut k, mut m, mut g) = ([0.0; 9], [0.0; 9], [0.0; 6]);
         element_matrices(
             CellKind::Tri3,
             &[0.0, 0.0, 1.0, 0.0, 0.0, 1.0],
             &mut k,
             &mut m,
+            &mut g,
         )
         .unwrap();
         assert!((m[0] - 1.0 / 12.0).abs() < 1e-16 && (m[1] - 1.0 / 24.0).abs() < 1e-16);
@@ -199,9 +306,42 @@ mod tests {
             CellKind::Tri3,
             &[0.0, 0.0, 0.0, 1.0, 1.0, 0.0],
             &mut k,
-            &mut m
+            &mut m,
+            &mut g
         )
         .is_err());
+    }
+
+    #[test]
+    fn facet_integrals_sum_to_measure_and_reproduce_mass() {
+        let (mut m, mut l) = ([0.0; 16], [0.0; 4]);
+        facet_integrals(&[0.0, 0.0, 3.0, 4.0], 2, 2, &mut m, &mut l);
+        assert_eq!(l[..2], [2.5, 2.5]);
+        assert!((m[0] - 5.0 / 3.0).abs() < 1e-15 && (m[1] - 5.0 / 6.0).abs() < 1e-15);
+        facet_integrals(
+            &[0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 3.0, 0.0],
+            3,
+            3,
+            &mut m,
+            &mut l,
+        );
+        let s: f64 = l[..3].iter().sum();
+        assert!((s - 3.0).abs() < 1e-14);
+        let ms: f64 = m[..9].iter().sum();
+        assert!((ms - 3.0).abs() < 1e-14);
+        // A 2 × 3 rectangle in the plane x = 1, counter-clockwise.
+        facet_integrals(
+            &[1.0, 0.0, 0.0, 1.0, 2.0, 0.0, 1.0, 2.0, 3.0, 1.0, 0.0, 3.0],
+            4,
+            3,
+            &mut m,
+            &mut l,
+        );
+        for v in &l[..4] {
+            assert!((v - 1.5).abs() < 1e-14);
+        }
+        // Bilinear mass: 6/36 [4 2 1 2; ...].
+        assert!((m[0] - 6.0 * 4.0 / 36.0).abs() < 1e-14 && (m[2] - 6.0 / 36.0).abs() < 1e-14);
     }
 
     #[test]

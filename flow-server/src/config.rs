@@ -3,9 +3,18 @@
 //! Every struct and enum denies unknown fields, so a misspelt key is an error naming it.
 //! The table round-trips through `toml::to_string` / `toml::from_str` (the orchestrator embeds
 //! it in its own config and sends it to the server as a TOML string).
+//!
+//! Two checks: [`FlowConfig::validate`] checks everything that does not need the mesh;
+//! [`FlowConfig::check_against_mesh`] checks boundary tags, region names and point
+//! dimensions against the built mesh (a Gmsh file's tags are only known from the file).
+//! [`crate::FlowModel::new`] runs both.
 
+pub use crate::bc::Value;
 use serde::{Deserialize, Serialize};
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
+
+/// Spatial dimensions the flow library supports.
+pub const DIMENSIONS: &[usize] = &[2, 3];
 
 /// A configuration error: `key` is the dotted path relative to the `[flow]` table
 /// (e.g. `rock.permeability`, `boundary[1].tag`), `reason` says what is wrong.
@@ -37,18 +46,40 @@ pub struct FlowConfig {
     pub fluid: FluidConfig,
     /// Rock (matrix) properties.
     pub rock: RockConfig,
+    /// Per-region overrides of rock and thermal properties, `[flow.regions.<name>]`.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub regions: BTreeMap<String, RegionConfig>,
+    /// Heat conduction; absent: no temperature unknown.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub thermal: Option<ThermalConfig>,
+    /// Arrhenius reaction; absent: no species unknown.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reaction: Option<ReactionConfig>,
     /// Time stepping inside one coupling window.
     #[serde(default)]
     pub time: TimeConfig,
     /// Initial state.
     #[serde(default)]
     pub initial: InitialConfig,
-    /// Boundary conditions on tagged boundaries; boundaries not listed are no-flow.
+    /// Boundary conditions on tagged boundaries; boundaries not listed are natural
+    /// (no flow, insulated).
     #[serde(default)]
     pub boundary: Vec<BoundaryConfig>,
     /// Quantities of interest reported after every window.
     #[serde(default)]
     pub qoi: Vec<QoiConfig>,
+}
+
+/// One layer of a layered generator, listed bottom to top.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LayerConfig {
+    /// Region name of the layer.
+    pub name: String,
+    /// Thickness, m (> 0).
+    pub thickness: f64,
+    /// Number of cells across the layer (≥ 1).
+    pub cells: usize,
 }
 
 /// Mesh source, selected by `generator`.
@@ -68,20 +99,116 @@ pub enum MeshConfig {
         /// Number of cells along y (≥ 1).
         ny: usize,
     },
+    /// Rectangle of horizontal layers stacked upwards from `y0`; one region per layer.
+    LayeredRectangle {
+        /// Cell kind: `"tri3"` or `"quad4"`.
+        cell: mesh::CellKind,
+        /// x range, m.
+        x: [f64; 2],
+        /// Bottom, m.
+        y0: f64,
+        /// Cells along x.
+        nx: usize,
+        /// Layers bottom to top.
+        layers: Vec<LayerConfig>,
+    },
+    /// Box; tags `left`, `right` (x), `front`, `back` (y), `bottom`, `top` (z).
+    Box {
+        /// Cell kind: `"tet4"` or `"hex8"`.
+        cell: mesh::CellKind,
+        /// x range, m.
+        x: [f64; 2],
+        /// y range, m.
+        y: [f64; 2],
+        /// z range, m.
+        z: [f64; 2],
+        /// Cells along x.
+        nx: usize,
+        /// Cells along y.
+        ny: usize,
+        /// Cells along z.
+        nz: usize,
+    },
+    /// Box of horizontal layers stacked upwards from `z0`; one region per layer.
+    LayeredBox {
+        /// Cell kind: `"tet4"` or `"hex8"`.
+        cell: mesh::CellKind,
+        /// x range, m.
+        x: [f64; 2],
+        /// y range, m.
+        y: [f64; 2],
+        /// Bottom, m.
+        z0: f64,
+        /// Cells along x.
+        nx: usize,
+        /// Cells along y.
+        ny: usize,
+        /// Layers bottom to top.
+        layers: Vec<LayerConfig>,
+    },
+    /// Quarter annulus in the first quadrant; tags `inner`, `outer`, `bottom` (y = 0),
+    /// `left` (x = 0).
+    QuarterAnnulus {
+        /// Cell kind: `"tri3"` or `"quad4"`.
+        cell: mesh::CellKind,
+        /// Inner radius, m.
+        r_inner: f64,
+        /// Outer radius, m.
+        r_outer: f64,
+        /// Cells along the radius.
+        n_radial: usize,
+        /// Cells along the quarter circle.
+        n_angular: usize,
+    },
+    /// Hex8 cylinder along z; tags `side`, `bottom`, `top`; regions `charge` (+ `gap`).
+    Cylinder {
+        /// Radius, m.
+        radius: f64,
+        /// Height, m.
+        height: f64,
+        /// Cells along the radius.
+        n_radial: usize,
+        /// Cells along the axis.
+        n_axial: usize,
+        /// Height of an ullage gap at the top, m.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        top_gap: Option<f64>,
+    },
+    /// Gmsh `.msh` file; physical groups give boundary tags and regions. The path is used
+    /// as given (the orchestrator resolves relative paths before sending).
+    Gmsh {
+        /// Path of the `.msh` file.
+        file: String,
+    },
 }
 
+const BOX_TAGS: [&str; 6] = ["left", "right", "front", "back", "bottom", "top"];
+const ANNULUS_TAGS: [&str; 4] = ["inner", "outer", "bottom", "left"];
+const CYLINDER_TAGS: [&str; 3] = ["side", "bottom", "top"];
+
 impl MeshConfig {
-    /// Boundary tags the mesh source provides.
-    pub fn tags(&self) -> &'static [&'static str] {
+    /// Boundary tags the mesh source provides, when known without building the mesh
+    /// (`None` for layered generators and Gmsh files: checked against the mesh instead).
+    pub fn tags(&self) -> Option<&'static [&'static str]> {
         match self {
-            MeshConfig::Rectangle { .. } => &mesh::generate::RECTANGLE_TAGS,
+            MeshConfig::Rectangle { .. } => Some(&mesh::generate::RECTANGLE_TAGS),
+            MeshConfig::Box { .. } => Some(&BOX_TAGS),
+            MeshConfig::QuarterAnnulus { .. } => Some(&ANNULUS_TAGS),
+            MeshConfig::Cylinder { .. } => Some(&CYLINDER_TAGS),
+            _ => None,
         }
     }
 
-    /// Spatial dimension.
-    pub fn dim(&self) -> usize {
+    /// Spatial dimension (`None` for a Gmsh file: known once read).
+    pub fn dim(&self) -> Option<usize> {
         match self {
-            MeshConfig::Rectangle { .. } => 2,
+            MeshConfig::Rectangle { .. }
+            | MeshConfig::LayeredRectangle { .. }
+            | MeshConfig::QuarterAnnulus { .. } => Some(2),
+            MeshConfig::Box { .. }
+            | MeshConfig::LayeredBox { .. }
+            | MeshConfig::Cylinder { .. } => Some(3),
+            MeshConfig::Gmsh { .. } => None,
         }
     }
 
@@ -89,16 +216,180 @@ impl MeshConfig {
     pub fn generator(&self) -> &'static str {
         match self {
             MeshConfig::Rectangle { .. } => "rectangle",
+            MeshConfig::LayeredRectangle { .. } => "layered_rectangle",
+            MeshConfig::Box { .. } => "box",
+            MeshConfig::LayeredBox { .. } => "layered_box",
+            MeshConfig::QuarterAnnulus { .. } => "quarter_annulus",
+            MeshConfig::Cylinder { .. } => "cylinder",
+            MeshConfig::Gmsh { .. } => "gmsh",
         }
     }
 
     /// Builds the mesh.
     pub fn build(&self) -> Result<mesh::Mesh, mesh::MeshError> {
-        match *self {
+        crate::meshes::build(self)
+    }
+
+    fn validate(&self) -> Result<(), ConfigError> {
+        let range = |key: &str, r: &[f64; 2]| -> Result<(), ConfigError> {
+            finite(key, r[0])?;
+            finite(key, r[1])?;
+            if !(r[1] > r[0]) {
+                return Err(ConfigError::new(
+                    key,
+                    format!("upper bound {} must exceed lower bound {}", r[1], r[0]),
+                ));
+            }
+            Ok(())
+        };
+        let count = |key: &str, n: usize| -> Result<(), ConfigError> {
+            if n == 0 {
+                Err(ConfigError::new(key, "must be at least 1"))
+            } else {
+                Ok(())
+            }
+        };
+        let layers = |ls: &[LayerConfig]| -> Result<(), ConfigError> {
+            if ls.is_empty() {
+                return Err(ConfigError::new("mesh.layers", "needs at least one layer"));
+            }
+            for (i, l) in ls.iter().enumerate() {
+                positive(&format!("mesh.layers[{i}].thickness"), l.thickness)?;
+                count(&format!("mesh.layers[{i}].cells"), l.cells)?;
+                if l.name.is_empty() {
+                    return Err(ConfigError::new(
+                        format!("mesh.layers[{i}].name"),
+                        "must not be empty",
+                    ));
+                }
+            }
+            Ok(())
+        };
+        let cell2 = |c: mesh::CellKind| -> Result<(), ConfigError> {
+            if c.dim() == 2 {
+                Ok(())
+            } else {
+                Err(ConfigError::new(
+                    "mesh.cell",
+                    format!("`{}` is not a 2D cell (use tri3 or quad4)", c.name()),
+                ))
+            }
+        };
+        let cell3 = |c: mesh::CellKind| -> Result<(), ConfigError> {
+            if c.dim() == 3 {
+                Ok(())
+            } else {
+                Err(ConfigError::new(
+                    "mesh.cell",
+                    format!("`{}` is not a 3D cell (use tet4 or hex8)", c.name()),
+                ))
+            }
+        };
+        match self {
             MeshConfig::Rectangle { cell, x, y, nx, ny } => {
-                mesh::generate::rectangle(x, y, nx, ny, cell)
+                cell2(*cell)?;
+                range("mesh.x", x)?;
+                range("mesh.y", y)?;
+                count("mesh.nx", *nx)?;
+                count("mesh.ny", *ny)?;
+                if (nx + 1)
+                    .checked_mul(ny + 1)
+                    .is_none_or(|n| n > u32::MAX as usize)
+                {
+                    return Err(ConfigError::new(
+                        "mesh.nx",
+                        "too many nodes for u32 indices",
+                    ));
+                }
+            }
+            MeshConfig::LayeredRectangle {
+                cell,
+                x,
+                y0,
+                nx,
+                layers: ls,
+            } => {
+                cell2(*cell)?;
+                range("mesh.x", x)?;
+                finite("mesh.y0", *y0)?;
+                count("mesh.nx", *nx)?;
+                layers(ls)?;
+            }
+            MeshConfig::Box {
+                cell,
+                x,
+                y,
+                z,
+                nx,
+                ny,
+                nz,
+            } => {
+                cell3(*cell)?;
+                range("mesh.x", x)?;
+                range("mesh.y", y)?;
+                range("mesh.z", z)?;
+                count("mesh.nx", *nx)?;
+                count("mesh.ny", *ny)?;
+                count("mesh.nz", *nz)?;
+            }
+            MeshConfig::LayeredBox {
+                cell,
+                x,
+                y,
+                z0,
+                nx,
+                ny,
+                layers: ls,
+            } => {
+                cell3(*cell)?;
+                range("mesh.x", x)?;
+                range("mesh.y", y)?;
+                finite("mesh.z0", *z0)?;
+                count("mesh.nx", *nx)?;
+                count("mesh.ny", *ny)?;
+                layers(ls)?;
+            }
+            MeshConfig::QuarterAnnulus {
+                cell,
+                r_inner,
+                r_outer,
+                n_radial,
+                n_angular,
+            } => {
+                cell2(*cell)?;
+                positive("mesh.r_inner", *r_inner)?;
+                range("mesh.r_outer", &[*r_inner, *r_outer])?;
+                count("mesh.n_radial", *n_radial)?;
+                count("mesh.n_angular", *n_angular)?;
+            }
+            MeshConfig::Cylinder {
+                radius,
+                height,
+                n_radial,
+                n_axial,
+                top_gap,
+            } => {
+                positive("mesh.radius", *radius)?;
+                positive("mesh.height", *height)?;
+                count("mesh.n_radial", *n_radial)?;
+                count("mesh.n_axial", *n_axial)?;
+                if let Some(g) = top_gap {
+                    positive("mesh.top_gap", *g)?;
+                    if !(*g < *height) {
+                        return Err(ConfigError::new(
+                            "mesh.top_gap",
+                            format!("must be less than the height {height}, got {g}"),
+                        ));
+                    }
+                }
+            }
+            MeshConfig::Gmsh { file } => {
+                if file.is_empty() {
+                    return Err(ConfigError::new("mesh.file", "must not be empty"));
+                }
             }
         }
+        Ok(())
     }
 }
 
@@ -108,6 +399,28 @@ impl MeshConfig {
 pub struct FluidConfig {
     /// Dynamic viscosity μ, Pa s (> 0).
     pub viscosity: f64,
+    /// Fluid density ρ_f for the gravity term, kg/m³ (≥ 0; default 0: no gravity term).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub density: f64,
+    /// Gravity vector g, m/s² (`dim` components, e.g. `[0, -9.81]`); empty: off.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub gravity: Vec<f64>,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
+/// Permeability model.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PermeabilityModel {
+    /// `k = (1 − d) k0 + d kf` with the damage `d` per cell (`FlowModel::set_damage`).
+    #[default]
+    Damage,
+    /// `k = max(k0, w²/12)` with the crack opening `w` per cell
+    /// (`FlowModel::set_crack_opening`).
+    CubicLaw,
 }
 
 /// Rock properties.
@@ -118,18 +431,128 @@ pub struct RockConfig {
     pub permeability: f64,
     /// Permeability of fully damaged rock kf, m² (> 0); `k = (1 − d) k0 + d kf`.
     pub fractured_permeability: f64,
-    /// Specific storage S_s, 1/Pa (≥ 0; 0 makes every step quasi-static).
+    /// Specific storage S_s, 1/Pa (≥ 0; 0 makes every pressure step quasi-static).
     pub specific_storage: f64,
+    /// Permeability model (default `damage`).
+    #[serde(default, skip_serializing_if = "is_default_model")]
+    pub permeability_model: PermeabilityModel,
+    /// Volumetric fluid source q_src, 1/s (default 0).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub source: f64,
+    /// Biot coefficient α_B of the `−α_B ∂ε_v/∂t` source (default 0: off).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub biot_coefficient: f64,
 }
+
+fn is_default_model(m: &PermeabilityModel) -> bool {
+    *m == PermeabilityModel::Damage
+}
+
+/// Per-region overrides; absent keys take the global value.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RegionConfig {
+    /// k0, m².
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub permeability: Option<f64>,
+    /// kf, m².
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fractured_permeability: Option<f64>,
+    /// S_s, 1/Pa.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub specific_storage: Option<f64>,
+    /// q_src, 1/s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub source: Option<f64>,
+    /// ρ, kg/m³ (thermal).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub density: Option<f64>,
+    /// C_p, J/(kg K).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub heat_capacity: Option<f64>,
+    /// κ, W/(m K).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub conductivity: Option<f64>,
+}
+
+/// Heat conduction `ρ C_p ∂T/∂t − div(κ grad T) = ρ q̇ S` (no advection term).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ThermalConfig {
+    /// Density ρ, kg/m³ (> 0).
+    pub density: f64,
+    /// Heat capacity C_p, J/(kg K) (> 0).
+    pub heat_capacity: f64,
+    /// Conductivity κ, W/(m K) (> 0).
+    pub conductivity: f64,
+}
+
+/// Rate `S = A exp(−E/(R T)) (p/p0)^r X^n (1 − aX)^m`, 1/s.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReactionConfig {
+    /// Pre-exponential factor A, 1/s (≥ 0).
+    pub prefactor: f64,
+    /// Activation energy E, J/mol (≥ 0).
+    pub activation_energy: f64,
+    /// Pressure exponent r (≥ 0; default 0).
+    #[serde(default)]
+    pub pressure_exponent: f64,
+    /// Reference pressure p0, Pa (> 0; default 1e5).
+    #[serde(default = "default_p0")]
+    pub reference_pressure: f64,
+    /// Reaction order n (≥ 0; default 1).
+    #[serde(default = "one")]
+    pub order: f64,
+    /// Coefficient a of `(1 − aX)^m` (default 0).
+    #[serde(default)]
+    pub coefficient_a: f64,
+    /// Exponent m of `(1 − aX)^m` (≥ 0; default 0).
+    #[serde(default)]
+    pub exponent_m: f64,
+    /// Heat of reaction q̇, J/kg (default 0); the heat source is `ρ q̇ S`.
+    #[serde(default)]
+    pub heat_of_reaction: f64,
+    /// Gas generation β (default 0); the fluid source is `β S`, 1/s.
+    #[serde(default)]
+    pub gas_generation: f64,
+}
+
+fn default_p0() -> f64 {
+    1.0e5
+}
+fn one() -> f64 {
+    1.0
+}
+
+/// Default Newton tolerance (scaled residual and update, see `FlowModel`).
+pub const DEFAULT_NEWTON_TOLERANCE: f64 = 1e-8;
+/// Default Newton iteration limit per step.
+pub const DEFAULT_MAX_NEWTON_ITERATIONS: u32 = 20;
+/// Default growth factor of Δt after an accepted step.
+pub const DEFAULT_STEP_GROWTH: f64 = 1.5;
 
 /// Time stepping.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TimeConfig {
     /// Largest backward-Euler sub-step inside one coupling window, s (> 0). Absent: one
-    /// step per window.
+    /// step per window (pressure only) or the window as the first trial step (Newton).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_step: Option<f64>,
+    /// Smallest sub-step the Newton step control may cut to, s (> 0; default 1e-9 of the
+    /// window).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_step: Option<f64>,
+    /// Newton tolerance (default 1e-8).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub newton_tolerance: Option<f64>,
+    /// Newton iteration limit per step (default 20).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_newton_iterations: Option<u32>,
+    /// Growth factor of Δt after an accepted Newton step, in (1, 2] (default 1.5).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub step_growth: Option<f64>,
 }
 
 /// Initial state.
@@ -139,17 +562,41 @@ pub struct InitialConfig {
     /// Uniform initial pressure, Pa (Dirichlet nodes take their boundary value instead).
     #[serde(default)]
     pub pressure: f64,
+    /// Uniform initial temperature, K (> 0; needed with `thermal` or `reaction`; without
+    /// `thermal` it is the fixed temperature of the reaction).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub temperature: Option<f64>,
+    /// Uniform initial species mass fraction X in [0, 1] (default 1: nothing converted).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mass_fraction: Option<f64>,
+}
+
+/// The field a boundary condition acts on.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BcField {
+    /// Pressure (mass balance).
+    #[default]
+    Pressure,
+    /// Temperature (energy balance).
+    Temperature,
 }
 
 /// Kind of boundary condition.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case", deny_unknown_fields)]
 pub enum BcKind {
-    /// Prescribed pressure, `value` in Pa.
+    /// Prescribed value (Pa or K).
     Dirichlet,
-    /// Prescribed total volumetric inflow over the whole boundary, `value` in m²/s per unit
-    /// thickness (2D), positive into the domain; applied as a uniform normal flux density.
+    /// Prescribed total inflow over the whole boundary, positive into the domain, applied
+    /// as a uniform normal flux density: pressure m²/s (2D, per unit thickness) or m³/s
+    /// (3D); temperature W/m (2D) or W (3D).
     TotalFlux,
+    /// Temperature only: `−κ ∂T/∂n = h (T − T_ambient)`, `value` = T_ambient (K),
+    /// `heat_transfer_coefficient` = h (W/m²/K).
+    Robin,
+    /// Natural (no flow / insulated), the same as not listing the boundary.
+    Natural,
 }
 
 /// One boundary condition.
@@ -158,17 +605,25 @@ pub enum BcKind {
 pub struct BoundaryConfig {
     /// Boundary tag of the mesh.
     pub tag: String,
+    /// Field (default `pressure`).
+    #[serde(default)]
+    pub field: BcField,
     /// Condition kind.
     pub kind: BcKind,
-    /// Pressure (Pa) for `dirichlet`, total inflow (m²/s in 2D) for `total_flux`.
-    pub value: f64,
+    /// Dirichlet value, total inflow, or Robin ambient temperature: a number or a
+    /// `[[t, v], ...]` time table (not used by `natural`).
+    #[serde(default)]
+    pub value: Value,
+    /// Robin h, W/m²/K (> 0; robin only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub heat_transfer_coefficient: Option<f64>,
 }
 
 /// A quantity of interest, selected by `kind`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum QoiConfig {
-    /// Outward volumetric flux through a tagged boundary, m²/s (2D, per unit thickness).
+    /// Outward volumetric flux through a tagged boundary, m²/s (2D) or m³/s (3D).
     BoundaryFlux {
         /// Column name in the QoI output.
         name: String,
@@ -182,8 +637,15 @@ pub enum QoiConfig {
         /// Point coordinates, m (`dim` values).
         point: Vec<f64>,
     },
-    /// Length-weighted mean pressure over a tagged boundary, Pa (e.g. borehole pressure).
+    /// Measure-weighted mean pressure over a tagged boundary, Pa (e.g. borehole pressure).
     BoundaryMeanPressure {
+        /// Column name in the QoI output.
+        name: String,
+        /// Boundary tag.
+        tag: String,
+    },
+    /// Outward heat flux through a tagged boundary, W/m (2D) or W (3D); needs `thermal`.
+    BoundaryHeatFlux {
         /// Column name in the QoI output.
         name: String,
         /// Boundary tag.
@@ -197,13 +659,18 @@ impl QoiConfig {
         match self {
             QoiConfig::BoundaryFlux { name, .. }
             | QoiConfig::PointPressure { name, .. }
-            | QoiConfig::BoundaryMeanPressure { name, .. } => name,
+            | QoiConfig::BoundaryMeanPressure { name, .. }
+            | QoiConfig::BoundaryHeatFlux { name, .. } => name,
         }
     }
 }
 
 /// Name of the QoI that is always reported.
 pub const MEAN_PERMEABILITY: &str = "mean_permeability";
+/// Name of the QoI reported when `thermal` is on (K).
+pub const MAX_TEMPERATURE: &str = "max_temperature";
+/// Name of the QoI reported when `reaction` is on (mean of 1 − X, volume-weighted).
+pub const MEAN_CONVERSION: &str = "mean_conversion";
 
 fn positive(key: &str, v: f64) -> Result<(), ConfigError> {
     if v.is_finite() && v > 0.0 {
@@ -212,6 +679,17 @@ fn positive(key: &str, v: f64) -> Result<(), ConfigError> {
         Err(ConfigError::new(
             key,
             format!("must be positive and finite, got {v}"),
+        ))
+    }
+}
+
+fn non_negative(key: &str, v: f64) -> Result<(), ConfigError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(ConfigError::new(
+            key,
+            format!("must be non-negative and finite, got {v}"),
         ))
     }
 }
@@ -239,86 +717,203 @@ impl FlowConfig {
         toml::to_string(self).map_err(|e| ConfigError::new("", e.to_string()))
     }
 
-    /// Checks ranges and cross-references. Point QoIs are located on the mesh later, in
-    /// `FlowModel::new`.
+    /// Spatial dimension when known without the mesh (`None` for a Gmsh file).
+    pub fn dim(&self) -> Option<usize> {
+        self.mesh.dim()
+    }
+
+    /// True when the model solves the monolithic Newton system (thermal and/or reaction on).
+    pub fn is_coupled(&self) -> bool {
+        self.thermal.is_some() || self.reaction.is_some()
+    }
+
+    /// Checks ranges and the cross-references that do not need the mesh. Boundary tags are
+    /// checked here only for generators with fixed tags; [`FlowConfig::check_against_mesh`]
+    /// checks tags, regions and points on the mesh.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        match &self.mesh {
-            MeshConfig::Rectangle { x, y, nx, ny, .. } => {
-                for (key, r) in [("mesh.x", x), ("mesh.y", y)] {
-                    finite(key, r[0])?;
-                    finite(key, r[1])?;
-                    if !(r[1] > r[0]) {
-                        return Err(ConfigError::new(
-                            key,
-                            format!("upper bound {} must exceed lower bound {}", r[1], r[0]),
-                        ));
-                    }
-                }
-                for (key, n) in [("mesh.nx", *nx), ("mesh.ny", *ny)] {
-                    if n == 0 {
-                        return Err(ConfigError::new(key, "must be at least 1"));
-                    }
-                }
-                if (nx + 1)
-                    .checked_mul(ny + 1)
-                    .is_none_or(|n| n > u32::MAX as usize)
-                {
-                    return Err(ConfigError::new(
-                        "mesh.nx",
-                        "too many nodes for u32 indices",
-                    ));
-                }
+        self.mesh.validate()?;
+        positive("fluid.viscosity", self.fluid.viscosity)?;
+        non_negative("fluid.density", self.fluid.density)?;
+        for (i, &g) in self.fluid.gravity.iter().enumerate() {
+            finite(&format!("fluid.gravity[{i}]"), g)?;
+        }
+        if let Some(dim) = self.dim() {
+            let n = self.fluid.gravity.len();
+            if n != 0 && n != dim {
+                return Err(ConfigError::new(
+                    "fluid.gravity",
+                    format!("needs {dim} components, got {n}"),
+                ));
             }
         }
-        positive("fluid.viscosity", self.fluid.viscosity)?;
         positive("rock.permeability", self.rock.permeability)?;
         positive(
             "rock.fractured_permeability",
             self.rock.fractured_permeability,
         )?;
         let ss = self.rock.specific_storage;
-        if !(ss.is_finite() && ss >= 0.0) {
-            return Err(ConfigError::new(
-                "rock.specific_storage",
-                format!("must be non-negative and finite, got {ss}"),
-            ));
+        non_negative("rock.specific_storage", ss)?;
+        finite("rock.source", self.rock.source)?;
+        non_negative("rock.biot_coefficient", self.rock.biot_coefficient)?;
+        for (name, r) in &self.regions {
+            let key = |k: &str| format!("regions.{name}.{k}");
+            for (k, v) in [
+                ("permeability", r.permeability),
+                ("fractured_permeability", r.fractured_permeability),
+                ("density", r.density),
+                ("heat_capacity", r.heat_capacity),
+                ("conductivity", r.conductivity),
+            ] {
+                if let Some(v) = v {
+                    positive(&key(k), v)?;
+                }
+            }
+            if let Some(v) = r.specific_storage {
+                non_negative(&key("specific_storage"), v)?;
+            }
+            if let Some(v) = r.source {
+                finite(&key("source"), v)?;
+            }
+            if self.thermal.is_none()
+                && (r.density.is_some() || r.heat_capacity.is_some() || r.conductivity.is_some())
+            {
+                return Err(ConfigError::new(
+                    format!("regions.{name}"),
+                    "thermal properties given but there is no [thermal] table",
+                ));
+            }
         }
-        if let Some(h) = self.time.max_step {
+        if let Some(th) = &self.thermal {
+            positive("thermal.density", th.density)?;
+            positive("thermal.heat_capacity", th.heat_capacity)?;
+            positive("thermal.conductivity", th.conductivity)?;
+        }
+        if let Some(r) = &self.reaction {
+            non_negative("reaction.prefactor", r.prefactor)?;
+            non_negative("reaction.activation_energy", r.activation_energy)?;
+            non_negative("reaction.pressure_exponent", r.pressure_exponent)?;
+            positive("reaction.reference_pressure", r.reference_pressure)?;
+            non_negative("reaction.order", r.order)?;
+            finite("reaction.coefficient_a", r.coefficient_a)?;
+            non_negative("reaction.exponent_m", r.exponent_m)?;
+            finite("reaction.heat_of_reaction", r.heat_of_reaction)?;
+            finite("reaction.gas_generation", r.gas_generation)?;
+        }
+        let t = &self.time;
+        if let Some(h) = t.max_step {
             positive("time.max_step", h)?;
         }
+        if let Some(h) = t.min_step {
+            positive("time.min_step", h)?;
+            if t.max_step.is_some_and(|m| h > m) {
+                return Err(ConfigError::new(
+                    "time.min_step",
+                    format!("{h} exceeds time.max_step"),
+                ));
+            }
+        }
+        if let Some(tol) = t.newton_tolerance {
+            if !(tol > 0.0 && tol < 1.0) {
+                return Err(ConfigError::new(
+                    "time.newton_tolerance",
+                    format!("must be in (0, 1), got {tol}"),
+                ));
+            }
+        }
+        if t.max_newton_iterations == Some(0) {
+            return Err(ConfigError::new(
+                "time.max_newton_iterations",
+                "must be at least 1",
+            ));
+        }
+        if let Some(g) = t.step_growth {
+            if !(g > 1.0 && g <= 2.0) {
+                return Err(ConfigError::new(
+                    "time.step_growth",
+                    format!("must be in (1, 2], got {g}"),
+                ));
+            }
+        }
         finite("initial.pressure", self.initial.pressure)?;
+        if let Some(t0) = self.initial.temperature {
+            positive("initial.temperature", t0)?;
+        } else if self.is_coupled() {
+            return Err(ConfigError::new(
+                "initial.temperature",
+                "needed with [thermal] or [reaction]",
+            ));
+        }
+        if let Some(x) = self.initial.mass_fraction {
+            if !(0.0..=1.0).contains(&x) {
+                return Err(ConfigError::new(
+                    "initial.mass_fraction",
+                    format!("must be in [0, 1], got {x}"),
+                ));
+            }
+        }
 
         let tags = self.mesh.tags();
         let known = |key: String, tag: &str| -> Result<(), ConfigError> {
-            if tags.contains(&tag) {
-                Ok(())
-            } else {
-                Err(ConfigError::new(
+            match tags {
+                Some(tags) if !tags.contains(&tag) => Err(ConfigError::new(
                     key,
                     format!(
                         "unknown boundary tag `{tag}` for generator `{}` (known: {})",
                         self.mesh.generator(),
                         tags.join(", ")
                     ),
-                ))
+                )),
+                _ => Ok(()),
             }
         };
-        let mut seen: HashMap<&str, usize> = HashMap::new();
+        let mut seen: HashMap<(&str, BcField), usize> = HashMap::new();
         for (i, b) in self.boundary.iter().enumerate() {
             known(format!("boundary[{i}].tag"), &b.tag)?;
-            if let Some(j) = seen.insert(&b.tag, i) {
+            if let Some(j) = seen.insert((&b.tag, b.field), i) {
                 return Err(ConfigError::new(
                     format!("boundary[{i}].tag"),
                     format!(
-                        "boundary `{}` already has a condition in boundary[{j}]",
-                        b.tag
+                        "boundary `{}` already has a {:?} condition in boundary[{j}]",
+                        b.tag, b.field
                     ),
                 ));
             }
-            finite(&format!("boundary[{i}].value"), b.value)?;
+            b.value.validate(&format!("boundary[{i}].value"))?;
+            if b.field == BcField::Temperature && self.thermal.is_none() {
+                return Err(ConfigError::new(
+                    format!("boundary[{i}].field"),
+                    "temperature condition but there is no [thermal] table",
+                ));
+            }
+            let h_key = format!("boundary[{i}].heat_transfer_coefficient");
+            match (b.kind, b.heat_transfer_coefficient) {
+                (BcKind::Robin, _) if b.field != BcField::Temperature => {
+                    return Err(ConfigError::new(
+                        format!("boundary[{i}].kind"),
+                        "robin is for field = \"temperature\" only",
+                    ))
+                }
+                (BcKind::Robin, Some(h)) => positive(&h_key, h)?,
+                (BcKind::Robin, None) => {
+                    return Err(ConfigError::new(h_key, "needed by a robin condition"))
+                }
+                (_, Some(_)) => {
+                    return Err(ConfigError::new(h_key, "only a robin condition takes it"))
+                }
+                (_, None) => {}
+            }
         }
-        let has_dirichlet = self.boundary.iter().any(|b| b.kind == BcKind::Dirichlet);
-        if !has_dirichlet && ss == 0.0 {
+        let has_dirichlet = self
+            .boundary
+            .iter()
+            .any(|b| b.kind == BcKind::Dirichlet && b.field == BcField::Pressure);
+        if !has_dirichlet
+            && ss == 0.0
+            && self
+                .regions
+                .values()
+                .all(|r| r.specific_storage.is_none_or(|s| s == 0.0))
+        {
             return Err(ConfigError::new(
                 "boundary",
                 "no dirichlet boundary and rock.specific_storage = 0: the pressure is determined only up to a constant",
@@ -334,10 +929,10 @@ impl FlowConfig {
                     "must not be empty",
                 ));
             }
-            if name == MEAN_PERMEABILITY {
+            if [MEAN_PERMEABILITY, MAX_TEMPERATURE, MEAN_CONVERSION].contains(&name) {
                 return Err(ConfigError::new(
                     format!("qoi[{i}].name"),
-                    format!("`{name}` is reserved (always reported)"),
+                    format!("`{name}` is reserved (reported automatically)"),
                 ));
             }
             if let Some(j) = names.insert(name, i) {
@@ -351,19 +946,98 @@ impl FlowConfig {
                 | QoiConfig::BoundaryMeanPressure { tag, .. } => {
                     known(format!("qoi[{i}].tag"), tag)?;
                 }
+                QoiConfig::BoundaryHeatFlux { tag, .. } => {
+                    known(format!("qoi[{i}].tag"), tag)?;
+                    if self.thermal.is_none() {
+                        return Err(ConfigError::new(
+                            format!("qoi[{i}].kind"),
+                            "boundary_heat_flux needs a [thermal] table",
+                        ));
+                    }
+                }
                 QoiConfig::PointPressure { point, .. } => {
                     let key = format!("qoi[{i}].point");
-                    if point.len() != self.mesh.dim() {
-                        return Err(ConfigError::new(
-                            key,
-                            format!("needs {} coordinates, got {}", self.mesh.dim(), point.len()),
-                        ));
+                    if let Some(dim) = self.dim() {
+                        if point.len() != dim {
+                            return Err(ConfigError::new(
+                                key,
+                                format!("needs {dim} coordinates, got {}", point.len()),
+                            ));
+                        }
                     }
                     if point.iter().any(|x| !x.is_finite()) {
                         return Err(ConfigError::new(key, "coordinates must be finite"));
                     }
                 }
             }
+        }
+        Ok(())
+    }
+
+    /// Checks the config against the built mesh: every boundary tag (of conditions and
+    /// QoIs) and every region name exists, and points and gravity have `mesh.dim`
+    /// components. The error names the key and lists what the mesh has.
+    pub fn check_against_mesh(&self, mesh: &mesh::Mesh) -> Result<(), ConfigError> {
+        let names = mesh.boundary_names();
+        let tag = |key: String, t: &str| -> Result<(), ConfigError> {
+            if names.contains(&t) {
+                Ok(())
+            } else {
+                Err(ConfigError::new(
+                    key,
+                    format!(
+                        "the mesh has no boundary `{t}` (boundaries: {})",
+                        names.join(", ")
+                    ),
+                ))
+            }
+        };
+        for (i, b) in self.boundary.iter().enumerate() {
+            tag(format!("boundary[{i}].tag"), &b.tag)?;
+        }
+        for (i, q) in self.qoi.iter().enumerate() {
+            match q {
+                QoiConfig::BoundaryFlux { tag: t, .. }
+                | QoiConfig::BoundaryMeanPressure { tag: t, .. }
+                | QoiConfig::BoundaryHeatFlux { tag: t, .. } => tag(format!("qoi[{i}].tag"), t)?,
+                QoiConfig::PointPressure { point, .. } => {
+                    if point.len() != mesh.dim {
+                        return Err(ConfigError::new(
+                            format!("qoi[{i}].point"),
+                            format!("needs {} coordinates, got {}", mesh.dim, point.len()),
+                        ));
+                    }
+                }
+            }
+        }
+        let regions = crate::meshes::region_names(mesh);
+        for name in self.regions.keys() {
+            if !regions.iter().any(|r| r == name) {
+                return Err(ConfigError::new(
+                    format!("regions.{name}"),
+                    format!(
+                        "the mesh has no region `{name}` (regions: {})",
+                        if regions.is_empty() {
+                            "none".to_string()
+                        } else {
+                            regions.join(", ")
+                        }
+                    ),
+                ));
+            }
+        }
+        let n = self.fluid.gravity.len();
+        if n != 0 && n != mesh.dim {
+            return Err(ConfigError::new(
+                "fluid.gravity",
+                format!("needs {} components, got {n}", mesh.dim),
+            ));
+        }
+        if !DIMENSIONS.contains(&mesh.dim) {
+            return Err(ConfigError::new(
+                "mesh",
+                format!("dimension {} is not supported", mesh.dim),
+            ));
         }
         Ok(())
     }
@@ -484,16 +1158,18 @@ point = [0.05, 0.025]
         assert_eq!(with(|c| c.time.max_step = Some(0.0)).key, "time.max_step");
         assert_eq!(
             with(|c| {
-                let MeshConfig::Rectangle { x, .. } = &mut c.mesh;
-                *x = [1.0, 0.0];
+                if let MeshConfig::Rectangle { x, .. } = &mut c.mesh {
+                    *x = [1.0, 0.0];
+                }
             })
             .key,
             "mesh.x"
         );
         assert_eq!(
             with(|c| {
-                let MeshConfig::Rectangle { ny, .. } = &mut c.mesh;
-                *ny = 0;
+                if let MeshConfig::Rectangle { ny, .. } = &mut c.mesh {
+                    *ny = 0;
+                }
             })
             .key,
             "mesh.ny"

@@ -1,41 +1,77 @@
 //! Finite-element flow physics of continua, free of IPC and files (the `flow-server` binary
 //! does the IPC and logging around this library).
 //!
-//! Physics (2D for now): transient, single-phase, slightly compressible Darcy flow
+//! Physics, in 2D (Tri3, Quad4) and 3D (Tet4, Hex8), Galerkin FE with backward Euler:
 //!
 //! ```text
-//! S_s ∂p/∂t − div((k/μ) grad p) = 0        (gravity and sources come later)
+//! mass:     S_s ∂p/∂t − div((k/μ)(grad p − ρ_f g)) = q_src + β S − α_B ∂ε_v/∂t
+//! energy:   ρ C_p ∂T/∂t − div(κ grad T) = ρ q̇ S          (conduction only, no advection)
+//! species:  dX/dt = −S                                    (at the nodes, no diffusion)
+//! rate:     S = A exp(−E/(R T)) (p/p0)^r X^n (1 − aX)^m   (guarded, see `chemistry`)
 //! ```
 //!
-//! discretised with Galerkin finite elements on P1 triangles and Q1 quadrilaterals
-//! (consistent mass) and backward Euler in time. Permeability is per element and follows the
-//! damage of the solid: `k_e = (1 − d_e) k0 + d_e kf`, `d_e` clamped to [0, 1].
+//! Darcy velocity per cell `v = −(k/μ)(grad p − ρ_f g)`. Permeability per cell: `damage`
+//! model `k = (1 − d) k0 + d kf`, or `cubic_law` `k = max(k0, w²/12)` with the crack opening
+//! `w`. Rock and thermal properties may be overridden per mesh region. The Biot source uses
+//! the solid's volumetric strain per cell: compression (ε_v decreasing) raises the pressure.
 //!
-//! Linear algebra: Dirichlet nodes are eliminated, so the reduced system on the free nodes is
-//! SPD with a pattern fixed for the whole run. The pattern, per-element scatter positions and
-//! the symbolic Cholesky factorisation (faer) are computed once in [`FlowModel::new`]; a
-//! step re-factorises numerically only when the permeability or Δt changed since the last
-//! factorisation, and otherwise only solves. Everything runs sequentially (`Par::Seq`), so
-//! results are bit-identical whatever the thread count; the time loop does not allocate.
+//! Two solution paths:
+//! - pressure only (no `[thermal]`, no `[reaction]`): linear and SPD. Dirichlet nodes are
+//!   eliminated; the pattern, per-cell scatter positions and the symbolic Cholesky (faer) are
+//!   computed once in [`FlowModel::new`]; a step refactorises numerically only when the
+//!   permeability or Δt changed, and otherwise only solves. Equal sub-steps of `max_step`.
+//! - coupled (thermal and/or reaction): Newton on the monolithic (p, T, X) system with the
+//!   analytic Jacobian and faer sparse LU (symbolic analysis once), adaptive sub-steps
+//!   (halve on failure, grow after success, land on the window end); see `newton`.
 //!
-//! Modules: [`config`] (the `[flow]` table), `assembly` (element kernels, pattern, scatter),
-//! `solver` (faer wrapper), [`model`] (state and time stepping), `qoi` (quantities of interest).
+//! Everything runs sequentially (`Par::Seq`), so results are bit-identical whatever the
+//! thread count; the pressure time loop does not allocate.
+//!
+//! Modules: [`config`] (the `[flow]` table), `bc` (time tables), `chemistry` (rate and
+//! derivatives), `assembly` (element and facet kernels, pattern, scatter), `solver` (faer
+//! Cholesky and LU), `newton` (coupled system), [`model`] (state, time stepping), `qoi`.
 
 // `!(a > b)` is the NaN-safe comparison idiom here: NaN fails the check.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
+// Index loops over nodes/dofs read several parallel arrays; iterators would obscure them.
+#![allow(clippy::needless_range_loop)]
 
 pub mod config;
 pub mod model;
 
 mod assembly;
+mod bc;
+mod chemistry;
+mod meshes;
+mod newton;
 mod qoi;
 mod solver;
+#[cfg(test)]
+mod verification;
 
+pub use chemistry::GAS_CONSTANT;
 pub use config::{
-    BcKind, BoundaryConfig, ConfigError, FlowConfig, FluidConfig, InitialConfig, MeshConfig,
-    QoiConfig, RockConfig, TimeConfig,
+    BcField, BcKind, BoundaryConfig, ConfigError, FlowConfig, FluidConfig, InitialConfig,
+    LayerConfig, MeshConfig, PermeabilityModel, QoiConfig, ReactionConfig, RegionConfig,
+    RockConfig, ThermalConfig, TimeConfig, Value, DIMENSIONS,
 };
 pub use model::FlowModel;
+
+/// A view of the last assembled reduced pressure system (pressure-only mode): the lower
+/// triangle of the SPD matrix on the free nodes in CSC, and the right-hand side.
+#[derive(Debug, Clone, Copy)]
+pub struct SystemView<'a> {
+    /// Number of unknowns (free nodes).
+    pub n: usize,
+    /// Column pointers, `n + 1`.
+    pub col_ptr: &'a [usize],
+    /// Row indices (sorted per column, diagonal first).
+    pub row_idx: &'a [usize],
+    /// Values (lower triangle).
+    pub values: &'a [f64],
+    /// Right-hand side.
+    pub rhs: &'a [f64],
+}
 
 /// One quantity of interest with its value.
 #[derive(Debug, Clone, PartialEq)]
@@ -49,14 +85,37 @@ pub struct Qoi {
 }
 
 /// Work done by one call of [`FlowModel::advance`] or [`FlowModel::solve_steady`].
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct FlowStepStats {
-    /// Backward-Euler sub-steps taken.
+    /// Accepted backward-Euler sub-steps.
     pub substeps: u32,
-    /// Numeric Cholesky factorisations done.
+    /// Numeric factorisations done (Cholesky, or LU per Newton iteration).
     pub factorisations: u32,
     /// Triangular solves done.
     pub solves: u32,
+    /// Newton iterations (coupled mode; 0 for pressure only).
+    pub newton_iterations: u32,
+    /// Sub-steps rejected and retried with Δt/2 (coupled mode).
+    pub rejected_steps: u32,
+    /// Wall time in assembly (matrices, loads, residuals), s.
+    pub assembly_seconds: f64,
+    /// Wall time in numeric factorisations, s.
+    pub factorisation_seconds: f64,
+    /// Wall time in triangular solves, s.
+    pub solve_seconds: f64,
+}
+
+impl FlowStepStats {
+    /// The counters only (timings zeroed), for comparisons.
+    pub fn counts(&self) -> (u32, u32, u32, u32, u32) {
+        (
+            self.substeps,
+            self.factorisations,
+            self.solves,
+            self.newton_iterations,
+            self.rejected_steps,
+        )
+    }
 }
 
 /// Errors of the flow library.
@@ -85,6 +144,9 @@ pub enum FlowError {
         t_end: f64,
         reason: String,
     },
+    /// A coupled step could not be completed even at `time.min_step`.
+    #[error("step from t = {time} with dt = {dt} failed below time.min_step: {reason}")]
+    StepFailed { time: f64, dt: f64, reason: String },
     /// The linear solver failed (faer's message as text).
     #[error("linear solver failed in {stage}: {message}")]
     Solve {

@@ -20,6 +20,8 @@ fn cell_kind(kind: mesh::CellKind) -> proto::CellKind {
     match kind {
         mesh::CellKind::Tri3 => proto::CellKind::Tri3,
         mesh::CellKind::Quad4 => proto::CellKind::Quad4,
+        mesh::CellKind::Tet4 => proto::CellKind::Tet4,
+        mesh::CellKind::Hex8 => proto::CellKind::Hex8,
     }
 }
 
@@ -30,8 +32,8 @@ impl Solver for FlowSolver {
     fn gives(&self) -> Vec<FieldId> {
         vec![FieldId::Pressure]
     }
-    fn dimension(&self) -> u32 {
-        2
+    fn dimensions(&self) -> Vec<u32> {
+        vec![2, 3]
     }
     fn setup(&mut self, setup: &Setup) -> Result<Ready, String> {
         let cfg: FlowConfig =

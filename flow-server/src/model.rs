@@ -1,11 +1,16 @@
-//! The flow model: state, time stepping and post-processing.
+//! The flow model: state, setup, the pressure-only fast path, post-processing.
+//! The coupled Newton path (thermal and/or reaction) is in `newton.rs`.
 
-use crate::assembly::{element_matrices, Pattern, Reduced};
-use crate::config::{BcKind, FlowConfig};
+use crate::assembly::{element_matrices, facet_integrals, Pattern, Reduced};
+use crate::bc::Value;
+use crate::config::{BcField, BcKind, FlowConfig, PermeabilityModel};
+use crate::newton::Coupled;
 use crate::qoi::{self, QoiPlan};
 use crate::solver::CholeskySolver;
-use crate::{FlowError, FlowStepStats, Qoi};
+use crate::{FlowError, FlowStepStats, Qoi, SystemView};
 use mesh::{shape, Mesh, MAX_DIM, MAX_NODES_PER_CELL};
+use std::collections::BTreeMap;
+use std::time::Instant;
 
 /// Largest number of sub-steps one `advance` may take.
 const MAX_SUBSTEPS: f64 = 1.0e7;
@@ -14,81 +19,219 @@ const INV_DT_REL_TOL: f64 = 1e-10;
 
 /// A boundary condition resolved on the mesh.
 #[derive(Debug, Clone)]
-struct Bc {
-    tag: String,
-    kind: BcKind,
-    value: f64,
+pub(crate) struct Bc {
+    pub(crate) tag: String,
+    pub(crate) field: BcField,
+    pub(crate) kind: BcKind,
+    pub(crate) value: Value,
+    /// Robin h (0 otherwise).
+    pub(crate) h: f64,
     /// Dirichlet only: the nodes whose reaction this boundary reports. A node shared by two
-    /// Dirichlet boundaries (a corner) belongs to the first one listed in the config, and
-    /// takes that boundary's value.
-    owned_nodes: Vec<usize>,
+    /// Dirichlet boundaries of the same field (a corner) belongs to the first one listed in
+    /// the config, and takes that boundary's value.
+    pub(crate) owned_nodes: Vec<usize>,
+    /// `(node, ∫_Γ N_i dΓ)` over the boundary's nodes.
+    pub(crate) load: Vec<(usize, f64)>,
+    /// Boundary measure |Γ|, m^(dim−1).
+    pub(crate) measure: f64,
+    /// Robin only: `(i, j, ∫_Γ N_i N_j dΓ)` facet mass entries.
+    pub(crate) facet_mass: Vec<(usize, usize, f64)>,
 }
 
-/// Transient Darcy flow on a fixed mesh (see the crate documentation for the equations).
+/// `(node, ∫_Γ N_i dΓ)` of a boundary, its measure, and its facet mass entries.
+pub(crate) type BoundaryIntegrals = (Vec<(usize, f64)>, f64, Vec<(usize, usize, f64)>);
+
+/// Facet integrals of a tagged boundary (`None` if the mesh has no such boundary).
+pub(crate) fn boundary_integrals(mesh: &Mesh, tag: &str) -> Option<BoundaryIntegrals> {
+    let b = mesh.boundary(tag)?;
+    let npf = mesh.kind.nodes_per_facet();
+    let dim = mesh.dim;
+    let mut load = BTreeMap::new();
+    let mut mass = Vec::new();
+    let mut coords = vec![0.0; npf * dim];
+    let (mut fm, mut fl) = ([0.0; 16], [0.0; 4]);
+    let mut measure = 0.0;
+    for f in b.facets.chunks_exact(npf) {
+        for (k, &n) in f.iter().enumerate() {
+            coords[k * dim..(k + 1) * dim].copy_from_slice(mesh.point(n as usize));
+        }
+        facet_integrals(&coords, npf, dim, &mut fm, &mut fl);
+        for i in 0..npf {
+            *load.entry(f[i] as usize).or_insert(0.0) += fl[i];
+            measure += fl[i];
+            for j in 0..npf {
+                mass.push((f[i] as usize, f[j] as usize, fm[i * npf + j]));
+            }
+        }
+    }
+    Some((load.into_iter().collect(), measure, mass))
+}
+
+/// Pressure, temperature and reaction of a fixed mesh (see the crate documentation for the
+/// equations and the two solution paths).
 ///
 /// Boundary fluxes are the consistent nodal reactions of the full system, so the flux
 /// balance over all boundaries closes to round-off.
 #[derive(Debug)]
 pub struct FlowModel {
-    mesh: Mesh,
-    viscosity: f64,
-    k0: f64,
-    kf: f64,
-    storage: f64,
-    max_step: Option<f64>,
+    pub(crate) mesh: Mesh,
+    pub(crate) viscosity: f64,
+    pub(crate) perm_model: PermeabilityModel,
+    /// Per-cell k0, kf, m².
+    pub(crate) k0: Vec<f64>,
+    pub(crate) kf: Vec<f64>,
+    pub(crate) damage: Vec<f64>,
+    pub(crate) opening: Vec<f64>,
+    pub(crate) storage_any: bool,
+    pub(crate) max_step: Option<f64>,
+    pub(crate) min_step: Option<f64>,
+    pub(crate) newton_tol: f64,
+    pub(crate) max_newton: u32,
+    pub(crate) growth: f64,
     /// Per-cell permeability, m².
-    perm: Vec<f64>,
-    cell_volume: Vec<f64>,
+    pub(crate) perm: Vec<f64>,
+    pub(crate) cell_volume: Vec<f64>,
     /// Incremented whenever `perm` changes.
-    perm_version: u64,
+    pub(crate) perm_version: u64,
     /// `perm_version` assembled into `k_full`.
-    k_full_version: u64,
+    pub(crate) k_full_version: u64,
     /// Unit-conductivity element stiffness, `npc²` per cell.
-    elem_stiff: Vec<f64>,
-    pattern: Pattern,
+    pub(crate) elem_stiff: Vec<f64>,
+    /// `ρ_f g · ∫ ∇N_i` per cell (`npc` per cell), empty without gravity.
+    pub(crate) elem_grav: Vec<f64>,
+    /// `∫ N_i` per cell (`npc` per cell), empty without the Biot term.
+    pub(crate) elem_nint: Vec<f64>,
+    pub(crate) pattern: Pattern,
     /// Full stiffness `Σ (k_e/μ) K_e`, pattern `pattern`.
-    k_full: Vec<f64>,
-    /// Full storage mass `S_s Σ M_e`.
-    m_full: Vec<f64>,
-    /// Full load vector (prescribed boundary fluxes), m²/s per node (2D).
-    f_full: Vec<f64>,
-    is_dirichlet: Vec<bool>,
-    reduced: Reduced,
-    red_values: Vec<f64>,
-    solver: Option<CholeskySolver>,
+    pub(crate) k_full: Vec<f64>,
+    /// Full storage mass `Σ S_s,e M_e`.
+    pub(crate) m_full: Vec<f64>,
+    /// Lumped volume `∫ N_i` per node.
+    pub(crate) lumped: Vec<f64>,
+    /// Constant sources (`q_src`), per node.
+    pub(crate) f_src: Vec<f64>,
+    /// Gravity load `Σ (k_e/μ) ρ_f g · ∫ ∇N_i`, per node (follows the permeability).
+    pub(crate) f_grav: Vec<f64>,
+    /// Biot source `−α_B Δε_v/Δt_window ∫ N_i`, per node (set per window).
+    pub(crate) f_biot: Vec<f64>,
+    /// Full load of the last step (sources + boundary fluxes), per node.
+    pub(crate) f_full: Vec<f64>,
+    pub(crate) biot: f64,
+    pub(crate) strain: Vec<f64>,
+    pub(crate) strain_committed: Vec<f64>,
+    pub(crate) is_dirichlet: Vec<bool>,
+    pub(crate) reduced: Reduced,
+    pub(crate) red_values: Vec<f64>,
+    pub(crate) solver: Option<CholeskySolver>,
     /// `(perm_version, (1/Δt).to_bits())` of the current factorisation.
-    factored: Option<(u64, u64)>,
-    p: Vec<f64>,
+    pub(crate) factored: Option<(u64, u64)>,
+    pub(crate) p: Vec<f64>,
     /// Pressure at the start of the last step.
-    p_old: Vec<f64>,
+    pub(crate) p_old: Vec<f64>,
     /// 1/Δt of the last step (0 for a steady solve).
-    last_inv_dt: f64,
-    rhs: Vec<f64>,
-    bcs: Vec<Bc>,
-    qois: Vec<QoiPlan>,
+    pub(crate) last_inv_dt: f64,
+    /// Reduced right-hand side as assembled, and the solution buffer.
+    pub(crate) rhs: Vec<f64>,
+    pub(crate) sol: Vec<f64>,
+    pub(crate) bcs: Vec<Bc>,
+    pub(crate) qois: Vec<QoiPlan>,
+    /// Time reached by the last `advance` (0 initially).
+    pub(crate) time: f64,
+    /// Coupled Newton data (thermal and/or reaction on).
+    pub(crate) coupled: Option<Coupled>,
+    /// ρ_f g (zero without gravity).
+    pub(crate) rho_g: [f64; 3],
 }
 
 impl FlowModel {
-    /// Validates the config, builds the mesh, element matrices, sparse pattern, boundary
-    /// data and the symbolic factorisation. The initial pressure is uniform, except at
-    /// Dirichlet nodes, which take their boundary value.
+    /// Validates the config, builds the mesh, checks the config against it, and builds the
+    /// element matrices, sparse pattern, boundary data and the symbolic factorisation. The
+    /// initial state is uniform, except at Dirichlet nodes, which take their boundary value
+    /// at t = 0.
     pub fn new(cfg: &FlowConfig) -> Result<FlowModel, FlowError> {
         cfg.validate()?;
         let mesh = cfg.mesh.build()?;
+        FlowModel::with_mesh(cfg, mesh)
+    }
+
+    /// As [`FlowModel::new`] with a given mesh instead of `cfg.mesh`.
+    pub fn with_mesh(cfg: &FlowConfig, mesh: Mesh) -> Result<FlowModel, FlowError> {
+        cfg.validate()?;
+        cfg.check_against_mesh(&mesh)?;
         let kind = mesh.kind;
+        let dim = mesh.dim;
         let npc = kind.nodes_per_cell();
         let nn = mesh.num_nodes();
         let nc = mesh.num_cells();
         let pattern = Pattern::new(&mesh);
 
+        // Per-cell properties with region overrides.
+        let region_of = |c: usize| {
+            let r = mesh.cell_regions.get(c).copied().unwrap_or(0) as usize;
+            mesh.region_names.get(r).and_then(|n| cfg.regions.get(n))
+        };
+        let rock = &cfg.rock;
+        let th = cfg.thermal.as_ref();
+        let mut k0 = Vec::with_capacity(nc);
+        let mut kf = Vec::with_capacity(nc);
+        let mut ss = Vec::with_capacity(nc);
+        let mut src = Vec::with_capacity(nc);
+        let mut kappa = Vec::with_capacity(nc);
+        let mut rho = Vec::with_capacity(nc);
+        let mut rho_cp = Vec::with_capacity(nc);
+        for c in 0..nc {
+            let r = region_of(c);
+            let get = |f: fn(&crate::config::RegionConfig) -> Option<f64>, d: f64| {
+                r.and_then(f).unwrap_or(d)
+            };
+            k0.push(get(|r| r.permeability, rock.permeability));
+            kf.push(get(
+                |r| r.fractured_permeability,
+                rock.fractured_permeability,
+            ));
+            ss.push(get(|r| r.specific_storage, rock.specific_storage));
+            src.push(get(|r| r.source, rock.source));
+            if let Some(th) = th {
+                let d = get(|r| r.density, th.density);
+                kappa.push(get(|r| r.conductivity, th.conductivity));
+                rho.push(d);
+                rho_cp.push(d * get(|r| r.heat_capacity, th.heat_capacity));
+            }
+        }
+
+        let gravity_on = cfg.fluid.density > 0.0 && cfg.fluid.gravity.iter().any(|&g| g != 0.0);
+        let mut rho_g = [0.0; 3];
+        if gravity_on {
+            for d in 0..dim {
+                rho_g[d] = cfg.fluid.density * cfg.fluid.gravity[d];
+            }
+        }
+        let biot = cfg.rock.biot_coefficient;
         let mut elem_stiff = vec![0.0; nc * npc * npc];
+        let mut elem_grav = if gravity_on {
+            vec![0.0; nc * npc]
+        } else {
+            vec![]
+        };
+        let mut elem_nint = if biot > 0.0 {
+            vec![0.0; nc * npc]
+        } else {
+            vec![]
+        };
         let mut m_full = vec![0.0; pattern.nnz()];
+        let mut kt_full = vec![0.0; if th.is_some() { pattern.nnz() } else { 0 }];
+        let mut mt_full = kt_full.clone();
+        let mut lumped = vec![0.0; nn];
+        let mut rho_lumped = vec![0.0; if th.is_some() { nn } else { 0 }];
+        let mut f_src = vec![0.0; nn];
+        let cell_volume: Vec<f64> = (0..nc).map(|c| mesh.cell_volume(c)).collect();
         let mut coords = [0.0; MAX_NODES_PER_CELL * MAX_DIM];
         let mut mass = [0.0; MAX_NODES_PER_CELL * MAX_NODES_PER_CELL];
+        let mut grad = [0.0; MAX_NODES_PER_CELL * MAX_DIM];
         for c in 0..nc {
             mesh.cell_coords(c, &mut coords);
             let ke = &mut elem_stiff[c * npc * npc..(c + 1) * npc * npc];
-            element_matrices(kind, &coords, ke, &mut mass).map_err(|e| {
+            element_matrices(kind, &coords, ke, &mut mass, &mut grad).map_err(|e| {
                 mesh::MeshError::InvalidCell {
                     cell: c,
                     corner: 0,
@@ -96,62 +239,108 @@ impl FlowModel {
                     tolerance: 0.0,
                 }
             })?;
-            for (k, &pos) in pattern.scatter[c * npc * npc..(c + 1) * npc * npc]
-                .iter()
-                .enumerate()
-            {
-                m_full[pos] += cfg.rock.specific_storage * mass[k];
+            let nodes = mesh.cell_nodes(c);
+            let scatter = &pattern.scatter[c * npc * npc..(c + 1) * npc * npc];
+            for (k, &pos) in scatter.iter().enumerate() {
+                m_full[pos] += ss[c] * mass[k];
+                if th.is_some() {
+                    kt_full[pos] += kappa[c] * ke[k];
+                    mt_full[pos] += rho_cp[c] * mass[k];
+                }
+            }
+            for (a, &n) in nodes.iter().enumerate() {
+                let nint: f64 = mass[a * npc..(a + 1) * npc].iter().sum();
+                lumped[n as usize] += nint;
+                f_src[n as usize] += src[c] * nint;
+                if th.is_some() {
+                    rho_lumped[n as usize] += rho[c] * nint;
+                }
+                if gravity_on {
+                    elem_grav[c * npc + a] = cfg.fluid.density
+                        * (0..dim)
+                            .map(|d| cfg.fluid.gravity[d] * grad[a * dim + d])
+                            .sum::<f64>();
+                }
+                if biot > 0.0 {
+                    elem_nint[c * npc + a] = nint;
+                }
             }
         }
 
         // Boundary conditions.
+        let t0 = 0.0;
         let mut is_dirichlet = vec![false; nn];
+        let mut t_dirichlet = vec![false; nn];
         let mut p = vec![cfg.initial.pressure; nn];
-        let mut f_full = vec![0.0; nn];
+        let mut temp = vec![cfg.initial.temperature.unwrap_or(0.0); nn];
         let mut bcs = Vec::with_capacity(cfg.boundary.len());
         for (i, b) in cfg.boundary.iter().enumerate() {
-            let missing = || {
-                crate::ConfigError::new(
-                    format!("boundary[{i}].tag"),
-                    format!("the mesh has no boundary `{}`", b.tag),
-                )
-            };
-            let boundary = mesh.boundary(&b.tag).ok_or_else(missing)?;
+            let (load, measure, facet_mass) =
+                boundary_integrals(&mesh, &b.tag).ok_or_else(|| {
+                    crate::ConfigError::new(
+                        format!("boundary[{i}].tag"),
+                        format!("the mesh has no boundary `{}`", b.tag),
+                    )
+                })?;
             let mut owned_nodes = Vec::new();
-            match b.kind {
-                BcKind::Dirichlet => {
-                    for n in mesh.boundary_nodes(&b.tag).unwrap_or_default() {
-                        let n = n as usize;
-                        if !is_dirichlet[n] {
-                            is_dirichlet[n] = true;
-                            p[n] = b.value;
-                            owned_nodes.push(n);
-                        }
+            if b.kind == BcKind::Dirichlet {
+                let (flags, state) = match b.field {
+                    BcField::Pressure => (&mut is_dirichlet, &mut p),
+                    BcField::Temperature => (&mut t_dirichlet, &mut temp),
+                };
+                for n in mesh.boundary_nodes(&b.tag).unwrap_or_default() {
+                    let n = n as usize;
+                    if !flags[n] {
+                        flags[n] = true;
+                        state[n] = b.value.at(t0);
+                        owned_nodes.push(n);
                     }
                 }
-                BcKind::TotalFlux => {
-                    let length = mesh.boundary_measure(&b.tag).unwrap_or(0.0);
-                    let q = b.value / length;
-                    let npf = kind.nodes_per_facet();
-                    for f in boundary.facets.chunks_exact(npf) {
-                        let share = q * mesh.facet_measure(f) / npf as f64;
-                        for &n in f {
-                            f_full[n as usize] += share;
-                        }
-                    }
+            }
+            let h = b.heat_transfer_coefficient.unwrap_or(0.0);
+            if b.kind == BcKind::Robin {
+                for &(a, c, m) in &facet_mass {
+                    let col = &pattern.row_idx[pattern.col_ptr[c]..pattern.col_ptr[c + 1]];
+                    let pos = pattern.col_ptr[c] + col.binary_search(&a).unwrap_or(0);
+                    kt_full[pos] += h * m;
                 }
             }
             bcs.push(Bc {
                 tag: b.tag.clone(),
+                field: b.field,
                 kind: b.kind,
-                value: b.value,
+                value: b.value.clone(),
+                h,
                 owned_nodes,
+                load,
+                measure,
+                facet_mass: if b.kind == BcKind::Robin {
+                    facet_mass
+                } else {
+                    vec![]
+                },
             });
         }
 
+        let coupled = if cfg.is_coupled() {
+            Some(Coupled::new(
+                cfg,
+                &mesh,
+                &pattern,
+                &is_dirichlet,
+                &t_dirichlet,
+                &p,
+                &temp,
+                kt_full,
+                mt_full,
+                rho_lumped,
+            )?)
+        } else {
+            None
+        };
         let reduced = Reduced::new(&pattern, &is_dirichlet);
         let n_free = reduced.free_nodes.len();
-        let solver = if n_free > 0 {
+        let solver = if n_free > 0 && coupled.is_none() {
             Some(CholeskySolver::new(
                 n_free,
                 reduced.col_ptr.clone(),
@@ -162,22 +351,46 @@ impl FlowModel {
         };
         let red_values = vec![0.0; reduced.row_idx.len()];
         let qois = qoi::plan(&mesh, &cfg.qoi)?;
-        let cell_volume = (0..nc).map(|c| mesh.cell_volume(c)).collect();
 
         let mut model = FlowModel {
             viscosity: cfg.fluid.viscosity,
-            k0: cfg.rock.permeability,
-            kf: cfg.rock.fractured_permeability,
-            storage: cfg.rock.specific_storage,
+            perm_model: cfg.rock.permeability_model,
+            perm: k0.clone(),
+            k0,
+            kf,
+            damage: vec![0.0; nc],
+            opening: vec![0.0; nc],
+            storage_any: ss.iter().any(|&s| s > 0.0),
             max_step: cfg.time.max_step,
-            perm: vec![cfg.rock.permeability; nc],
+            min_step: cfg.time.min_step,
+            newton_tol: cfg
+                .time
+                .newton_tolerance
+                .unwrap_or(crate::config::DEFAULT_NEWTON_TOLERANCE),
+            max_newton: cfg
+                .time
+                .max_newton_iterations
+                .unwrap_or(crate::config::DEFAULT_MAX_NEWTON_ITERATIONS),
+            growth: cfg
+                .time
+                .step_growth
+                .unwrap_or(crate::config::DEFAULT_STEP_GROWTH),
             cell_volume,
             perm_version: 1,
             k_full_version: 0,
             elem_stiff,
+            elem_grav,
+            elem_nint,
             k_full: vec![0.0; pattern.nnz()],
             m_full,
-            f_full,
+            lumped,
+            f_src,
+            f_grav: vec![0.0; nn],
+            f_biot: vec![0.0; nn],
+            f_full: vec![0.0; nn],
+            biot,
+            strain: vec![0.0; nc],
+            strain_committed: vec![0.0; nc],
             is_dirichlet,
             reduced,
             red_values,
@@ -187,13 +400,36 @@ impl FlowModel {
             p,
             last_inv_dt: 0.0,
             rhs: vec![0.0; n_free],
+            sol: vec![0.0; n_free],
             bcs,
             qois,
             pattern,
             mesh,
+            time: 0.0,
+            coupled,
+            rho_g,
         };
         model.assemble_stiffness();
+        model.update_load(0.0);
         Ok(model)
+    }
+
+    /// Test-only: replaces the constant sources by a spatially varying source density
+    /// `f(x)` (1/s), integrated with the cell quadrature.
+    #[cfg(test)]
+    pub(crate) fn set_source_density(&mut self, f: &dyn Fn(&[f64]) -> f64) {
+        let npc = self.mesh.kind.nodes_per_cell();
+        let mut coords = [0.0; MAX_NODES_PER_CELL * MAX_DIM];
+        let mut load = [0.0; MAX_NODES_PER_CELL];
+        self.f_src.fill(0.0);
+        for c in 0..self.mesh.num_cells() {
+            self.mesh.cell_coords(c, &mut coords);
+            crate::assembly::element_load(self.mesh.kind, &coords, f, &mut load);
+            for a in 0..npc {
+                self.f_src[self.mesh.cell_nodes(c)[a] as usize] += load[a];
+            }
+        }
+        self.update_load(self.time);
     }
 
     /// The mesh.
@@ -201,42 +437,130 @@ impl FlowModel {
         &self.mesh
     }
 
-    /// Sets the per-cell damage `d ∈ [0, 1]` (values outside are clamped) and with it the
-    /// permeability `k = (1 − d) k0 + d kf`. The matrix is marked for re-factorisation only
-    /// if some permeability changed. On error nothing is changed.
-    pub fn set_damage(&mut self, damage_per_cell: &[f64]) -> Result<(), FlowError> {
+    fn check_cell_field(&self, field: &'static str, v: &[f64]) -> Result<(), FlowError> {
         let nc = self.mesh.num_cells();
-        if damage_per_cell.len() != nc {
+        if v.len() != nc {
             return Err(FlowError::FieldLength {
-                field: "damage",
+                field,
                 expected: nc,
-                got: damage_per_cell.len(),
+                got: v.len(),
             });
         }
-        if let Some(index) = damage_per_cell.iter().position(|d| !d.is_finite()) {
-            return Err(FlowError::NonFinite {
-                field: "damage",
-                index,
-            });
+        if let Some(index) = v.iter().position(|d| !d.is_finite()) {
+            return Err(FlowError::NonFinite { field, index });
         }
+        Ok(())
+    }
+
+    /// Recomputes the permeability from damage / crack opening; bumps the version if it
+    /// changed.
+    fn update_permeability(&mut self) {
         let mut changed = false;
-        for (k, &d) in self.perm.iter_mut().zip(damage_per_cell) {
-            let d = d.clamp(0.0, 1.0);
-            let new = (1.0 - d) * self.k0 + d * self.kf;
-            if new != *k {
-                *k = new;
+        for c in 0..self.perm.len() {
+            let new = match self.perm_model {
+                PermeabilityModel::Damage => {
+                    let d = self.damage[c].clamp(0.0, 1.0);
+                    (1.0 - d) * self.k0[c] + d * self.kf[c]
+                }
+                PermeabilityModel::CubicLaw => {
+                    let w = self.opening[c].max(0.0);
+                    self.k0[c].max(w * w / 12.0)
+                }
+            };
+            if new != self.perm[c] {
+                self.perm[c] = new;
                 changed = true;
             }
         }
         if changed {
             self.perm_version += 1;
         }
+    }
+
+    /// Sets the per-cell damage `d ∈ [0, 1]` (values outside are clamped). With the
+    /// `damage` permeability model, `k = (1 − d) k0 + d kf`; with `cubic_law` the damage is
+    /// stored but does not change k. The matrix is marked for re-factorisation only if some
+    /// permeability changed. On error nothing is changed.
+    pub fn set_damage(&mut self, damage_per_cell: &[f64]) -> Result<(), FlowError> {
+        self.check_cell_field("damage", damage_per_cell)?;
+        self.damage.copy_from_slice(damage_per_cell);
+        self.update_permeability();
         Ok(())
     }
 
-    /// Advances from `t_start` to `t_end` in `n = ceil((t_end − t_start)/max_step)` equal
-    /// backward-Euler sub-steps (one without `max_step`; a ratio within 1e-9 of an integer
-    /// is not rounded up).
+    /// Sets the per-cell crack opening `w`, m (negative values count as 0). With the
+    /// `cubic_law` model `k = max(k0, w²/12)`; with `damage` it is stored only.
+    pub fn set_crack_opening(&mut self, opening_per_cell: &[f64]) -> Result<(), FlowError> {
+        self.check_cell_field("crack_opening", opening_per_cell)?;
+        self.opening.copy_from_slice(opening_per_cell);
+        self.update_permeability();
+        Ok(())
+    }
+
+    /// Sets the per-cell volumetric strain ε_v of the solid at the end of the coming window.
+    /// With `rock.biot_coefficient = α_B > 0`, the next [`FlowModel::advance`] adds the
+    /// source `−α_B (ε_v − ε_v,prev)/(t_end − t_start)` (1/s), where ε_v,prev is the strain
+    /// at the end of the last completed window (0 initially): compression (ε_v decreasing)
+    /// raises the pore pressure. Call it again before repeating a window: the previous
+    /// strain only moves on when `advance` succeeds.
+    pub fn set_volumetric_strain(&mut self, strain_per_cell: &[f64]) -> Result<(), FlowError> {
+        self.check_cell_field("volumetric_strain", strain_per_cell)?;
+        self.strain.copy_from_slice(strain_per_cell);
+        Ok(())
+    }
+
+    /// Biot source for a window of length `span`.
+    fn set_biot_rate(&mut self, span: f64) {
+        if self.biot == 0.0 {
+            return;
+        }
+        let npc = self.mesh.kind.nodes_per_cell();
+        self.f_biot.fill(0.0);
+        for c in 0..self.mesh.num_cells() {
+            let rate = -self.biot * (self.strain[c] - self.strain_committed[c]) / span;
+            if rate == 0.0 {
+                continue;
+            }
+            for (a, &n) in self.mesh.cell_nodes(c).iter().enumerate() {
+                self.f_biot[n as usize] += rate * self.elem_nint[c * npc + a];
+            }
+        }
+    }
+
+    /// Total pressure load at time `t`: sources, gravity, Biot and boundary fluxes; also
+    /// sets Dirichlet pressures to their values at `t`.
+    pub(crate) fn update_load(&mut self, t: f64) {
+        for i in 0..self.f_full.len() {
+            self.f_full[i] = self.f_src[i] + self.f_grav[i] + self.f_biot[i];
+        }
+        for b in &self.bcs {
+            if b.field != BcField::Pressure {
+                continue;
+            }
+            match b.kind {
+                BcKind::TotalFlux => {
+                    let q = b.value.at(t) / b.measure;
+                    for &(n, w) in &b.load {
+                        self.f_full[n] += q * w;
+                    }
+                }
+                BcKind::Dirichlet => {
+                    let v = b.value.at(t);
+                    for &n in &b.owned_nodes {
+                        self.p[n] = v;
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+
+    /// Advances from `t_start` to `t_end`.
+    ///
+    /// Pressure only: `n = ceil((t_end − t_start)/max_step)` equal backward-Euler sub-steps
+    /// (one without `max_step`; a ratio within 1e-9 of an integer is not rounded up).
+    /// Coupled (thermal and/or reaction): adaptive sub-steps with Newton, see
+    /// [`FlowModel`]'s `newton` documentation in the crate docs.
     pub fn advance(&mut self, t_start: f64, t_end: f64) -> Result<FlowStepStats, FlowError> {
         let span = t_end - t_start;
         let bad = |reason: &str| FlowError::InvalidTime {
@@ -250,29 +574,50 @@ impl FlowModel {
         if !(span > 0.0) {
             return Err(bad("t_end must be after t_start"));
         }
-        let n = match self.max_step {
-            Some(h) => ((span / h) - 1e-9).ceil().max(1.0),
-            None => 1.0,
+        self.set_biot_rate(span);
+        let stats = if self.coupled.is_some() {
+            self.advance_coupled(t_start, t_end)?
+        } else {
+            let n = match self.max_step {
+                Some(h) => ((span / h) - 1e-9).ceil().max(1.0),
+                None => 1.0,
+            };
+            if n > MAX_SUBSTEPS {
+                return Err(bad(&format!(
+                    "needs {n} sub-steps of time.max_step, more than {MAX_SUBSTEPS}"
+                )));
+            }
+            let n = n as u32;
+            let dt = span / f64::from(n);
+            // Without storage the mass term vanishes: keep 1/Δt = 0 so Δt changes do not
+            // refactorise.
+            let inv_dt = if self.storage_any { 1.0 / dt } else { 0.0 };
+            let mut stats = FlowStepStats::default();
+            for k in 1..=n {
+                let t = if k == n {
+                    t_end
+                } else {
+                    t_start + f64::from(k) * dt
+                };
+                self.step(t, inv_dt, &mut stats)?;
+            }
+            stats
         };
-        if n > MAX_SUBSTEPS {
-            return Err(bad(&format!(
-                "needs {n} sub-steps of time.max_step, more than {MAX_SUBSTEPS}"
-            )));
-        }
-        let n = n as u32;
-        let dt = span / f64::from(n);
-        // Without storage the mass term vanishes: keep 1/Δt = 0 so Δt changes do not refactorise.
-        let inv_dt = if self.storage > 0.0 { 1.0 / dt } else { 0.0 };
-        let mut stats = FlowStepStats::default();
-        for _ in 0..n {
-            self.step(inv_dt, &mut stats)?;
-        }
+        self.strain_committed.copy_from_slice(&self.strain);
+        self.time = t_end;
         Ok(stats)
     }
 
-    /// Solves the steady problem `−div((k/μ) grad p) = 0` with the current boundary
-    /// conditions and permeability (storage term dropped). Needs a Dirichlet boundary.
+    /// Solves the steady pressure problem `−div((k/μ)(grad p − ρ_f g)) = q` with the current
+    /// boundary values (at the time of the last `advance`) and permeability (storage term
+    /// dropped). Needs a Dirichlet pressure boundary; pressure-only mode.
     pub fn solve_steady(&mut self) -> Result<FlowStepStats, FlowError> {
+        if self.coupled.is_some() {
+            return Err(FlowError::Solve {
+                stage: "steady solve",
+                message: "only in pressure-only mode (no [thermal], no [reaction])".into(),
+            });
+        }
         if !self.is_dirichlet.iter().any(|&d| d) {
             return Err(FlowError::Solve {
                 stage: "steady solve",
@@ -280,21 +625,24 @@ impl FlowModel {
             });
         }
         let mut stats = FlowStepStats::default();
-        self.step(0.0, &mut stats)?;
+        self.step(self.time, 0.0, &mut stats)?;
         Ok(stats)
     }
 
-    /// One backward-Euler step with the given 1/Δt (0: steady).
-    fn step(&mut self, inv_dt: f64, stats: &mut FlowStepStats) -> Result<(), FlowError> {
+    /// One backward-Euler pressure step ending at time `t` with the given 1/Δt (0: steady).
+    fn step(&mut self, t: f64, inv_dt: f64, stats: &mut FlowStepStats) -> Result<(), FlowError> {
+        let t_asm = Instant::now();
         if self.k_full_version != self.perm_version {
             self.assemble_stiffness();
         }
         self.p_old.copy_from_slice(&self.p);
+        self.update_load(t);
         self.last_inv_dt = inv_dt;
         stats.substeps += 1;
-        let Some(solver) = self.solver.as_mut() else {
+        if self.solver.is_none() {
+            stats.assembly_seconds += t_asm.elapsed().as_secs_f64();
             return Ok(()); // every node is Dirichlet
-        };
+        }
         // A window's Δt computed from float times jitters in the last bits: reuse the
         // factorisation (and its exact Δt) when 1/Δt agrees to a relative 1e-10.
         let mut inv_dt = inv_dt;
@@ -306,14 +654,12 @@ impl FlowModel {
         }
         self.last_inv_dt = inv_dt;
         let key = (self.perm_version, inv_dt.to_bits());
-        if self.factored != Some(key) {
+        let refactor = self.factored != Some(key);
+        if refactor {
             self.factored = None;
             for &(full, red) in &self.reduced.map {
                 self.red_values[red] = self.k_full[full] + inv_dt * self.m_full[full];
             }
-            solver.factorise(&self.red_values)?;
-            self.factored = Some(key);
-            stats.factorisations += 1;
         }
         // rhs_i = f_i + (1/Δt) Σ_j M_ij p_old_j − Σ_{j Dirichlet} (K_ij + M_ij/Δt) p_j
         let pat = &self.pattern;
@@ -328,27 +674,65 @@ impl FlowModel {
             }
             self.rhs[r] = b;
         }
-        solver.solve_in_place(&mut self.rhs)?;
+        stats.assembly_seconds += t_asm.elapsed().as_secs_f64();
+        let solver = self.solver.as_mut().expect("checked above");
+        if refactor {
+            let t_fac = Instant::now();
+            solver.factorise(&self.red_values)?;
+            stats.factorisation_seconds += t_fac.elapsed().as_secs_f64();
+            self.factored = Some(key);
+            stats.factorisations += 1;
+        }
+        let t_sol = Instant::now();
+        self.sol.copy_from_slice(&self.rhs);
+        solver.solve_in_place(&mut self.sol)?;
+        stats.solve_seconds += t_sol.elapsed().as_secs_f64();
         stats.solves += 1;
         for (r, &i) in self.reduced.free_nodes.iter().enumerate() {
-            self.p[i] = self.rhs[r];
+            self.p[i] = self.sol[r];
         }
         Ok(())
     }
 
-    /// Scatters `Σ (k_e/μ) K_e` into the full stiffness values.
-    fn assemble_stiffness(&mut self) {
+    /// Scatters `Σ (k_e/μ) K_e` into the full stiffness values, and the gravity load.
+    pub(crate) fn assemble_stiffness(&mut self) {
         let npc = self.mesh.kind.nodes_per_cell();
         let nn2 = npc * npc;
         self.k_full.fill(0.0);
+        let gravity = !self.elem_grav.is_empty();
+        if gravity {
+            self.f_grav.fill(0.0);
+        }
         for c in 0..self.mesh.num_cells() {
             let s = self.perm[c] / self.viscosity;
             let ke = &self.elem_stiff[c * nn2..(c + 1) * nn2];
             for (&pos, &k) in self.pattern.scatter[c * nn2..(c + 1) * nn2].iter().zip(ke) {
                 self.k_full[pos] += s * k;
             }
+            if gravity {
+                let nodes = &self.mesh.cells[c * npc..(c + 1) * npc];
+                for (a, &n) in nodes.iter().enumerate() {
+                    self.f_grav[n as usize] += s * self.elem_grav[c * npc + a];
+                }
+            }
         }
         self.k_full_version = self.perm_version;
+    }
+
+    /// The last assembled reduced pressure system (free nodes; lower triangle, CSC; the
+    /// right-hand side as assembled, before the solve). `None` in coupled mode or before
+    /// the first factorisation.
+    pub fn pressure_system(&self) -> Option<SystemView<'_>> {
+        if self.coupled.is_some() || self.solver.is_none() || self.factored.is_none() {
+            return None;
+        }
+        Some(SystemView {
+            n: self.reduced.free_nodes.len(),
+            col_ptr: &self.reduced.col_ptr,
+            row_idx: &self.reduced.row_idx,
+            values: &self.red_values,
+            rhs: &self.rhs,
+        })
     }
 
     /// Nodal pressure, Pa.
@@ -356,9 +740,33 @@ impl FlowModel {
         &self.p
     }
 
+    /// Nodal temperature, K (`None` without `[thermal]`).
+    pub fn temperature(&self) -> Option<&[f64]> {
+        self.coupled
+            .as_ref()
+            .and_then(|c| c.field(crate::newton::Field::T))
+    }
+
+    /// Nodal species mass fraction X (`None` without `[reaction]`).
+    pub fn mass_fraction(&self) -> Option<&[f64]> {
+        self.coupled
+            .as_ref()
+            .and_then(|c| c.field(crate::newton::Field::X))
+    }
+
     /// Per-cell permeability, m².
     pub fn permeability(&self) -> &[f64] {
         &self.perm
+    }
+
+    /// Lumped nodal volume `∫ N_i`, m^dim (sums to the domain volume).
+    pub fn lumped_volume(&self) -> &[f64] {
+        &self.lumped
+    }
+
+    /// Time reached by the last [`FlowModel::advance`], s.
+    pub fn time(&self) -> f64 {
+        self.time
     }
 
     /// Volume-weighted mean permeability, m².
@@ -371,8 +779,8 @@ impl FlowModel {
         kv / v
     }
 
-    /// Darcy velocity `−(k/μ) grad p` per cell at the reference-element centre (the centroid
-    /// for triangles and parallelograms), `dim` components per cell, m/s.
+    /// Darcy velocity `−(k/μ)(grad p − ρ_f g)` per cell at the reference-element centre,
+    /// `dim` components per cell, m/s.
     pub fn darcy_velocity(&self) -> Vec<f64> {
         let mut v = vec![0.0; self.mesh.num_cells() * self.mesh.dim];
         self.darcy_velocity_into(&mut v);
@@ -394,12 +802,15 @@ impl FlowModel {
         let xi = shape::reference_center(kind);
         let mut coords = [0.0; MAX_NODES_PER_CELL * MAX_DIM];
         let mut g = [0.0; MAX_NODES_PER_CELL * MAX_DIM];
+        let rho_g = self.rho_g;
         for c in 0..self.mesh.num_cells() {
             self.mesh.cell_coords(c, &mut coords);
             shape::physical_gradients(kind, &coords, &xi, &mut g);
             let s = -self.perm[c] / self.viscosity;
             let v = &mut out[c * dim..(c + 1) * dim];
-            v.fill(0.0);
+            for d in 0..dim {
+                v[d] = -s * rho_g[d];
+            }
             for (k, &n) in self.mesh.cell_nodes(c).iter().enumerate() {
                 for d in 0..dim {
                     v[d] += s * g[k * dim + d] * self.p[n as usize];
@@ -408,9 +819,12 @@ impl FlowModel {
         }
     }
 
-    /// Residual of the full (unreduced) system at node `i` for the last step:
-    /// `(M (p − p_old)/Δt + K p − f)_i`, the inflow through the boundary at that node.
+    /// Residual of the full (unreduced) pressure equation at node `i` for the last step:
+    /// the inflow through the boundary at that node.
     fn reaction(&self, i: usize) -> f64 {
+        if let Some(c) = &self.coupled {
+            return c.reaction(crate::newton::Field::P, i);
+        }
         let pat = &self.pattern;
         let mut r = -self.f_full[i];
         for pos in pat.col_ptr[i]..pat.col_ptr[i + 1] {
@@ -421,59 +835,94 @@ impl FlowModel {
         r
     }
 
-    /// Outward volumetric flux through a tagged boundary over the last step, m²/s (2D).
+    /// Outward volumetric flux through a tagged boundary over the last step, m²/s (2D) or
+    /// m³/s (3D).
     ///
     /// Dirichlet boundary: minus the sum of the consistent nodal reactions at its nodes
-    /// (conservative: the balance over all boundaries closes to round-off in steady state, and
-    /// to the storage rate in transient). A corner shared by two Dirichlet boundaries belongs
-    /// to the first one listed. `total_flux`: `−Q`. Other mesh boundaries: 0 (no flow).
-    /// `None` if the mesh has no such boundary.
+    /// (conservative: the balance over all boundaries closes to round-off against the
+    /// sources in steady state, and to the storage rate in transient). A corner shared by
+    /// two Dirichlet boundaries belongs to the first one listed. `total_flux`: `−Q(t)`.
+    /// Other mesh boundaries: 0 (no flow). `None` if the mesh has no such boundary.
     pub fn boundary_flux(&self, tag: &str) -> Option<f64> {
-        match self.bcs.iter().find(|b| b.tag == tag) {
-            Some(Bc {
-                kind: BcKind::Dirichlet,
-                owned_nodes,
-                ..
-            }) => Some(-owned_nodes.iter().map(|&i| self.reaction(i)).sum::<f64>()),
-            Some(Bc {
-                kind: BcKind::TotalFlux,
-                value,
-                ..
-            }) => Some(-value),
-            None => self.mesh.boundary(tag).map(|_| 0.0),
+        let bc = self
+            .bcs
+            .iter()
+            .find(|b| b.tag == tag && b.field == BcField::Pressure);
+        match bc {
+            Some(b) if b.kind == BcKind::Dirichlet => {
+                Some(-b.owned_nodes.iter().map(|&i| self.reaction(i)).sum::<f64>())
+            }
+            Some(b) if b.kind == BcKind::TotalFlux => Some(-b.value.at(self.time)),
+            _ => self.mesh.boundary(tag).map(|_| 0.0),
         }
     }
 
-    /// The configured QoIs in config order, then `mean_permeability` (m²).
+    /// Outward heat flux through a tagged boundary over the last step, W/m (2D) or W (3D):
+    /// Dirichlet: minus the consistent reactions; `total_flux`: `−Q(t)`; Robin:
+    /// `∫ h (T − T_ambient) dΓ`; otherwise 0. `None` without `[thermal]` or if the mesh has
+    /// no such boundary.
+    pub fn boundary_heat_flux(&self, tag: &str) -> Option<f64> {
+        let c = self.coupled.as_ref()?;
+        let temp = c.field(crate::newton::Field::T)?;
+        let bc = self
+            .bcs
+            .iter()
+            .find(|b| b.tag == tag && b.field == BcField::Temperature);
+        match bc {
+            Some(b) if b.kind == BcKind::Dirichlet => Some(
+                -b.owned_nodes
+                    .iter()
+                    .map(|&i| c.reaction(crate::newton::Field::T, i))
+                    .sum::<f64>(),
+            ),
+            Some(b) if b.kind == BcKind::TotalFlux => Some(-b.value.at(self.time)),
+            Some(b) if b.kind == BcKind::Robin => {
+                let amb = b.value.at(self.time);
+                let mt: f64 = b.facet_mass.iter().map(|&(_, j, m)| m * temp[j]).sum();
+                Some(b.h * (mt - amb * b.measure))
+            }
+            _ => self.mesh.boundary(tag).map(|_| 0.0),
+        }
+    }
+
+    /// The configured QoIs in config order, then `mean_permeability` (m²), then
+    /// `max_temperature` (K, with `[thermal]`) and `mean_conversion` (-, with `[reaction]`).
     pub fn qois(&self) -> Vec<Qoi> {
         qoi::evaluate(self, &self.qois)
     }
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::config::{
         BoundaryConfig, FluidConfig, InitialConfig, MeshConfig, QoiConfig, RockConfig, TimeConfig,
     };
     use mesh::CellKind;
 
-    const K0: f64 = 1e-15;
-    const KF: f64 = 1e-11;
-    const MU: f64 = 1e-3;
-    const L: f64 = 0.1;
-    const H: f64 = 0.05;
-    const P0: f64 = 1e6;
+    pub(crate) const K0: f64 = 1e-15;
+    pub(crate) const KF: f64 = 1e-11;
+    pub(crate) const MU: f64 = 1e-3;
+    pub(crate) const L: f64 = 0.1;
+    pub(crate) const H: f64 = 0.05;
+    pub(crate) const P0: f64 = 1e6;
 
-    fn bc(tag: &str, kind: BcKind, value: f64) -> BoundaryConfig {
+    pub(crate) fn bc(tag: &str, kind: BcKind, value: f64) -> BoundaryConfig {
         BoundaryConfig {
             tag: tag.into(),
+            field: BcField::Pressure,
             kind,
-            value,
+            value: value.into(),
+            heat_transfer_coefficient: None,
         }
     }
 
-    fn config(cell: CellKind, nx: usize, ny: usize, boundary: Vec<BoundaryConfig>) -> FlowConfig {
+    pub(crate) fn config(
+        cell: CellKind,
+        nx: usize,
+        ny: usize,
+        boundary: Vec<BoundaryConfig>,
+    ) -> FlowConfig {
         FlowConfig {
             mesh: MeshConfig::Rectangle {
                 cell,
@@ -482,12 +931,22 @@ mod tests {
                 nx,
                 ny,
             },
-            fluid: FluidConfig { viscosity: MU },
+            fluid: FluidConfig {
+                viscosity: MU,
+                density: 0.0,
+                gravity: vec![],
+            },
             rock: RockConfig {
                 permeability: K0,
                 fractured_permeability: KF,
                 specific_storage: 1e-9,
+                permeability_model: Default::default(),
+                source: 0.0,
+                biot_coefficient: 0.0,
             },
+            regions: Default::default(),
+            thermal: None,
+            reaction: None,
             time: TimeConfig::default(),
             initial: InitialConfig::default(),
             boundary,
@@ -525,14 +984,7 @@ mod tests {
         for cell in [CellKind::Tri3, CellKind::Quad4] {
             let mut m = FlowModel::new(&left_right(cell)).unwrap();
             let stats = m.solve_steady().unwrap();
-            assert_eq!(
-                stats,
-                FlowStepStats {
-                    substeps: 1,
-                    factorisations: 1,
-                    solves: 1
-                }
-            );
+            assert_eq!(stats.counts(), (1, 1, 1, 0, 0));
             let err = max_rel_error(&m, |x| P0 * (1.0 - x[0] / L), P0);
             assert!(err < 1e-9, "{cell:?}: {err:e}");
             // Uniform velocity k/μ Δp/L along +x.
@@ -640,23 +1092,9 @@ mod tests {
         cfg.time.max_step = Some(1e-4);
         let mut m = FlowModel::new(&cfg).unwrap();
         let s = m.advance(0.0, 1e-3).unwrap();
-        assert_eq!(
-            s,
-            FlowStepStats {
-                substeps: 10,
-                factorisations: 1,
-                solves: 10
-            }
-        );
+        assert_eq!(s.counts(), (10, 1, 10, 0, 0));
         let s = m.advance(1e-3, 2e-3).unwrap();
-        assert_eq!(
-            s,
-            FlowStepStats {
-                substeps: 10,
-                factorisations: 0,
-                solves: 10
-            }
-        );
+        assert_eq!(s.counts(), (10, 0, 10, 0, 0));
         // Float jitter in the window bounds does not refactorise.
         let s = m.advance(0.1 + 0.2, 0.1 + 0.2 + 1e-3).unwrap();
         assert_eq!(s.factorisations, 0);
@@ -671,14 +1109,7 @@ mod tests {
         assert_eq!(m.advance(3e-3, 4e-3).unwrap().factorisations, 1);
         assert_eq!(m.advance(4e-3, 5e-3).unwrap().factorisations, 0);
         // Changed Δt: refactorise once.
-        assert_eq!(
-            m.advance(5e-3, 5.05e-3).unwrap(),
-            FlowStepStats {
-                substeps: 1,
-                factorisations: 1,
-                solves: 1
-            }
-        );
+        assert_eq!(m.advance(5e-3, 5.05e-3).unwrap().counts(), (1, 1, 1, 0, 0));
         // Bad intervals.
         assert!(matches!(
             m.advance(1.0, 1.0),

@@ -1,6 +1,7 @@
 //! Quantities of interest: resolved once at construction, evaluated after each window.
 
-use crate::config::{QoiConfig, MEAN_PERMEABILITY};
+use crate::config::{QoiConfig, MAX_TEMPERATURE, MEAN_CONVERSION, MEAN_PERMEABILITY};
+use crate::model::boundary_integrals;
 use crate::{ConfigError, FlowError, FlowModel, Qoi};
 use mesh::{Mesh, PointLocator};
 
@@ -17,8 +18,12 @@ pub(crate) enum QoiPlan {
     },
     BoundaryMeanPressure {
         name: String,
+        /// `(node, ∫ N_i dΓ / |Γ|)`.
+        weights: Vec<(usize, f64)>,
+    },
+    BoundaryHeatFlux {
+        name: String,
         tag: String,
-        length: f64,
     },
 }
 
@@ -28,6 +33,10 @@ pub(crate) fn plan(mesh: &Mesh, qois: &[QoiConfig]) -> Result<Vec<QoiPlan>, Flow
     for (i, q) in qois.iter().enumerate() {
         plans.push(match q {
             QoiConfig::BoundaryFlux { name, tag } => QoiPlan::BoundaryFlux {
+                name: name.clone(),
+                tag: tag.clone(),
+            },
+            QoiConfig::BoundaryHeatFlux { name, tag } => QoiPlan::BoundaryHeatFlux {
                 name: name.clone(),
                 tag: tag.clone(),
             },
@@ -46,7 +55,7 @@ pub(crate) fn plan(mesh: &Mesh, qois: &[QoiConfig]) -> Result<Vec<QoiPlan>, Flow
                 }
             }
             QoiConfig::BoundaryMeanPressure { name, tag } => {
-                let length = mesh.boundary_measure(tag).ok_or_else(|| {
+                let (load, measure, _) = boundary_integrals(mesh, tag).ok_or_else(|| {
                     ConfigError::new(
                         format!("qoi[{i}].tag"),
                         format!("the mesh has no boundary `{tag}`"),
@@ -54,8 +63,7 @@ pub(crate) fn plan(mesh: &Mesh, qois: &[QoiConfig]) -> Result<Vec<QoiPlan>, Flow
                 })?;
                 QoiPlan::BoundaryMeanPressure {
                     name: name.clone(),
-                    tag: tag.clone(),
-                    length,
+                    weights: load.into_iter().map(|(n, w)| (n, w / measure)).collect(),
                 }
             }
         });
@@ -74,7 +82,7 @@ fn flux_unit(dim: usize) -> &'static str {
 pub(crate) fn evaluate(model: &FlowModel, plans: &[QoiPlan]) -> Vec<Qoi> {
     let mesh = model.mesh();
     let p = model.pressure();
-    let mut out = Vec::with_capacity(plans.len() + 1);
+    let mut out = Vec::with_capacity(plans.len() + 3);
     for plan in plans {
         out.push(match plan {
             QoiPlan::BoundaryFlux { name, tag } => Qoi {
@@ -82,29 +90,21 @@ pub(crate) fn evaluate(model: &FlowModel, plans: &[QoiPlan]) -> Vec<Qoi> {
                 unit: flux_unit(mesh.dim).into(),
                 value: model.boundary_flux(tag).unwrap_or(0.0),
             },
+            QoiPlan::BoundaryHeatFlux { name, tag } => Qoi {
+                name: name.clone(),
+                unit: if mesh.dim == 2 { "W/m" } else { "W" }.into(),
+                value: model.boundary_heat_flux(tag).unwrap_or(0.0),
+            },
             QoiPlan::PointPressure { name, weights } => Qoi {
                 name: name.clone(),
                 unit: "Pa".into(),
                 value: weights.iter().map(|&(n, w)| w * p[n as usize]).sum(),
             },
-            QoiPlan::BoundaryMeanPressure { name, tag, length } => {
-                let integral: f64 = mesh
-                    .boundary(tag)
-                    .map(|b| {
-                        b.facets
-                            .chunks_exact(2)
-                            .map(|f| {
-                                mesh.facet_measure(f) * 0.5 * (p[f[0] as usize] + p[f[1] as usize])
-                            })
-                            .sum()
-                    })
-                    .unwrap_or(0.0);
-                Qoi {
-                    name: name.clone(),
-                    unit: "Pa".into(),
-                    value: integral / length,
-                }
-            }
+            QoiPlan::BoundaryMeanPressure { name, weights } => Qoi {
+                name: name.clone(),
+                unit: "Pa".into(),
+                value: weights.iter().map(|&(n, w)| w * p[n]).sum(),
+            },
         });
     }
     out.push(Qoi {
@@ -112,5 +112,23 @@ pub(crate) fn evaluate(model: &FlowModel, plans: &[QoiPlan]) -> Vec<Qoi> {
         unit: "m^2".into(),
         value: model.mean_permeability(),
     });
+    if let Some(t) = model.temperature() {
+        out.push(Qoi {
+            name: MAX_TEMPERATURE.into(),
+            unit: "K".into(),
+            value: t.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        });
+    }
+    if let Some(x) = model.mass_fraction() {
+        let (s, v) = x
+            .iter()
+            .zip(model.lumped_volume())
+            .fold((0.0, 0.0), |(s, v), (x, m)| (s + (1.0 - x) * m, v + m));
+        out.push(Qoi {
+            name: MEAN_CONVERSION.into(),
+            unit: "-".into(),
+            value: s / v,
+        });
+    }
     out
 }

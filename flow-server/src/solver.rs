@@ -1,10 +1,11 @@
-//! Sparse Cholesky wrapper: symbolic analysis once, numeric factorisation on demand, solves
-//! without allocation. Sequential (`Par::Seq`) so results are bit-identical for any thread
-//! count.
+//! Sparse direct solvers: Cholesky (SPD pressure system) and LU (coupled Newton system).
+//! Symbolic analysis once per pattern, numeric factorisation on demand, solves without
+//! allocation. Sequential (`Par::Seq`) so results are bit-identical for any thread count.
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, LltRef, SymbolicCholesky};
+use faer::sparse::linalg::lu::{factorize_symbolic_lu, LuRef, NumericLu, SymbolicLu};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, MatMut, Par, Side};
 
@@ -113,6 +114,92 @@ impl CholeskySolver {
     }
 }
 
+/// LU solver for a general square matrix with a fixed pattern (full CSC, sorted rows).
+pub(crate) struct LuSolver {
+    pattern: SymbolicSparseColMat<usize>,
+    symbolic: SymbolicLu<usize>,
+    numeric: NumericLu<usize, f64>,
+    stack: MemBuffer,
+    factored: bool,
+}
+
+impl std::fmt::Debug for LuSolver {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LuSolver")
+            .field("n", &self.pattern.nrows())
+            .field("factored", &self.factored)
+            .finish()
+    }
+}
+
+impl LuSolver {
+    /// Symbolic analysis (fill-reducing ordering) of the pattern, done once.
+    pub(crate) fn new(
+        n: usize,
+        col_ptr: Vec<usize>,
+        row_idx: Vec<usize>,
+    ) -> Result<LuSolver, SolverError> {
+        let err = |e: &dyn std::fmt::Debug| SolverError {
+            stage: "symbolic factorisation",
+            message: format!("{e:?}"),
+        };
+        let pattern = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
+        let symbolic =
+            factorize_symbolic_lu(pattern.as_ref(), Default::default()).map_err(|e| err(&e))?;
+        let req = StackReq::any_of(&[
+            symbolic.factorize_numeric_lu_scratch::<f64>(Par::Seq, Default::default()),
+            symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
+        ]);
+        let stack = MemBuffer::try_new(req).map_err(|e| err(&e))?;
+        Ok(LuSolver {
+            pattern,
+            symbolic,
+            numeric: NumericLu::new(),
+            stack,
+            factored: false,
+        })
+    }
+
+    /// Numeric factorisation (partial pivoting) with the analysed pattern and `values`.
+    pub(crate) fn factorise(&mut self, values: &[f64]) -> Result<(), SolverError> {
+        self.factored = false;
+        let a = SparseColMatRef::new(self.pattern.as_ref(), values);
+        self.symbolic
+            .factorize_numeric_lu::<f64>(
+                &mut self.numeric,
+                a,
+                Par::Seq,
+                MemStack::new(&mut self.stack),
+                Default::default(),
+            )
+            .map_err(|e| SolverError {
+                stage: "numeric factorisation",
+                message: format!("{e:?}"),
+            })?;
+        self.factored = true;
+        Ok(())
+    }
+
+    /// Solves `A x = rhs` in place with the last factorisation.
+    pub(crate) fn solve_in_place(&mut self, rhs: &mut [f64]) -> Result<(), SolverError> {
+        if !self.factored {
+            return Err(SolverError {
+                stage: "solve",
+                message: "no valid factorisation".into(),
+            });
+        }
+        let n = rhs.len();
+        LuRef::<'_, usize, f64>::new_unchecked(&self.symbolic, &self.numeric)
+            .solve_in_place_with_conj(
+                Conj::No,
+                MatMut::from_column_major_slice_mut(rhs, n, 1),
+                Par::Seq,
+                MemStack::new(&mut self.stack),
+            );
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -135,5 +222,22 @@ mod tests {
         let e = s.factorise(&[-4.0, 1.0, 3.0, 1.0, 2.0]).unwrap_err();
         assert_eq!(e.stage, "numeric factorisation");
         assert!(s.solve_in_place(&mut b).is_err());
+    }
+
+    #[test]
+    fn lu_solves_a_small_nonsymmetric_system() {
+        // [4 1 0; 2 3 1; 0 -1 2], full CSC.
+        let mut s = LuSolver::new(3, vec![0, 2, 5, 7], vec![0, 1, 0, 1, 2, 1, 2]).unwrap();
+        s.factorise(&[4.0, 2.0, 1.0, 3.0, -1.0, 1.0, 2.0]).unwrap();
+        let x = [1.0, -2.0, 0.5];
+        let mut b = [
+            4.0 * x[0] + x[1],
+            2.0 * x[0] + 3.0 * x[1] + x[2],
+            -x[1] + 2.0 * x[2],
+        ];
+        s.solve_in_place(&mut b).unwrap();
+        for i in 0..3 {
+            assert!((b[i] - x[i]).abs() < 1e-14);
+        }
     }
 }

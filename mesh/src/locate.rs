@@ -175,42 +175,62 @@ impl PointLocator {
                 let ok = xi >= -REF_TOL && eta >= -REF_TOL && xi + eta <= 1.0 + REF_TOL;
                 ok.then_some([xi, eta, 0.0])
             }
-            CellKind::Quad4 => {
-                // Newton on the bilinear map from the centre; the cell is convex (checked in
-                // Mesh::new), so the map is invertible and Newton converges for inside points.
+            CellKind::Tet4 => {
+                let e = |k: usize, d: usize| x[3 * k + d] - x[d];
+                // Columns of J are the edges from node 0.
+                let mut j = [[0.0; 3]; 3];
+                for (a, row) in j.iter_mut().enumerate() {
+                    for (b, v) in row.iter_mut().enumerate() {
+                        *v = e(b + 1, a);
+                    }
+                }
+                let det = j[0][0] * (j[1][1] * j[2][2] - j[1][2] * j[2][1])
+                    - j[0][1] * (j[1][0] * j[2][2] - j[1][2] * j[2][0])
+                    + j[0][2] * (j[1][0] * j[2][1] - j[1][1] * j[2][0]);
+                let inv = shape::inverse(&j, det, 3);
+                let r = [p[0] - x[0], p[1] - x[1], p[2] - x[2]];
+                let mut xi = [0.0; 3];
+                for (a, v) in xi.iter_mut().enumerate() {
+                    *v = (0..3).map(|b| inv[a][b] * r[b]).sum();
+                }
+                let ok =
+                    xi.iter().all(|&v| v >= -REF_TOL) && xi[0] + xi[1] + xi[2] <= 1.0 + REF_TOL;
+                ok.then_some(xi)
+            }
+            CellKind::Quad4 | CellKind::Hex8 => {
+                // Newton on the (bi/tri)linear map from the centre; the cell has a positive
+                // Jacobian at its corners (checked in Mesh::new), so the map is invertible
+                // for the meshes we build and Newton converges for inside points.
+                let dim = self.dim;
                 let mut xi = [0.0, 0.0, 0.0];
+                let mut g = [0.0; MAX_NODES_PER_CELL * 3];
                 for _ in 0..30 {
                     let xm = shape::map_point(self.kind, &x, &xi);
-                    let (fx, fy) = (xm[0] - p[0], xm[1] - p[1]);
-                    let mut g = [0.0; 8];
-                    shape::gradients(self.kind, &xi, &mut g);
-                    let mut j = [[0.0; 2]; 2];
-                    for i in 0..4 {
-                        for a in 0..2 {
-                            for b in 0..2 {
-                                j[a][b] += x[2 * i + a] * g[2 * i + b];
-                            }
-                        }
-                    }
-                    let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+                    let (j, det) = shape::jacobian(self.kind, &x, &xi, &mut g);
                     if !(det.abs() > 0.0) {
                         return None;
                     }
-                    let dx = (j[1][1] * fx - j[0][1] * fy) / det;
-                    let dy = (-j[1][0] * fx + j[0][0] * fy) / det;
-                    xi[0] -= dx;
-                    xi[1] -= dy;
-                    if !(xi[0].abs() < 10.0 && xi[1].abs() < 10.0) {
+                    let inv = shape::inverse(&j, det, dim);
+                    let mut step: f64 = 0.0;
+                    let mut dxi = [0.0; 3];
+                    for a in 0..dim {
+                        dxi[a] = (0..dim).map(|b| inv[a][b] * (xm[b] - p[b])).sum();
+                    }
+                    for a in 0..dim {
+                        xi[a] -= dxi[a];
+                        step = step.max(dxi[a].abs());
+                    }
+                    if !xi[..dim].iter().all(|v| v.abs() < 10.0) {
                         return None; // far outside (or NaN)
                     }
-                    if dx.abs().max(dy.abs()) < 1e-14 {
+                    if step < 1e-14 {
                         break;
                     }
                 }
-                // Accept only a converged solution inside the reference square.
+                // Accept only a converged solution inside the reference square/cube.
                 let xm = shape::map_point(self.kind, &x, &xi);
-                let resid = (xm[0] - p[0]).abs().max((xm[1] - p[1]).abs());
-                let inside = xi[0].abs() <= 1.0 + REF_TOL && xi[1].abs() <= 1.0 + REF_TOL;
+                let resid = (0..dim).map(|d| (xm[d] - p[d]).abs()).fold(0.0, f64::max);
+                let inside = xi[..dim].iter().all(|v| v.abs() <= 1.0 + REF_TOL);
                 (inside && resid <= self.tol).then_some(xi)
             }
         }

@@ -3,12 +3,26 @@
 //! - `Tri3` on the triangle (0,0), (1,0), (0,1): `N = [1 − ξ − η, ξ, η]`.
 //! - `Quad4` on [−1, 1]², nodes (−1,−1), (1,−1), (1,1), (−1,1):
 //!   `N_i = (1 + ξ ξ_i)(1 + η η_i) / 4`.
+//! - `Tet4` on (0,0,0), (1,0,0), (0,1,0), (0,0,1): `N = [1 − ξ − η − ζ, ξ, η, ζ]`.
+//! - `Hex8` on [−1, 1]³, nodes as `Quad4` at ζ = −1 then at ζ = +1:
+//!   `N_i = (1 + ξ ξ_i)(1 + η η_i)(1 + ζ ζ_i) / 8`.
 //!
 //! Reference coordinates are passed as slices of length ≥ `dim` (a `[f64; 3]` works for all).
 
 use crate::{CellKind, MAX_DIM, MAX_NODES_PER_CELL};
 
 const QUAD_NODES: [[f64; 2]; 4] = [[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]];
+
+const HEX_NODES: [[f64; 3]; 8] = [
+    [-1.0, -1.0, -1.0],
+    [1.0, -1.0, -1.0],
+    [1.0, 1.0, -1.0],
+    [-1.0, 1.0, -1.0],
+    [-1.0, -1.0, 1.0],
+    [1.0, -1.0, 1.0],
+    [1.0, 1.0, 1.0],
+    [-1.0, 1.0, 1.0],
+];
 
 /// 1/√3, the 2-point Gauss abscissa.
 const G: f64 = 0.577_350_269_189_625_8;
@@ -26,6 +40,28 @@ const QUAD4_RULE: [([f64; 3], f64); 4] = [
     ([-G, G, 0.0], 1.0),
 ];
 
+/// Degree-2 tetrahedron rule: a = (5 + 3√5)/20, b = (5 − √5)/20.
+const TA: f64 = 0.585_410_196_624_968_5;
+const TB: f64 = 0.138_196_601_125_010_5;
+
+const TET4_RULE: [([f64; 3], f64); 4] = [
+    ([TB, TB, TB], 1.0 / 24.0),
+    ([TA, TB, TB], 1.0 / 24.0),
+    ([TB, TA, TB], 1.0 / 24.0),
+    ([TB, TB, TA], 1.0 / 24.0),
+];
+
+const HEX8_RULE: [([f64; 3], f64); 8] = [
+    ([-G, -G, -G], 1.0),
+    ([G, -G, -G], 1.0),
+    ([G, G, -G], 1.0),
+    ([-G, G, -G], 1.0),
+    ([-G, -G, G], 1.0),
+    ([G, -G, G], 1.0),
+    ([G, G, G], 1.0),
+    ([-G, G, G], 1.0),
+];
+
 /// Reference coordinates of the cell's nodes.
 pub fn reference_nodes(kind: CellKind) -> &'static [[f64; 3]] {
     match kind {
@@ -36,6 +72,13 @@ pub fn reference_nodes(kind: CellKind) -> &'static [[f64; 3]] {
             [1.0, 1.0, 0.0],
             [-1.0, 1.0, 0.0],
         ],
+        CellKind::Tet4 => &[
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, 0.0, 1.0],
+        ],
+        CellKind::Hex8 => &HEX_NODES,
     }
 }
 
@@ -43,7 +86,8 @@ pub fn reference_nodes(kind: CellKind) -> &'static [[f64; 3]] {
 pub fn reference_center(kind: CellKind) -> [f64; 3] {
     match kind {
         CellKind::Tri3 => [1.0 / 3.0, 1.0 / 3.0, 0.0],
-        CellKind::Quad4 => [0.0, 0.0, 0.0],
+        CellKind::Quad4 | CellKind::Hex8 => [0.0, 0.0, 0.0],
+        CellKind::Tet4 => [0.25, 0.25, 0.25],
     }
 }
 
@@ -58,6 +102,17 @@ pub fn values(kind: CellKind, xi: &[f64], out: &mut [f64]) {
         CellKind::Quad4 => {
             for (o, n) in out.iter_mut().zip(QUAD_NODES.iter()) {
                 *o = 0.25 * (1.0 + xi[0] * n[0]) * (1.0 + xi[1] * n[1]);
+            }
+        }
+        CellKind::Tet4 => {
+            out[0] = 1.0 - xi[0] - xi[1] - xi[2];
+            out[1] = xi[0];
+            out[2] = xi[1];
+            out[3] = xi[2];
+        }
+        CellKind::Hex8 => {
+            for (o, n) in out.iter_mut().zip(HEX_NODES.iter()) {
+                *o = 0.125 * (1.0 + xi[0] * n[0]) * (1.0 + xi[1] * n[1]) * (1.0 + xi[2] * n[2]);
             }
         }
     }
@@ -76,16 +131,77 @@ pub fn gradients(kind: CellKind, xi: &[f64], out: &mut [f64]) {
                 out[2 * i + 1] = 0.25 * n[1] * (1.0 + xi[0] * n[0]);
             }
         }
+        CellKind::Tet4 => {
+            out[..12].copy_from_slice(&[
+                -1.0, -1.0, -1.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0,
+            ]);
+        }
+        CellKind::Hex8 => {
+            for (i, n) in HEX_NODES.iter().enumerate() {
+                let (a, b, c) = (1.0 + xi[0] * n[0], 1.0 + xi[1] * n[1], 1.0 + xi[2] * n[2]);
+                out[3 * i] = 0.125 * n[0] * b * c;
+                out[3 * i + 1] = 0.125 * n[1] * a * c;
+                out[3 * i + 2] = 0.125 * n[2] * a * b;
+            }
+        }
     }
 }
 
 /// Quadrature rule on the reference element: `(ξ, weight)` pairs; exact for the mass matrix
-/// (`Tri3`: 3-point rule of degree 2; `Quad4`: 2×2 Gauss, exact for bi-cubic).
+/// (`Tri3`: 3-point rule of degree 2; `Quad4`: 2×2 Gauss, exact for bi-cubic; `Tet4`:
+/// 4-point rule of degree 2; `Hex8`: 2×2×2 Gauss, exact for tri-cubic).
 pub fn quadrature(kind: CellKind) -> &'static [([f64; 3], f64)] {
     match kind {
         CellKind::Tri3 => &TRI3_RULE,
         CellKind::Quad4 => &QUAD4_RULE,
+        CellKind::Tet4 => &TET4_RULE,
+        CellKind::Hex8 => &HEX8_RULE,
     }
+}
+
+/// Jacobian `J[a][b] = ∂x_a/∂ξ_b` at `xi` (only the leading `dim × dim` block is used) and
+/// its determinant; also writes the reference gradients into `g` (as [`gradients`]).
+pub fn jacobian(kind: CellKind, coords: &[f64], xi: &[f64], g: &mut [f64]) -> ([[f64; 3]; 3], f64) {
+    let npc = kind.nodes_per_cell();
+    let dim = kind.dim();
+    gradients(kind, xi, g);
+    let mut j = [[0.0; 3]; 3];
+    for i in 0..npc {
+        for a in 0..dim {
+            for b in 0..dim {
+                j[a][b] += coords[i * dim + a] * g[i * dim + b];
+            }
+        }
+    }
+    let det = if dim == 2 {
+        j[0][0] * j[1][1] - j[0][1] * j[1][0]
+    } else {
+        j[0][0] * (j[1][1] * j[2][2] - j[1][2] * j[2][1])
+            - j[0][1] * (j[1][0] * j[2][2] - j[1][2] * j[2][0])
+            + j[0][2] * (j[1][0] * j[2][1] - j[1][1] * j[2][0])
+    };
+    (j, det)
+}
+
+/// Inverse of the leading `dim × dim` block of `j` given its determinant.
+pub(crate) fn inverse(j: &[[f64; 3]; 3], det: f64, dim: usize) -> [[f64; 3]; 3] {
+    let mut inv = [[0.0; 3]; 3];
+    if dim == 2 {
+        inv[0][0] = j[1][1] / det;
+        inv[0][1] = -j[0][1] / det;
+        inv[1][0] = -j[1][0] / det;
+        inv[1][1] = j[0][0] / det;
+    } else {
+        for (r, row) in inv.iter_mut().enumerate() {
+            for (c, v) in row.iter_mut().enumerate() {
+                // inv[r][c] = cofactor(c, r) / det
+                let (r1, r2) = ((c + 1) % 3, (c + 2) % 3);
+                let (c1, c2) = ((r + 1) % 3, (r + 2) % 3);
+                *v = (j[r1][c1] * j[r2][c2] - j[r1][c2] * j[r2][c1]) / det;
+            }
+        }
+    }
+    inv
 }
 
 /// Maps reference gradients to physical gradients at `xi` for a cell with node coordinates
@@ -95,31 +211,17 @@ pub fn quadrature(kind: CellKind) -> &'static [([f64; 3], f64)] {
 pub fn physical_gradients(kind: CellKind, coords: &[f64], xi: &[f64], out: &mut [f64]) -> f64 {
     let npc = kind.nodes_per_cell();
     let dim = kind.dim();
-    debug_assert_eq!(dim, 2, "only 2D cells exist so far");
     let mut g = [0.0; MAX_NODES_PER_CELL * MAX_DIM];
-    gradients(kind, xi, &mut g);
-    // J[a][b] = ∂x_a/∂ξ_b
-    let mut j = [[0.0; 2]; 2];
-    for i in 0..npc {
-        for a in 0..2 {
-            for b in 0..2 {
-                j[a][b] += coords[i * dim + a] * g[i * dim + b];
-            }
-        }
-    }
-    let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+    let (j, det) = jacobian(kind, coords, xi, &mut g);
     if !(det > 0.0) {
         return det;
     }
-    // ∇_x N = J^{-T} ∇_ξ N
-    let inv = [
-        [j[1][1] / det, -j[0][1] / det],
-        [-j[1][0] / det, j[0][0] / det],
-    ];
+    // ∇_x N = J^{-T} ∇_ξ N, i.e. ∂N/∂x_d = Σ_b inv[b][d] ∂N/∂ξ_b
+    let inv = inverse(&j, det, dim);
     for i in 0..npc {
-        let (gx, gy) = (g[i * dim], g[i * dim + 1]);
-        out[i * dim] = inv[0][0] * gx + inv[1][0] * gy;
-        out[i * dim + 1] = inv[0][1] * gx + inv[1][1] * gy;
+        for d in 0..dim {
+            out[i * dim + d] = (0..dim).map(|b| inv[b][d] * g[i * dim + b]).sum();
+        }
     }
     det
 }
@@ -142,7 +244,12 @@ pub fn map_point(kind: CellKind, coords: &[f64], xi: &[f64]) -> [f64; 3] {
 mod tests {
     use super::*;
 
-    const KINDS: [CellKind; 2] = [CellKind::Tri3, CellKind::Quad4];
+    const KINDS: [CellKind; 4] = [
+        CellKind::Tri3,
+        CellKind::Quad4,
+        CellKind::Tet4,
+        CellKind::Hex8,
+    ];
 
     fn sample_points(kind: CellKind) -> Vec<[f64; 3]> {
         match kind {
@@ -158,6 +265,18 @@ mod tests {
                 [0.9, 0.7, 0.0],
                 [0.0, 0.0, 0.0],
             ],
+            CellKind::Tet4 => vec![
+                [0.2, 0.3, 0.1],
+                [0.0, 0.0, 0.0],
+                [0.1, 0.1, 0.7],
+                [0.25, 0.25, 0.25],
+            ],
+            CellKind::Hex8 => vec![
+                [0.2, -0.3, 0.5],
+                [-1.0, 1.0, 1.0],
+                [0.9, 0.7, -0.6],
+                [0.0, 0.0, 0.0],
+            ],
         }
     }
 
@@ -165,12 +284,13 @@ mod tests {
     fn partition_of_unity_and_linear_reproduction() {
         for kind in KINDS {
             let nodes = reference_nodes(kind);
+            assert_eq!(nodes.len(), kind.nodes_per_cell());
             let mut n = [0.0; 8];
             for xi in sample_points(kind) {
                 values(kind, &xi, &mut n);
                 let sum: f64 = n[..kind.nodes_per_cell()].iter().sum();
                 assert!((sum - 1.0).abs() < 1e-15, "{kind:?}");
-                for d in 0..2 {
+                for d in 0..kind.dim() {
                     let x: f64 = (0..nodes.len()).map(|i| n[i] * nodes[i][d]).sum();
                     assert!((x - xi[d]).abs() < 1e-15, "{kind:?}");
                 }
@@ -182,6 +302,12 @@ mod tests {
                     assert_eq!(*v, if i == j { 1.0 } else { 0.0 });
                 }
             }
+            // The centre maps to the centroid of the reference nodes.
+            let c = reference_center(kind);
+            for d in 0..3 {
+                let mean: f64 = nodes.iter().map(|p| p[d]).sum::<f64>() / nodes.len() as f64;
+                assert!((mean - c[d]).abs() < 1e-15, "{kind:?}");
+            }
         }
     }
 
@@ -190,10 +316,11 @@ mod tests {
         let h = 1e-6;
         for kind in KINDS {
             let npc = kind.nodes_per_cell();
+            let dim = kind.dim();
             for xi in sample_points(kind) {
-                let mut g = [0.0; 16];
+                let mut g = [0.0; 24];
                 gradients(kind, &xi, &mut g);
-                for d in 0..2 {
+                for d in 0..dim {
                     let (mut p, mut m) = (xi, xi);
                     p[d] += h;
                     m[d] -= h;
@@ -203,7 +330,7 @@ mod tests {
                     for i in 0..npc {
                         let fd = (np[i] - nm[i]) / (2.0 * h);
                         assert!(
-                            (fd - g[i * 2 + d]).abs() < 1e-9,
+                            (fd - g[i * dim + d]).abs() < 1e-9,
                             "{kind:?} node {i} dir {d}"
                         );
                     }
@@ -212,73 +339,131 @@ mod tests {
         }
     }
 
-    /// ∫ ξ^a η^b over the reference element, exactly.
-    fn exact_monomial(kind: CellKind, a: i32, b: i32) -> f64 {
+    /// ∫ ξ^a η^b ζ^c over the reference element, exactly.
+    fn exact_monomial(kind: CellKind, e: [i32; 3]) -> f64 {
         fn fact(n: i32) -> f64 {
             (1..=n).map(f64::from).product()
         }
-        match kind {
-            CellKind::Tri3 => fact(a) * fact(b) / fact(a + b + 2),
-            CellKind::Quad4 => {
-                let one = |k: i32| {
-                    if k % 2 == 1 {
-                        0.0
-                    } else {
-                        2.0 / f64::from(k + 1)
-                    }
-                };
-                one(a) * one(b)
+        let one = |k: i32| {
+            if k % 2 == 1 {
+                0.0
+            } else {
+                2.0 / f64::from(k + 1)
             }
+        };
+        match kind {
+            CellKind::Tri3 => fact(e[0]) * fact(e[1]) / fact(e[0] + e[1] + 2),
+            CellKind::Quad4 => one(e[0]) * one(e[1]),
+            CellKind::Tet4 => fact(e[0]) * fact(e[1]) * fact(e[2]) / fact(e[0] + e[1] + e[2] + 3),
+            CellKind::Hex8 => one(e[0]) * one(e[1]) * one(e[2]),
         }
     }
 
     #[test]
     fn quadrature_is_exact_to_its_degree() {
         for kind in KINDS {
+            let cmax = if kind.dim() == 3 { 4 } else { 1 };
             for a in 0..4 {
                 for b in 0..4 {
-                    let exact_expected = match kind {
-                        CellKind::Tri3 => a + b <= 2,
-                        CellKind::Quad4 => a <= 3 && b <= 3,
-                    };
-                    let q: f64 = quadrature(kind)
-                        .iter()
-                        .map(|(xi, w)| w * xi[0].powi(a) * xi[1].powi(b))
-                        .sum();
-                    let e = exact_monomial(kind, a, b);
-                    if exact_expected {
-                        assert!((q - e).abs() < 1e-15, "{kind:?} x^{a} y^{b}: {q} vs {e}");
-                    } else if kind == CellKind::Tri3 && a + b == 3 {
-                        assert!((q - e).abs() > 1e-6, "degree 3 should not be exact");
+                    for c in 0..cmax {
+                        let total = a + b + c;
+                        let exact_expected = match kind {
+                            CellKind::Tri3 | CellKind::Tet4 => total <= 2,
+                            CellKind::Quad4 | CellKind::Hex8 => true, // degree ≤ 3 each
+                        };
+                        let q: f64 = quadrature(kind)
+                            .iter()
+                            .map(|(xi, w)| w * xi[0].powi(a) * xi[1].powi(b) * xi[2].powi(c))
+                            .sum();
+                        let e = exact_monomial(kind, [a, b, c]);
+                        if exact_expected {
+                            assert!((q - e).abs() < 1e-15, "{kind:?} {a} {b} {c}: {q} vs {e}");
+                        } else if total == 3 && (a == 3 || b == 3 || c == 3) {
+                            assert!(
+                                (q - e).abs() > 1e-6,
+                                "{kind:?}: degree 3 should not be exact"
+                            );
+                        }
                     }
                 }
+            }
+            // Mass matrix of the reference element: Σ_ij M_ij = volume, and for simplices
+            // M_ii = 2 M_ij (i ≠ j) exactly.
+            let npc = kind.nodes_per_cell();
+            let mut m = vec![0.0; npc * npc];
+            let mut n = [0.0; 8];
+            for (xi, w) in quadrature(kind) {
+                values(kind, xi, &mut n);
+                for i in 0..npc {
+                    for j in 0..npc {
+                        m[i * npc + j] += w * n[i] * n[j];
+                    }
+                }
+            }
+            let vol = exact_monomial(kind, [0, 0, 0]);
+            assert!((m.iter().sum::<f64>() - vol).abs() < 1e-14 * vol);
+            if matches!(kind, CellKind::Tri3 | CellKind::Tet4) {
+                let d = kind.dim() as f64;
+                let off = vol / ((d + 1.0) * (d + 2.0));
+                for i in 0..npc {
+                    for j in 0..npc {
+                        let e = if i == j { 2.0 * off } else { off };
+                        assert!((m[i * npc + j] - e).abs() < 1e-15, "{kind:?}");
+                    }
+                }
+            }
+            if kind == CellKind::Hex8 {
+                // Tensor product of 1D masses (1/3)[2 1; 1 2]: M_00 = 8/27, M_06 = 1/27.
+                assert!((m[0] - 8.0 / 27.0).abs() < 1e-15 && (m[6] - 1.0 / 27.0).abs() < 1e-15);
             }
         }
     }
 
     #[test]
     fn physical_gradients_of_linear_field_are_exact() {
-        // Skewed quad and a triangle; field u = 2 + 3x − 5y.
-        let cases: [(CellKind, &[f64]); 2] = [
+        // Skewed cells; field u = 2 + 3x − 5y + 0.5z.
+        let cases: [(CellKind, &[f64]); 4] = [
             (CellKind::Quad4, &[0.0, 0.0, 2.0, 0.2, 2.3, 1.5, -0.1, 1.0]),
             (CellKind::Tri3, &[0.1, 0.0, 1.0, 0.3, 0.2, 0.8]),
+            (
+                CellKind::Tet4,
+                &[0.1, 0.0, 0.0, 1.0, 0.3, 0.1, 0.2, 0.8, 0.0, 0.1, 0.2, 0.9],
+            ),
+            (
+                CellKind::Hex8,
+                &[
+                    0.0, 0.0, 0.0, 1.1, 0.1, 0.0, 1.0, 1.2, 0.1, 0.0, 0.9, 0.0, //
+                    0.1, 0.0, 1.0, 1.0, 0.0, 1.1, 1.2, 1.1, 1.0, 0.0, 1.0, 0.9,
+                ],
+            ),
         ];
+        let grad = [3.0, -5.0, 0.5];
         for (kind, coords) in cases {
             let npc = kind.nodes_per_cell();
+            let dim = kind.dim();
             let u: Vec<f64> = (0..npc)
-                .map(|i| 2.0 + 3.0 * coords[2 * i] - 5.0 * coords[2 * i + 1])
+                .map(|i| 2.0 + (0..dim).map(|d| grad[d] * coords[dim * i + d]).sum::<f64>())
                 .collect();
-            for (xi, _) in quadrature(kind) {
-                let mut g = [0.0; 16];
+            let mut vol = 0.0;
+            for (xi, w) in quadrature(kind) {
+                let mut g = [0.0; 24];
                 let det = physical_gradients(kind, coords, xi, &mut g);
                 assert!(det > 0.0);
-                let gx: f64 = (0..npc).map(|i| g[2 * i] * u[i]).sum();
-                let gy: f64 = (0..npc).map(|i| g[2 * i + 1] * u[i]).sum();
-                assert!(
-                    (gx - 3.0).abs() < 1e-13 && (gy + 5.0).abs() < 1e-13,
-                    "{kind:?}"
-                );
+                vol += w * det;
+                for d in 0..dim {
+                    let gd: f64 = (0..npc).map(|i| g[dim * i + d] * u[i]).sum();
+                    assert!((gd - grad[d]).abs() < 1e-12, "{kind:?} {d}: {gd}");
+                }
             }
+            assert!(vol > 0.0);
+            // Inverted: a mirror image (x → −x) flips the sign of det.
+            let mut inv = coords.to_vec();
+            for i in 0..npc {
+                inv[i * dim] = -inv[i * dim];
+            }
+            let mut g = [7.0; 24];
+            let det = physical_gradients(kind, &inv, &reference_center(kind), &mut g);
+            assert!(det < 0.0 && g[0] == 7.0, "{kind:?}");
         }
     }
 }

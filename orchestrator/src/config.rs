@@ -127,6 +127,8 @@ pub struct ValidatedConfig {
     pub path: PathBuf,
     pub config: RunConfig,
     pub ticks_per_window: u64,
+    /// Spatial dimension of the run (both servers').
+    pub dim: usize,
     pub flow_executable: PathBuf,
     pub solid_executable: PathBuf,
 }
@@ -176,7 +178,7 @@ fn positive(key: &str, v: f64) -> Result<(), String> {
     }
 }
 
-fn validate(path: &Path, config: RunConfig, beside: &Path) -> Result<ValidatedConfig, String> {
+fn validate(path: &Path, mut config: RunConfig, beside: &Path) -> Result<ValidatedConfig, String> {
     let c = &config.coupling;
     positive("coupling.window", c.window)?;
     positive("coupling.tick", c.tick)?;
@@ -215,12 +217,51 @@ fn validate(path: &Path, config: RunConfig, beside: &Path) -> Result<ValidatedCo
         .validate()
         .map_err(|e| format!("`solid.{}`: {}", e.key, e.reason))?;
     let base = path.parent().unwrap_or(Path::new("."));
+    // A mesh file is resolved against the config's directory, so the server (which
+    // gets the table as text) reads the same file; then the whole mesh is built once
+    // here, so every tag and region the config names is checked before anything starts.
+    if let flow_server::MeshConfig::Gmsh { file } = &mut config.flow.mesh {
+        let resolved = base.join(&*file);
+        if !resolved.is_file() {
+            return Err(format!(
+                "`flow.mesh.file`: {} does not exist",
+                resolved.display()
+            ));
+        }
+        *file = resolved
+            .to_str()
+            .ok_or_else(|| {
+                format!(
+                    "`flow.mesh.file`: {} is not valid UTF-8",
+                    resolved.display()
+                )
+            })?
+            .to_string();
+    }
+    let flow_mesh = config
+        .flow
+        .mesh
+        .build()
+        .map_err(|e| format!("`flow.mesh`: {e}"))?;
+    config
+        .flow
+        .check_against_mesh(&flow_mesh)
+        .map_err(|e| format!("`flow.{}`: {}", e.key, e.reason))?;
+    let dim = flow_mesh.dim;
+    drop(flow_mesh);
+    if config.solid.dim() != dim {
+        return Err(format!(
+            "`flow.mesh` is {dim}D but `solid.lattice` is {}D: both servers must run in the same dimension",
+            config.solid.dim()
+        ));
+    }
     let flow_executable = resolve_executable(base, beside, Role::Flow, &config.servers.flow)?;
     let solid_executable = resolve_executable(base, beside, Role::Solid, &config.servers.solid)?;
     Ok(ValidatedConfig {
         path: path.to_path_buf(),
         config,
         ticks_per_window,
+        dim,
         flow_executable,
         solid_executable,
     })

@@ -153,7 +153,8 @@ fn mesh_from(g: &MeshGeometry) -> Result<mesh::Mesh> {
     let kind = match g.kind {
         proto::CellKind::Tri3 => mesh::CellKind::Tri3,
         proto::CellKind::Quad4 => mesh::CellKind::Quad4,
-        other => bail!("the orchestrator cannot map fields on {other:?} cells yet"),
+        proto::CellKind::Tet4 => mesh::CellKind::Tet4,
+        proto::CellKind::Hex8 => mesh::CellKind::Hex8,
     };
     mesh::Mesh::new(
         g.dim as usize,
@@ -306,14 +307,20 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
         tracing::info!(%role, pid, exe = %cfg.executable(role).display(), "started");
     }
     let setup_timeout = Duration::from_secs_f64(cfg.config.coupling.setup_timeout);
-    let mut dims = Vec::new();
     for role in Role::ALL {
         let msg = s.receive(role, setup_timeout, "starting up", "coupling.setup_timeout")?;
         let ToOrchestrator::Hello(hello) = msg else {
             bail!("{role} sent {msg:?} before its hello");
         };
         check_hello(role, &hello, cfg.executable(role))?;
-        dims.push(hello.dimension);
+        if !hello.dimensions.contains(&(cfg.dim as u32)) {
+            bail!(
+                "{role} ({}) runs in {:?}D only, this run is {}D",
+                hello.build_id,
+                hello.dimensions,
+                cfg.dim
+            );
+        }
         tracing::info!(%role, build = %hello.build_id, "handshake ok");
         summary.servers.push(ServerInfo {
             role: role.process_name().to_string(),
@@ -322,13 +329,6 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
             protocol_version: hello.protocol_version,
             pid: hello.pid,
         });
-    }
-    if dims[0] != dims[1] {
-        bail!(
-            "flow-server runs in {}D, solid-server in {}D",
-            dims[0],
-            dims[1]
-        );
     }
     let tick = cfg.config.coupling.tick;
     for role in Role::ALL {

@@ -41,7 +41,7 @@ mod tests {
                 build_id: build_id("flow-server", "0.1.0"),
                 protocol_version: PROTOCOL_VERSION,
                 pid: 42,
-                dimension: 2,
+                dimensions: vec![2, 3],
                 capabilities: vec![],
                 gives: vec![FieldId::Pressure],
                 takes: vec![FieldId::DamageOnCells],

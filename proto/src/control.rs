@@ -45,8 +45,8 @@ pub struct Hello {
     pub build_id: String,
     pub protocol_version: u32,
     pub pid: u32,
-    /// Spatial dimension the server runs in.
-    pub dimension: u32,
+    /// Spatial dimensions this build can run in (the one in use is the geometry's, in [`Ready`]).
+    pub dimensions: Vec<u32>,
     /// Optional features, e.g. `checkpoint`.
     pub capabilities: Vec<String>,
     /// Fields it publishes.

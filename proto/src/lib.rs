@@ -22,7 +22,7 @@ pub use names::{Role, ServiceNames};
 
 /// Version of the wire protocol (control messages and field layout). Bump it on
 /// any change to a type in this crate.
-pub const PROTOCOL_VERSION: u32 = 1;
+pub const PROTOCOL_VERSION: u32 = 2;
 
 /// A build id for the handshake: crate name, crate version and git revision.
 pub fn build_id(crate_name: &str, crate_version: &str) -> String {

@@ -21,8 +21,8 @@ pub trait Solver {
     fn inputs(&self) -> Vec<FieldId>;
     /// The fields this solver publishes after each window.
     fn gives(&self) -> Vec<FieldId>;
-    /// Spatial dimension this build runs in.
-    fn dimension(&self) -> u32;
+    /// Spatial dimensions this build can run in.
+    fn dimensions(&self) -> Vec<u32>;
     /// Optional features this build offers (e.g. `checkpoint`).
     fn capabilities(&self) -> Vec<String> {
         Vec::new()
@@ -89,7 +89,7 @@ pub fn run<S: Solver>(
         build_id: opts.build_id.clone(),
         protocol_version: opts.announced_version,
         pid: std::process::id(),
-        dimension: solver.dimension(),
+        dimensions: solver.dimensions(),
         capabilities: solver.capabilities(),
         gives: solver.gives(),
         takes: solver.inputs(),

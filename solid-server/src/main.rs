@@ -17,8 +17,8 @@ impl Solver for SolidSolver {
     fn gives(&self) -> Vec<FieldId> {
         vec![FieldId::Damage, FieldId::Displacement]
     }
-    fn dimension(&self) -> u32 {
-        2
+    fn dimensions(&self) -> Vec<u32> {
+        vec![2]
     }
     fn setup(&mut self, setup: &Setup) -> Result<Ready, String> {
         let cfg: SolidConfig =

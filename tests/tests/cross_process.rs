@@ -453,7 +453,5 @@ fn a_server_of_another_protocol_version_is_refused() {
 }
 
 fn proto_version() -> u32 {
-    // The tests do not link proto; the orchestrator prints its version in `--version`-independent
-    // form in the refusal, and this is the one it speaks.
-    1
+    proto::PROTOCOL_VERSION
 }
