@@ -23,7 +23,9 @@ def main():
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
 
-    lower = sp.csc_matrix(scipy.io.mmread(args.matrix))
+    # mmread expands a `symmetric` file to the full matrix; rebuild it from the
+    # lower triangle either way.
+    lower = sp.tril(sp.csc_matrix(scipy.io.mmread(args.matrix))).tocsc()
     b = np.asarray(scipy.io.mmread(args.rhs)).ravel()
     a = (lower + sp.tril(lower, -1).T).tocsc()
     a.sort_indices()

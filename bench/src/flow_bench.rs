@@ -268,7 +268,7 @@ fn main() -> Result<()> {
     let mut table = String::new();
     writeln!(
         table,
-        "| mesh | nodes | nnz(L) | assembly s | factor s | solve s | our step s | peer | peer refactor+solve s | ratio ours/peer | reuse step s (factorisations) | peer solve s | peak MB ours | peak MB peer |"
+        "| mesh | nodes | nnz(A) lower | assembly s | factor s | solve s | our step s | peer | peer refactor+solve s | ratio ours/peer | reuse step s (factorisations) | peer solve s | peak MB ours | peak MB peer |"
     )?;
     writeln!(
         table,

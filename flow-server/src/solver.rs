@@ -4,7 +4,10 @@
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
-use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, LltRef, SymbolicCholesky};
+use faer::perm::PermRef;
+use faer::sparse::linalg::cholesky::{
+    factorize_symbolic_cholesky, LltRef, SymbolicCholesky, SymmetricOrdering,
+};
 use faer::sparse::linalg::lu::{factorize_symbolic_lu, LuRef, NumericLu, SymbolicLu};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, MatMut, Par, Side};
@@ -50,13 +53,8 @@ impl CholeskySolver {
             message: format!("{e:?}"),
         };
         let pattern = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
-        let symbolic = factorize_symbolic_cholesky(
-            pattern.as_ref(),
-            Side::Lower,
-            Default::default(),
-            Default::default(),
-        )
-        .map_err(|e| err("symbolic factorisation", &e))?;
+        let symbolic = symbolic_cholesky_least_fill(&pattern)
+            .map_err(|e| err("symbolic factorisation", &e))?;
         let req = StackReq::any_of(&[
             symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
             symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
@@ -112,6 +110,102 @@ impl CholeskySolver {
         );
         Ok(())
     }
+}
+
+/// Below this size AMD alone is used: nested dissection does not pay.
+const NESTED_DISSECTION_MIN_N: usize = 20_000;
+
+/// Symbolic Cholesky with the fill-reducing ordering that gives the smaller factor: faer's
+/// AMD, or METIS nested dissection (much less fill on 3D meshes), as CHOLMOD chooses.
+/// Both orderings are deterministic, so the choice is too.
+fn symbolic_cholesky_least_fill(
+    pattern: &SymbolicSparseColMat<usize>,
+) -> Result<SymbolicCholesky<usize>, faer::sparse::FaerError> {
+    let amd = factorize_symbolic_cholesky(
+        pattern.as_ref(),
+        Side::Lower,
+        Default::default(),
+        Default::default(),
+    )?;
+    let n = pattern.nrows();
+    if n < NESTED_DISSECTION_MIN_N {
+        return Ok(amd);
+    }
+    let Some((perm, iperm)) = nested_dissection(pattern) else {
+        return Ok(amd);
+    };
+    let nd = factorize_symbolic_cholesky(
+        pattern.as_ref(),
+        Side::Lower,
+        SymmetricOrdering::Custom(PermRef::new_checked(&perm, &iperm, n)),
+        Default::default(),
+    )?;
+    Ok(if nd.len_val() < amd.len_val() {
+        nd
+    } else {
+        amd
+    })
+}
+
+/// METIS nested-dissection ordering of the graph of a lower-triangular pattern:
+/// `(perm, iperm)` with row `i` of the permuted matrix being row `perm[i]` of the original.
+/// `None` if METIS fails (the caller then keeps AMD).
+fn nested_dissection(pattern: &SymbolicSparseColMat<usize>) -> Option<(Vec<usize>, Vec<usize>)> {
+    let n = pattern.nrows();
+    let col_ptr = pattern.col_ptr();
+    let row_idx = pattern.row_idx();
+    let mut degree = vec![0usize; n];
+    for j in 0..n {
+        for &i in &row_idx[col_ptr[j]..col_ptr[j + 1]] {
+            if i != j {
+                degree[i] += 1;
+                degree[j] += 1;
+            }
+        }
+    }
+    let mut xadj = Vec::with_capacity(n + 1);
+    xadj.push(0 as metis_sys::idx_t);
+    for d in &degree {
+        let next = *xadj.last()? as usize + d;
+        xadj.push(metis_sys::idx_t::try_from(next).ok()?);
+    }
+    let mut fill: Vec<usize> = xadj[..n].iter().map(|x| *x as usize).collect();
+    let mut adjncy = vec![0 as metis_sys::idx_t; *xadj.last()? as usize];
+    for j in 0..n {
+        for &i in &row_idx[col_ptr[j]..col_ptr[j + 1]] {
+            if i != j {
+                adjncy[fill[i]] = j as metis_sys::idx_t;
+                fill[i] += 1;
+                adjncy[fill[j]] = i as metis_sys::idx_t;
+                fill[j] += 1;
+            }
+        }
+    }
+    let mut nvtxs = metis_sys::idx_t::try_from(n).ok()?;
+    let mut options = [0 as metis_sys::idx_t; metis_sys::METIS_NOPTIONS as usize];
+    let mut perm = vec![0 as metis_sys::idx_t; n];
+    let mut iperm = vec![0 as metis_sys::idx_t; n];
+    // SAFETY: every array has the length METIS_NodeND documents (n + 1, 2|E|, NOPTIONS,
+    // n, n), and they live until the call returns; METIS keeps no pointer.
+    let status = unsafe {
+        metis_sys::METIS_SetDefaultOptions(options.as_mut_ptr());
+        metis_sys::METIS_NodeND(
+            &mut nvtxs,
+            xadj.as_mut_ptr(),
+            adjncy.as_mut_ptr(),
+            std::ptr::null_mut(),
+            options.as_mut_ptr(),
+            perm.as_mut_ptr(),
+            iperm.as_mut_ptr(),
+        )
+    };
+    if status != metis_sys::rstatus_et_METIS_OK {
+        return None;
+    }
+    Some((
+        perm.iter().map(|p| *p as usize).collect(),
+        iperm.iter().map(|p| *p as usize).collect(),
+    ))
 }
 
 /// LU solver for a general square matrix with a fixed pattern (full CSC, sorted rows).

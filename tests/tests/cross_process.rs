@@ -29,9 +29,26 @@ fn orchestrator() -> Command {
     cmd
 }
 
+fn configs_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs")
+}
+
 fn example_config() -> String {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/caprock_tension.toml");
+    let path = configs_dir().join("caprock_tension.toml");
     std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// The Gmsh variant of the example, with its mesh path made absolute so the
+/// config can be written anywhere.
+fn gmsh_example_config() -> String {
+    let path = configs_dir().join("caprock_tension_gmsh.toml");
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mesh = configs_dir().join("meshes/caprock_plate.msh");
+    assert!(text.contains("file = \"meshes/caprock_plate.msh\""));
+    text.replace(
+        "file = \"meshes/caprock_plate.msh\"",
+        &format!("file = \"{}\"", mesh.display()),
+    )
 }
 
 /// The example with `windows` windows and extra TOML appended.
@@ -139,8 +156,17 @@ fn stderr(o: &Output) -> String {
 
 #[test]
 fn example_runs_and_the_top_flux_rises_once_damage_appears() {
-    let case = Case::new("example");
-    let config = case.write_config(&example_config());
+    assert_flux_rises_once_damage_appears("example", &example_config());
+}
+
+#[test]
+fn the_example_on_a_gmsh_mesh_runs_and_the_top_flux_rises() {
+    assert_flux_rises_once_damage_appears("gmsh-example", &gmsh_example_config());
+}
+
+fn assert_flux_rises_once_damage_appears(name: &str, text: &str) {
+    let case = Case::new(name);
+    let config = case.write_config(text);
     let out = case.run(&config);
     assert!(out.status.success(), "run failed:\n{}", stderr(&out));
 
@@ -269,6 +295,16 @@ fn check_rejects_a_bad_config_naming_the_file_and_key() {
         (
             example_config().replace("window = 5.0e-5", "window = 5.00000001e-5"),
             "coupling.window",
+        ),
+        // a mesh file that is not there
+        (
+            gmsh_example_config().replace("caprock_plate.msh", "no_such_plate.msh"),
+            "flow.mesh.file",
+        ),
+        // a boundary tag the Gmsh mesh does not have
+        (
+            gmsh_example_config().replace("tag = \"top\"\nkind", "tag = \"roof\"\nkind"),
+            "flow.boundary[1].tag",
         ),
         // a missing executable
         (
