@@ -20,25 +20,41 @@ pub const CELL_COUNT_TOLERANCE: f64 = 1.0e-6;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SolidConfig {
-    /// Particle lattice (`[solid.lattice]`).
-    pub lattice: LatticeConfig,
-    /// Material constants (`[solid.material]`).
+    /// Particle lattice (`[solid.lattice]`); exactly one of `lattice` and `mesh`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lattice: Option<LatticeConfig>,
+    /// Particles at the cell centroids of a mesh (`[solid.mesh]`); exactly one of
+    /// `lattice` and `mesh`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mesh: Option<SolidMeshConfig>,
+    /// Material of block 0 (`[solid.material]`): every particle no `[[solid.block]]` claims.
     pub material: MaterialConfig,
+    /// Further material blocks (`[[solid.block]]`), block id = 1 + index; later entries win
+    /// where selections overlap.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub block: Vec<BlockConfig>,
     /// Peridynamic model choices (`[solid.model]`).
     pub model: ModelConfig,
     /// Time integration (`[solid.integrator]`, optional).
     #[serde(default)]
     pub integrator: IntegratorConfig,
-    /// Pre-notches (`[[solid.notch]]`, any number): bonds crossing them are broken at setup.
+    /// Initial displacement field (`[solid.initial]`, optional).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub initial: Option<InitialConfig>,
+    /// Pre-notches (`[[solid.notch]]`, 2D only): bonds crossing them are broken at setup.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub notch: Vec<NotchConfig>,
     /// Boundary conditions (`[[solid.boundary]]`, any number), applied in order: where two
     /// sets overlap, the later entry wins for each component it prescribes.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub boundary: Vec<BoundaryConfig>,
+    /// Extra quantities of interest (`[[solid.qoi]]`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub qoi: Vec<QoiConfig>,
 }
 
-/// Square lattice: particles at the centres of cells of size `spacing` filling the box.
+/// Regular lattice: particles at the centres of cells of size `spacing` filling the box
+/// (square in 2D, simple cubic in 3D when `z` is given).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LatticeConfig {
@@ -46,11 +62,157 @@ pub struct LatticeConfig {
     pub x: [f64; 2],
     /// Domain extent along y, `[min, max]`, m.
     pub y: [f64; 2],
+    /// Domain extent along z, `[min, max]`, m: given → 3D lattice.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub z: Option<[f64; 2]>,
     /// Cell size, m. Each extent must be a whole number of cells (to 1e-6 of a cell).
     pub spacing: f64,
+    /// Boxes whose particles are deleted before the bonds are built (`[[solid.lattice.remove]]`,
+    /// e.g. the one-site-thick notch row of the LAMMPS plate). Inclusive, by position.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub remove: Vec<RegionConfig>,
 }
 
-/// Linear elastic, brittle, poroelastic material.
+/// Mesh source for particles at cell centroids (volume = cell volume, block = region),
+/// selected by `generator` (same generators as the flow server's `[flow.mesh]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "generator", rename_all = "snake_case", deny_unknown_fields)]
+pub enum SolidMeshConfig {
+    /// Structured rectangle (`cell = "tri3" | "quad4"`).
+    Rectangle {
+        /// Cell kind.
+        cell: mesh::CellKind,
+        /// x range, m.
+        x: [f64; 2],
+        /// y range, m.
+        y: [f64; 2],
+        /// Cells along x.
+        nx: usize,
+        /// Cells along y.
+        ny: usize,
+    },
+    /// Rectangle of layers stacked in y; one region per layer.
+    LayeredRectangle {
+        /// Cell kind.
+        cell: mesh::CellKind,
+        /// x range, m.
+        x: [f64; 2],
+        /// Bottom, m.
+        y0: f64,
+        /// Cells along x.
+        nx: usize,
+        /// Layers bottom to top.
+        layers: Vec<mesh::generate::Layer>,
+    },
+    /// Structured box (`cell = "tet4" | "hex8"`).
+    Box {
+        /// Cell kind.
+        cell: mesh::CellKind,
+        /// x range, m.
+        x: [f64; 2],
+        /// y range, m.
+        y: [f64; 2],
+        /// z range, m.
+        z: [f64; 2],
+        /// Cells along x.
+        nx: usize,
+        /// Cells along y.
+        ny: usize,
+        /// Cells along z.
+        nz: usize,
+    },
+    /// Box of layers stacked in z; one region per layer.
+    LayeredBox {
+        /// Cell kind.
+        cell: mesh::CellKind,
+        /// x range, m.
+        x: [f64; 2],
+        /// y range, m.
+        y: [f64; 2],
+        /// Bottom, m.
+        z0: f64,
+        /// Cells along x.
+        nx: usize,
+        /// Cells along y.
+        ny: usize,
+        /// Layers bottom to top.
+        layers: Vec<mesh::generate::Layer>,
+    },
+    /// Gmsh `.msh` file (read by [`crate::lattice::mesh_particles`]); physical groups give
+    /// the regions.
+    Gmsh {
+        /// Path of the `.msh` file (used as given).
+        file: String,
+    },
+}
+
+impl SolidMeshConfig {
+    /// Builds the mesh (reads the file for `gmsh`).
+    pub fn build(&self) -> Result<mesh::Mesh, mesh::MeshError> {
+        use mesh::generate as g;
+        match self {
+            SolidMeshConfig::Rectangle { cell, x, y, nx, ny } => {
+                g::rectangle(*x, *y, *nx, *ny, *cell)
+            }
+            SolidMeshConfig::LayeredRectangle {
+                cell,
+                x,
+                y0,
+                nx,
+                layers,
+            } => g::layered_rectangle(*x, *y0, *nx, layers, *cell),
+            SolidMeshConfig::Box {
+                cell,
+                x,
+                y,
+                z,
+                nx,
+                ny,
+                nz,
+            } => g::box_mesh(*x, *y, *z, *nx, *ny, *nz, *cell),
+            SolidMeshConfig::LayeredBox {
+                cell,
+                x,
+                y,
+                z0,
+                nx,
+                ny,
+                layers,
+            } => g::layered_box(*x, *y, *z0, *nx, *ny, layers, *cell),
+            SolidMeshConfig::Gmsh { file } => mesh::gmsh::read(std::path::Path::new(file)),
+        }
+    }
+
+    /// Dimension known without building the mesh (`None` for gmsh).
+    pub fn known_dim(&self) -> Option<usize> {
+        match self {
+            SolidMeshConfig::Rectangle { .. } | SolidMeshConfig::LayeredRectangle { .. } => Some(2),
+            SolidMeshConfig::Box { .. } | SolidMeshConfig::LayeredBox { .. } => Some(3),
+            SolidMeshConfig::Gmsh { .. } => None,
+        }
+    }
+}
+
+/// A material block: its particles and its material.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BlockConfig {
+    /// Unique block name (boundary sets may select it with `block = "name"`).
+    pub name: String,
+    /// Selects the particles inside this box (lattice or mesh).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub region: Option<RegionConfig>,
+    /// Selects the particles of the cells of this mesh region (mesh only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mesh_region: Option<String>,
+    /// The block's material.
+    pub material: MaterialConfig,
+}
+
+/// Linear elastic, brittle, poroelastic (optionally thermoelastic) material.
+///
+/// Fracture: exactly one of `critical_stretch`, `fracture_energy` and
+/// `random_critical_stretch`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MaterialConfig {
@@ -60,23 +222,81 @@ pub struct MaterialConfig {
     pub bulk_modulus: f64,
     /// Shear modulus μ, Pa.
     pub shear_modulus: f64,
-    /// Biot coefficient α, dimensionless, in [0, 1].
+    /// Biot coefficient α, dimensionless, in [0, 1]. Default 0.
+    #[serde(default)]
     pub biot_coefficient: f64,
     /// Critical bond stretch s_c, dimensionless, > 0 (`inf` disables fracture).
-    pub critical_stretch: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub critical_stretch: Option<f64>,
+    /// Fracture energy G0, J/m^2: s_c from `fracture::critical_stretch_from_energy`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fracture_energy: Option<f64>,
+    /// Critical stretch from a bounded Karhunen–Loève Gaussian random field.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub random_critical_stretch: Option<RandomStretchConfig>,
+    /// Linear thermal expansion coefficient α_T, 1/K (used with
+    /// `SolidModel::set_temperature_change`). Default 0.
+    #[serde(default)]
+    pub thermal_expansion: f64,
+}
+
+/// Per-particle critical stretch s_c(x) = bounded(g(x), min, max), g a KL-truncated
+/// standard Gaussian random field; a bond takes the smaller of its two end values.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RandomStretchConfig {
+    /// `"exponential"` or `"squared_exponential"`.
+    pub covariance: Covariance,
+    /// Correlation length, m.
+    pub correlation_length: f64,
+    /// Lower bound of s_c (the report's 0.02).
+    pub min: f64,
+    /// Upper bound of s_c (the report's 0.08).
+    pub max: f64,
+    /// Seed of the KL coefficients.
+    pub seed: u64,
+    /// Fraction of the variance the truncated expansion keeps, in (0, 1]. Default 0.95.
+    #[serde(default = "default_captured")]
+    pub captured_variance: f64,
+    /// Coarse grid for the eigenproblem, points per axis (`[nx, ny]` or `[nx, ny, nz]`).
+    pub coarse: Vec<usize>,
+}
+
+fn default_captured() -> f64 {
+    0.95
+}
+
+/// Covariance kernel of the random field.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum Covariance {
+    /// exp(−r/ℓ).
+    Exponential,
+    /// exp(−r²/ℓ²).
+    SquaredExponential,
 }
 
 /// Peridynamic model choices.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ModelConfig {
-    /// 2D idealisation: `"strain"` or `"stress"`.
-    pub plane: Plane,
-    /// Horizon δ, m, at least one spacing (about 3 spacings is usual; below about 2 spacings
-    /// the lattice dominates the response but it is accepted).
+    /// 2D idealisation: `"strain"` or `"stress"` (required in 2D, not allowed in 3D).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plane: Option<Plane>,
+    /// Horizon δ, m, at least one spacing (about 3 spacings is usual).
     pub horizon: f64,
-    /// Influence function ω(|ξ|): `"one"` or `"inverse_distance"`.
+    /// Influence function ω(|ξ|): `"one"`, `"inverse_distance"` or `"gaussian"`.
     pub influence: Influence,
+    /// Partial-volume correction at the horizon edge: `"none"` (default) or `"lammps"`.
+    #[serde(default)]
+    pub partial_volume: PartialVolume,
+    /// Bonds between particles of different blocks: `"weaker"` (default; the bond's
+    /// critical stretch is the smaller end value), `"stronger"` (the larger end value) or
+    /// `"none"` (no bonds across blocks: the blocks only touch). Within a block the smaller
+    /// end value is always used. The force of a cross-block bond is the LPS t_ij + t_ji
+    /// with each end's own material.
+    #[serde(default)]
+    pub interface: Interface,
 }
 
 /// 2D idealisation of the 3D material.
@@ -97,28 +317,83 @@ pub enum Influence {
     One,
     /// ω = 1/|ξ| (LAMMPS peri/lps), 1/m.
     InverseDistance,
+    /// ω = exp(−|ξ|²/δ²).
+    Gaussian,
 }
 
 impl Influence {
-    /// ω for a bond of reference length `r0` (m).
-    pub fn eval(self, r0: f64) -> f64 {
+    /// ω for a bond of reference length `r0` (m) and horizon `horizon` (m).
+    pub fn eval(self, r0: f64, horizon: f64) -> f64 {
         match self {
             Influence::One => 1.0,
             Influence::InverseDistance => 1.0 / r0,
+            Influence::Gaussian => (-(r0 * r0) / (horizon * horizon)).exp(),
         }
     }
 }
 
-/// Explicit time integration settings.
+/// Partial-volume correction of the neighbour volume.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum PartialVolume {
+    /// Full volume V_j for every neighbour.
+    #[default]
+    None,
+    /// LAMMPS `vfrac_scale` β: 1 if r0 < δ − a/2, (δ + a/2 − r0)/a otherwise (a = lattice
+    /// spacing, or the mean cell size V^(1/d) of a mesh). Applied in m, θ and the force,
+    /// not in the damage.
+    Lammps,
+}
+
+/// Bonds between blocks (see [`ModelConfig::interface`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum Interface {
+    /// Cross-block bond s_c = min of the end values.
+    #[default]
+    Weaker,
+    /// Cross-block bond s_c = max of the end values.
+    Stronger,
+    /// No bonds across blocks.
+    None,
+}
+
+/// Integrator kind.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum IntegratorKind {
+    /// Explicit velocity Verlet (dynamics).
+    #[default]
+    Verlet,
+    /// Adaptive dynamic relaxation: each window is one quasi-static load step.
+    Adr,
+}
+
+/// Time integration settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct IntegratorConfig {
-    /// Fraction of the estimated stable step actually used, in (0, 1]. Default 0.5.
+    /// `"verlet"` (default) or `"adr"`.
+    #[serde(default)]
+    pub kind: IntegratorKind,
+    /// Verlet: fraction of the estimated stable step used when `time_step` is not given,
+    /// in (0, 1]. Default 0.5.
     #[serde(default = "default_safety")]
     pub safety_factor: f64,
-    /// Mass-proportional damping c, 1/s (a = f/ρ − c v), ≥ 0. Default 0.
+    /// Verlet: mass-proportional damping c, 1/s (a = f/ρ − c v), ≥ 0. Default 0.
     #[serde(default)]
     pub damping: f64,
+    /// Verlet: fixed sub-step, s; must not exceed the stable step estimate (without the
+    /// safety factor). Windows are then cut into ceil(window/time_step) equal sub-steps.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_step: Option<f64>,
+    /// ADR: iteration limit per load step. Default 100000.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_iterations: Option<u32>,
+    /// ADR: convergence when the residual (|f| over free dofs relative to the force scale)
+    /// drops below this. Default 1e-6.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tolerance: Option<f64>,
 }
 
 fn default_safety() -> f64 {
@@ -128,13 +403,29 @@ fn default_safety() -> f64 {
 impl Default for IntegratorConfig {
     fn default() -> Self {
         IntegratorConfig {
+            kind: IntegratorKind::Verlet,
             safety_factor: default_safety(),
             damping: 0.0,
+            time_step: None,
+            max_iterations: None,
+            tolerance: None,
         }
     }
 }
 
-/// A straight pre-notch: every bond whose reference segment meets the closed segment
+/// Initial displacement u = H (X − c) on every particle (grips included), applied at
+/// construction after the bonds are built (the LAMMPS pre-strain).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InitialConfig {
+    /// H, `dim` rows of `dim` values (`H[r][c]` = ∂u_r/∂X_c).
+    pub displacement_gradient: Vec<Vec<f64>>,
+    /// c, m (`dim` values). Default origin.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub center: Option<Vec<f64>>,
+}
+
+/// A straight pre-notch (2D): every bond whose reference segment meets the closed segment
 /// `from`–`to` is broken at setup.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -145,28 +436,46 @@ pub struct NotchConfig {
     pub to: [f64; 2],
 }
 
-/// A boundary condition on the particles inside an axis-aligned box.
+/// A boundary condition on a particle set: the particles inside a box (`region`) or of a
+/// block (`block`), exactly one of the two.
+///
+/// Kinds: `fixed` (u = 0, v = 0), `roller` (u_c = 0 for `component`), `hold` (every
+/// component keeps the displacement it has at the first `advance`, v = 0: the LAMMPS
+/// grips), `displacement` (u_c = value + rate·t, or u_c(t) from `table` [[t, u], ...]),
+/// `velocity` (v_c = rate or v_c(t) from `table` [[t, v], ...], u_c = u_c(0) + ∫v),
+/// `body_force` (`vector` N/m^3 added to the force density), `initial_velocity` (`vector`
+/// m/s set at construction). Tables are piecewise linear in t, constant beyond their ends.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BoundaryConfig {
     /// Unique name (used in logs and errors).
     pub name: String,
     /// Inclusive box selecting the particles (by reference position).
-    pub region: RegionConfig,
-    /// `"fixed"` (u = 0, v = 0) or `"displacement"` (one component prescribed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub region: Option<RegionConfig>,
+    /// Block name selecting the particles (`"default"` = block 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub block: Option<String>,
+    /// Condition kind.
     pub kind: BoundaryKind,
-    /// Displacement only: the prescribed component, `"x"` or `"y"`; the other stays free.
+    /// Component for `roller`, `displacement`, `velocity`: `"x"`, `"y"` or `"z"`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub component: Option<Component>,
-    /// Displacement only: u_c(0), m. Default 0.
+    /// `displacement`: u_c(0), m. Default 0.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub value: Option<f64>,
-    /// Displacement only: du_c/dt, m/s, so u_c(t) = value + rate·t and v_c = rate. Default 0.
+    /// `displacement`: du_c/dt, m/s; `velocity`: v_c, m/s. Default 0.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rate: Option<f64>,
+    /// `displacement` / `velocity`: time table `[[t, value], ...]`, t increasing.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub table: Option<Vec<[f64; 2]>>,
+    /// `body_force` (N/m^3) / `initial_velocity` (m/s): `dim` values.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vector: Option<Vec<f64>>,
 }
 
-/// Inclusive axis-aligned box, m.
+/// Inclusive axis-aligned box, m (`z` ignored in 2D; absent = unbounded in 3D).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RegionConfig {
@@ -174,16 +483,39 @@ pub struct RegionConfig {
     pub x: [f64; 2],
     /// `[min, max]` along y, m.
     pub y: [f64; 2],
+    /// `[min, max]` along z, m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub z: Option<[f64; 2]>,
 }
 
-/// Boundary condition kind.
+impl RegionConfig {
+    /// True when `p` (`dim` values) lies in the box widened by `tol`.
+    pub fn contains(&self, p: &[f64], tol: f64) -> bool {
+        let inside = |r: [f64; 2], v: f64| v >= r[0] - tol && v <= r[1] + tol;
+        inside(self.x, p[0])
+            && inside(self.y, p[1])
+            && (p.len() < 3 || self.z.is_none_or(|z| inside(z, p[2])))
+    }
+}
+
+/// Boundary condition kind (see [`BoundaryConfig`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, rename_all = "snake_case")]
 pub enum BoundaryKind {
     /// u = 0 and v = 0 in every component.
     Fixed,
-    /// One component prescribed as value + rate·t.
+    /// u_c = 0, v_c = 0 for one component.
+    Roller,
+    /// Every component held at its displacement at the first `advance`, v = 0.
+    Hold,
+    /// One component prescribed: value + rate·t or a table.
     Displacement,
+    /// One component's velocity prescribed: rate or a table.
+    Velocity,
+    /// Body force density `vector`, N/m^3.
+    BodyForce,
+    /// Initial velocity `vector`, m/s.
+    InitialVelocity,
 }
 
 /// Displacement component.
@@ -194,6 +526,8 @@ pub enum Component {
     X,
     /// y component (index 1).
     Y,
+    /// z component (index 2, 3D only).
+    Z,
 }
 
 impl Component {
@@ -202,8 +536,37 @@ impl Component {
         match self {
             Component::X => 0,
             Component::Y => 1,
+            Component::Z => 2,
         }
     }
+}
+
+/// An extra quantity of interest.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct QoiConfig {
+    /// `"crack_length"` (needs `from`) or `"fragments"`.
+    pub kind: QoiKind,
+    /// Name of the reported value (default `crack_length` / `fragment_count` and
+    /// `largest_fragment_mass`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// crack_length: start point, m (`dim` values).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub from: Option<Vec<f64>>,
+    /// crack_length: damage above which a particle counts as cracked. Default 0.5.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub threshold: Option<f64>,
+}
+
+/// Kind of an extra quantity of interest.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum QoiKind {
+    /// Crack length from a point: extent of the damaged particles connected to it, m.
+    CrackLength,
+    /// Fragments (connected components over intact bonds): count and largest mass.
+    Fragments,
 }
 
 /// A configuration value out of range: `key` is dotted relative to the solid table.
@@ -265,6 +628,89 @@ pub(crate) fn cell_count(range: [f64; 2], h: f64) -> f64 {
     ((range[1] - range[0]) / h).round()
 }
 
+fn finite(key: &str, v: f64) -> Result<(), ConfigError> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(ConfigError::new(key, format!("must be finite, got {v}")))
+    }
+}
+
+fn region(key: &str, r: &RegionConfig, dim: usize) -> Result<(), ConfigError> {
+    interval(key, r.x, true)?;
+    interval(key, r.y, true)?;
+    if let Some(z) = r.z {
+        if dim < 3 {
+            return Err(ConfigError::new(key, "`z` is only allowed in 3D"));
+        }
+        interval(key, z, true)?;
+    }
+    Ok(())
+}
+
+impl MaterialConfig {
+    fn validate(&self, key: &str, dim: usize) -> Result<(), ConfigError> {
+        let k = |s: &str| format!("{key}.{s}");
+        positive(&k("density"), self.density)?;
+        positive(&k("bulk_modulus"), self.bulk_modulus)?;
+        positive(&k("shear_modulus"), self.shear_modulus)?;
+        if !(self.biot_coefficient.is_finite() && (0.0..=1.0).contains(&self.biot_coefficient)) {
+            return Err(ConfigError::new(
+                k("biot_coefficient"),
+                format!("must be in [0, 1], got {}", self.biot_coefficient),
+            ));
+        }
+        finite(&k("thermal_expansion"), self.thermal_expansion)?;
+        let given = [
+            self.critical_stretch.is_some(),
+            self.fracture_energy.is_some(),
+            self.random_critical_stretch.is_some(),
+        ]
+        .iter()
+        .filter(|b| **b)
+        .count();
+        if given != 1 {
+            return Err(ConfigError::new(
+                k("critical_stretch"),
+                "exactly one of `critical_stretch`, `fracture_energy`, `random_critical_stretch` is required",
+            ));
+        }
+        if let Some(s) = self.critical_stretch {
+            if s.is_nan() || s <= 0.0 {
+                return Err(ConfigError::new(
+                    k("critical_stretch"),
+                    format!("must be positive (inf disables fracture), got {s}"),
+                ));
+            }
+        }
+        if let Some(g) = self.fracture_energy {
+            positive(&k("fracture_energy"), g)?;
+        }
+        if let Some(r) = &self.random_critical_stretch {
+            let rk = |s: &str| format!("{key}.random_critical_stretch.{s}");
+            positive(&rk("correlation_length"), r.correlation_length)?;
+            positive(&rk("min"), r.min)?;
+            positive(&rk("max"), r.max)?;
+            if r.max < r.min {
+                return Err(ConfigError::new(rk("max"), "must be >= min"));
+            }
+            if !(r.captured_variance > 0.0 && r.captured_variance <= 1.0) {
+                return Err(ConfigError::new(
+                    rk("captured_variance"),
+                    format!("must be in (0, 1], got {}", r.captured_variance),
+                ));
+            }
+            if r.coarse.len() != dim || r.coarse.iter().any(|&n| n < 2) {
+                return Err(ConfigError::new(
+                    rk("coarse"),
+                    format!("needs {dim} point counts, each >= 2"),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
 impl SolidConfig {
     /// Parses a `[solid]` table given as a TOML string (the table's contents, without the
     /// `solid.` prefix). Does not validate.
@@ -277,79 +723,142 @@ impl SolidConfig {
         toml::to_string(self)
     }
 
-    /// Spatial dimension of the configured model (2 for now).
+    /// Spatial dimension: 3 for a lattice with `z` or a 3D mesh, else 2. A gmsh mesh is
+    /// read to find out (3 if it cannot be read; [`SolidModel::new`](crate::SolidModel::new)
+    /// then reports the error).
     pub fn dim(&self) -> usize {
-        2
+        if let Some(l) = &self.lattice {
+            return if l.z.is_some() { 3 } else { 2 };
+        }
+        match &self.mesh {
+            Some(m) => m
+                .known_dim()
+                .unwrap_or_else(|| m.build().map(|m| m.dim).unwrap_or(3)),
+            None => 2,
+        }
+    }
+
+    /// Lattice spacing, or `None` for a mesh.
+    pub fn spacing(&self) -> Option<f64> {
+        self.lattice.as_ref().map(|l| l.spacing)
     }
 
     /// Checks ranges and consistency; returns the first offending key.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        let l = &self.lattice;
-        interval("lattice.x", l.x, false)?;
-        interval("lattice.y", l.y, false)?;
-        positive("lattice.spacing", l.spacing)?;
-        let mut count = 1.0;
-        for (key, range) in [("lattice.x", l.x), ("lattice.y", l.y)] {
-            let cells = (range[1] - range[0]) / l.spacing;
-            let n = cells.round();
-            if n < 1.0 {
+        let dim = match (&self.lattice, &self.mesh) {
+            (Some(_), Some(_)) => {
                 return Err(ConfigError::new(
-                    key,
-                    format!(
-                        "extent {} is shorter than one spacing {}",
-                        range[1] - range[0],
-                        l.spacing
-                    ),
-                ));
+                    "mesh",
+                    "give either `lattice` or `mesh`, not both",
+                ))
             }
-            if (cells - n).abs() > CELL_COUNT_TOLERANCE {
+            (None, None) => {
                 return Err(ConfigError::new(
-                    key,
-                    format!(
-                        "extent {} is not a whole number of cells of spacing {} ({cells} cells)",
-                        range[1] - range[0],
-                        l.spacing
-                    ),
-                ));
+                    "lattice",
+                    "`lattice` or `mesh` is required",
+                ))
             }
-            count *= n;
-        }
-        if count > MAX_PARTICLES {
-            return Err(ConfigError::new(
-                "lattice.spacing",
-                format!("gives {count:e} particles, more than the limit {MAX_PARTICLES:e}"),
-            ));
-        }
+            (Some(l), None) => {
+                interval("lattice.x", l.x, false)?;
+                interval("lattice.y", l.y, false)?;
+                if let Some(z) = l.z {
+                    interval("lattice.z", z, false)?;
+                }
+                positive("lattice.spacing", l.spacing)?;
+                let mut count = 1.0;
+                let mut axes = vec![("lattice.x", l.x), ("lattice.y", l.y)];
+                if let Some(z) = l.z {
+                    axes.push(("lattice.z", z));
+                }
+                for (key, range) in axes {
+                    let cells = (range[1] - range[0]) / l.spacing;
+                    let n = cells.round();
+                    if n < 1.0 {
+                        return Err(ConfigError::new(
+                            key,
+                            format!(
+                                "extent {} is shorter than one spacing {}",
+                                range[1] - range[0],
+                                l.spacing
+                            ),
+                        ));
+                    }
+                    if (cells - n).abs() > CELL_COUNT_TOLERANCE {
+                        return Err(ConfigError::new(
+                            key,
+                            format!(
+                                "extent {} is not a whole number of cells of spacing {} ({cells} cells)",
+                                range[1] - range[0],
+                                l.spacing
+                            ),
+                        ));
+                    }
+                    count *= n;
+                }
+                if count > MAX_PARTICLES {
+                    return Err(ConfigError::new(
+                        "lattice.spacing",
+                        format!("gives {count:e} particles, more than the limit {MAX_PARTICLES:e}"),
+                    ));
+                }
+                let dim = if l.z.is_some() { 3 } else { 2 };
+                for (i, r) in l.remove.iter().enumerate() {
+                    region(&format!("lattice.remove[{i}]"), r, dim)?;
+                }
+                if self.model.horizon.is_finite() && self.model.horizon < l.spacing {
+                    return Err(ConfigError::new(
+                        "model.horizon",
+                        format!(
+                            "must be at least one lattice spacing ({}), got {}",
+                            l.spacing, self.model.horizon
+                        ),
+                    ));
+                }
+                dim
+            }
+            (None, Some(m)) => m.known_dim().unwrap_or(0),
+        };
 
-        let m = &self.material;
-        positive("material.density", m.density)?;
-        positive("material.bulk_modulus", m.bulk_modulus)?;
-        positive("material.shear_modulus", m.shear_modulus)?;
-        if !(m.biot_coefficient.is_finite() && (0.0..=1.0).contains(&m.biot_coefficient)) {
-            return Err(ConfigError::new(
-                "material.biot_coefficient",
-                format!("must be in [0, 1], got {}", m.biot_coefficient),
-            ));
-        }
-        if m.critical_stretch.is_nan() || m.critical_stretch <= 0.0 {
-            return Err(ConfigError::new(
-                "material.critical_stretch",
-                format!(
-                    "must be positive (inf disables fracture), got {}",
-                    m.critical_stretch
-                ),
-            ));
+        self.material.validate("material", dim.max(2))?;
+        let mut names: HashSet<&str> = HashSet::new();
+        names.insert("default");
+        for (i, b) in self.block.iter().enumerate() {
+            let key = |k: &str| format!("block[{i}].{k}");
+            if b.name.trim().is_empty() || !names.insert(b.name.as_str()) {
+                return Err(ConfigError::new(
+                    key("name"),
+                    format!(
+                        "must be non-empty and unique (and not `default`), got `{}`",
+                        b.name
+                    ),
+                ));
+            }
+            match (&b.region, &b.mesh_region) {
+                (Some(r), None) => region(&key("region"), r, dim.max(2))?,
+                (None, Some(_)) if self.mesh.is_some() => {}
+                (None, Some(_)) => {
+                    return Err(ConfigError::new(key("mesh_region"), "only with `mesh`"))
+                }
+                _ => {
+                    return Err(ConfigError::new(
+                        key("region"),
+                        "exactly one of `region` and `mesh_region` is required",
+                    ))
+                }
+            }
+            b.material.validate(&key("material"), dim.max(2))?;
         }
 
         positive("model.horizon", self.model.horizon)?;
-        if self.model.horizon < l.spacing {
-            return Err(ConfigError::new(
-                "model.horizon",
-                format!(
-                    "must be at least one lattice spacing ({}), got {}",
-                    l.spacing, self.model.horizon
-                ),
-            ));
+        match (dim, self.model.plane) {
+            (2, None) => {
+                return Err(ConfigError::new(
+                    "model.plane",
+                    "required in 2D (\"strain\" or \"stress\")",
+                ))
+            }
+            (3, Some(_)) => return Err(ConfigError::new("model.plane", "only allowed in 2D")),
+            _ => {}
         }
 
         let it = &self.integrator;
@@ -365,9 +874,52 @@ impl SolidConfig {
                 format!("must be finite and >= 0 (1/s), got {}", it.damping),
             ));
         }
+        if let Some(dt) = it.time_step {
+            positive("integrator.time_step", dt)?;
+        }
+        if let Some(t) = it.tolerance {
+            positive("integrator.tolerance", t)?;
+        }
+        if it.max_iterations == Some(0) {
+            return Err(ConfigError::new(
+                "integrator.max_iterations",
+                "must be >= 1",
+            ));
+        }
+
+        if let Some(ini) = &self.initial {
+            let d = dim.max(2);
+            if ini.displacement_gradient.len() != d
+                || ini.displacement_gradient.iter().any(|r| r.len() != d)
+                || ini
+                    .displacement_gradient
+                    .iter()
+                    .flatten()
+                    .any(|v| !v.is_finite())
+            {
+                return Err(ConfigError::new(
+                    "initial.displacement_gradient",
+                    format!("needs {d} rows of {d} finite values"),
+                ));
+            }
+            if let Some(c) = &ini.center {
+                if c.len() != d || c.iter().any(|v| !v.is_finite()) {
+                    return Err(ConfigError::new(
+                        "initial.center",
+                        format!("needs {d} finite values"),
+                    ));
+                }
+            }
+        }
 
         for (i, n) in self.notch.iter().enumerate() {
             let key = format!("notch[{i}]");
+            if dim == 3 {
+                return Err(ConfigError::new(
+                    key,
+                    "notches are 2D only (remove particles in 3D)",
+                ));
+            }
             if !n.from.iter().chain(n.to.iter()).all(|c| c.is_finite()) {
                 return Err(ConfigError::new(key, "end points must be finite"));
             }
@@ -376,52 +928,138 @@ impl SolidConfig {
             }
         }
 
-        let mut names = HashSet::new();
+        let mut bnames = HashSet::new();
         for (i, b) in self.boundary.iter().enumerate() {
             let key = |k: &str| format!("boundary[{i}].{k}");
             if b.name.trim().is_empty() {
                 return Err(ConfigError::new(key("name"), "must not be empty"));
             }
-            if !names.insert(b.name.as_str()) {
+            if !bnames.insert(b.name.as_str()) {
                 return Err(ConfigError::new(
                     key("name"),
                     format!("`{}` is used by an earlier boundary", b.name),
                 ));
             }
-            interval(&key("region"), b.region.x, true)?;
-            interval(&key("region"), b.region.y, true)?;
-            match b.kind {
-                BoundaryKind::Fixed => {
-                    for (k, present) in [
-                        ("component", b.component.is_some()),
-                        ("value", b.value.is_some()),
-                        ("rate", b.rate.is_some()),
-                    ] {
-                        if present {
-                            return Err(ConfigError::new(
-                                key(k),
-                                "only allowed with kind = \"displacement\"",
-                            ));
-                        }
-                    }
-                }
-                BoundaryKind::Displacement => {
-                    if b.component.is_none() {
+            match (&b.region, &b.block) {
+                (Some(r), None) => region(&key("region"), r, dim.max(2))?,
+                (None, Some(name)) => {
+                    if !names.contains(name.as_str()) {
                         return Err(ConfigError::new(
-                            key("component"),
-                            "required with kind = \"displacement\" (\"x\" or \"y\")",
+                            key("block"),
+                            format!("no block named `{name}`"),
                         ));
                     }
-                    for (k, v) in [("value", b.value), ("rate", b.rate)] {
-                        if let Some(v) = v {
-                            if !v.is_finite() {
-                                return Err(ConfigError::new(
-                                    key(k),
-                                    format!("must be finite, got {v}"),
-                                ));
-                            }
-                        }
+                }
+                _ => {
+                    return Err(ConfigError::new(
+                        key("region"),
+                        "exactly one of `region` and `block` is required",
+                    ))
+                }
+            }
+            let needs_component = matches!(
+                b.kind,
+                BoundaryKind::Roller | BoundaryKind::Displacement | BoundaryKind::Velocity
+            );
+            let allowed: &[&str] = match b.kind {
+                BoundaryKind::Fixed | BoundaryKind::Hold => &[],
+                BoundaryKind::Roller => &["component"],
+                BoundaryKind::Displacement => &["component", "value", "rate", "table"],
+                BoundaryKind::Velocity => &["component", "rate", "table"],
+                BoundaryKind::BodyForce | BoundaryKind::InitialVelocity => &["vector"],
+            };
+            for (k, present) in [
+                ("component", b.component.is_some()),
+                ("value", b.value.is_some()),
+                ("rate", b.rate.is_some()),
+                ("table", b.table.is_some()),
+                ("vector", b.vector.is_some()),
+            ] {
+                if present && !allowed.contains(&k) {
+                    return Err(ConfigError::new(
+                        key(k),
+                        format!("not allowed with kind = \"{:?}\"", b.kind).to_lowercase(),
+                    ));
+                }
+            }
+            if needs_component {
+                match b.component {
+                    None => {
+                        return Err(ConfigError::new(
+                            key("component"),
+                            "required with this kind (\"x\", \"y\" or \"z\")",
+                        ))
                     }
+                    Some(c) if c.index() >= dim.max(2) => {
+                        return Err(ConfigError::new(key("component"), "`z` is 3D only"))
+                    }
+                    _ => {}
+                }
+            }
+            for (k, v) in [("value", b.value), ("rate", b.rate)] {
+                if let Some(v) = v {
+                    if !v.is_finite() {
+                        return Err(ConfigError::new(key(k), format!("must be finite, got {v}")));
+                    }
+                }
+            }
+            if let Some(t) = &b.table {
+                if b.rate.is_some() || b.value.is_some() {
+                    return Err(ConfigError::new(
+                        key("table"),
+                        "give either `table` or `value`/`rate`",
+                    ));
+                }
+                if t.is_empty()
+                    || t.iter().flatten().any(|v| !v.is_finite())
+                    || t.windows(2).any(|w| w[1][0] <= w[0][0])
+                {
+                    return Err(ConfigError::new(
+                        key("table"),
+                        "needs at least one finite [t, value] row with increasing t",
+                    ));
+                }
+            }
+            if matches!(
+                b.kind,
+                BoundaryKind::BodyForce | BoundaryKind::InitialVelocity
+            ) {
+                match &b.vector {
+                    Some(v) if v.len() == dim.max(2) && v.iter().all(|x| x.is_finite()) => {}
+                    _ => {
+                        return Err(ConfigError::new(
+                            key("vector"),
+                            format!("needs {} finite values", dim.max(2)),
+                        ))
+                    }
+                }
+            }
+        }
+
+        for (i, q) in self.qoi.iter().enumerate() {
+            let key = |k: &str| format!("qoi[{i}].{k}");
+            match q.kind {
+                QoiKind::CrackLength => match &q.from {
+                    Some(p) if p.len() == dim.max(2) && p.iter().all(|x| x.is_finite()) => {}
+                    _ => {
+                        return Err(ConfigError::new(
+                            key("from"),
+                            format!(
+                                "crack_length needs `from` with {} finite values",
+                                dim.max(2)
+                            ),
+                        ))
+                    }
+                },
+                QoiKind::Fragments => {
+                    if q.from.is_some() || q.threshold.is_some() {
+                        return Err(ConfigError::new(key("from"), "not used by `fragments`"));
+                    }
+                }
+            }
+            if let Some(t) = q.threshold {
+                if !(0.0..=1.0).contains(&t) {
+                    return Err(ConfigError::new(key("threshold"), "must be in [0, 1]"));
                 }
             }
         }
@@ -513,9 +1151,9 @@ rate = 1.0e-3
         let s = EXAMPLE.replace("spacing = 1.0e-3", "spacing = 1.0e-3\nspaceing = 2.0");
         let err = SolidConfig::from_toml_str(&s).expect_err("unknown key");
         assert!(err.to_string().contains("spaceing"), "{err}");
-        let s = EXAMPLE.replace("kind = \"fixed\"", "kind = \"fixed\"\nvelocity = 1.0");
+        let s = EXAMPLE.replace("kind = \"fixed\"", "kind = \"fixed\"\nspeed = 1.0");
         let err = SolidConfig::from_toml_str(&s).expect_err("unknown key");
-        assert!(err.to_string().contains("velocity"), "{err}");
+        assert!(err.to_string().contains("speed"), "{err}");
         let s = EXAMPLE.replace("plane = \"strain\"", "plane = \"axisymmetric\"");
         let err = SolidConfig::from_toml_str(&s).expect_err("unknown variant");
         assert!(err.to_string().contains("axisymmetric"), "{err}");
@@ -544,14 +1182,26 @@ rate = 1.0e-3
                 "material.biot_coefficient",
             ),
             (
-                Box::new(|c| c.material.critical_stretch = 0.0),
+                Box::new(|c| c.material.critical_stretch = Some(0.0)),
                 "material.critical_stretch",
             ),
             (Box::new(|c| c.model.horizon = 0.5e-3), "model.horizon"),
-            (Box::new(|c| c.lattice.spacing = -1.0), "lattice.spacing"),
-            (Box::new(|c| c.lattice.spacing = 3.0e-3), "lattice.x"),
-            (Box::new(|c| c.lattice.y = [0.05, 0.0]), "lattice.y"),
-            (Box::new(|c| c.lattice.spacing = 1.0e-6), "lattice.spacing"),
+            (
+                Box::new(|c| c.lattice.as_mut().unwrap().spacing = -1.0),
+                "lattice.spacing",
+            ),
+            (
+                Box::new(|c| c.lattice.as_mut().unwrap().spacing = 3.0e-3),
+                "lattice.x",
+            ),
+            (
+                Box::new(|c| c.lattice.as_mut().unwrap().y = [0.05, 0.0]),
+                "lattice.y",
+            ),
+            (
+                Box::new(|c| c.lattice.as_mut().unwrap().spacing = 1.0e-6),
+                "lattice.spacing",
+            ),
             (
                 Box::new(|c| c.integrator.safety_factor = 1.5),
                 "integrator.safety_factor",
@@ -566,7 +1216,7 @@ rate = 1.0e-3
                 "boundary[1].name",
             ),
             (
-                Box::new(|c| c.boundary[0].region.x = [1.0, 0.0]),
+                Box::new(|c| c.boundary[0].region.as_mut().unwrap().x = [1.0, 0.0]),
                 "boundary[0].region",
             ),
             (
@@ -590,7 +1240,7 @@ rate = 1.0e-3
         }
         // Infinite critical stretch = no fracture, accepted.
         let mut cfg = example();
-        cfg.material.critical_stretch = f64::INFINITY;
+        cfg.material.critical_stretch = Some(f64::INFINITY);
         cfg.validate().expect("inf critical stretch");
         let back = SolidConfig::from_toml_str(&cfg.to_toml_string().expect("ser")).expect("de");
         assert_eq!(back, cfg);

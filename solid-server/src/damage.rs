@@ -188,6 +188,28 @@ pub fn apply_notch(
     )
 }
 
+/// [`apply_notch`] on the compact [`crate::neighbors::BondList`] (setup only; 2D).
+pub fn apply_notch_list(
+    positions: &[f64],
+    bonds: &mut crate::neighbors::BondList,
+    from: [f64; 2],
+    to: [f64; 2],
+) -> u64 {
+    let pt = |i: usize| [positions[2 * i], positions[2 * i + 1]];
+    let mut broke = 0;
+    for i in 0..bonds.num_particles() {
+        for b in bonds.range(i) {
+            let j = bonds.neighbor[b] as usize;
+            let (lo, hi) = if i < j { (i, j) } else { (j, i) };
+            if bonds.intact(b) && segments_intersect(pt(lo), pt(hi), from, to) {
+                bonds.break_bond(b);
+                broke += 1;
+            }
+        }
+    }
+    broke
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

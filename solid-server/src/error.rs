@@ -57,4 +57,12 @@ pub enum SolidError {
         /// Stable step, s.
         dt_stable: f64,
     },
+    /// An ADR load step did not reach the tolerance within `max_iterations`.
+    #[error("ADR did not converge: {iterations} iterations, relative residual {residual:e}")]
+    NotConverged {
+        /// Iterations used.
+        iterations: u64,
+        /// Relative residual reached.
+        residual: f64,
+    },
 }

@@ -6,51 +6,61 @@
 //! 3. v ← (v + Δt/2 f_{n+1}/ρ) / (1 + c Δt/2)             ([`kick`], damping implicit in
 //!    the second half so c Δt may be large without an instability)
 //!
-//! Prescribed components are skipped here (the boundary module sets them).
+//! Every component is integrated here; the model then overwrites the constrained ones
+//! ([`crate::boundary::Constraints`]).
 
-use crate::boundary::Dof;
-use crate::neighbors::Bonds;
+use crate::neighbors::BondList;
 use rayon::prelude::*;
 
 const MIN_DOFS_PER_TASK: usize = 1024;
 
-/// First half-kick and drift over the free components.
+/// First half-kick and drift over all components.
+#[allow(clippy::too_many_arguments)]
+/// `inv_rho[block[i]]` is 1/ρ of particle i (`dim` dofs each).
 pub fn kick_drift(
     dt: f64,
     damping: f64,
-    density: f64,
-    dofs: &[Dof],
+    dim: usize,
+    block: &[u32],
+    inv_rho: &[f64],
     f: &[f64],
     u: &mut [f64],
     v: &mut [f64],
 ) {
     let h = 0.5 * dt;
-    let inv_rho = 1.0 / density;
-    u.par_iter_mut()
-        .zip(v.par_iter_mut())
-        .zip(f.par_iter())
-        .zip(dofs.par_iter())
-        .with_min_len(MIN_DOFS_PER_TASK)
-        .for_each(|(((u, v), f), d)| {
-            if let Dof::Free = d {
-                *v += h * (f * inv_rho - damping * *v);
+    u.par_chunks_mut(dim * MIN_DOFS_PER_TASK)
+        .zip(v.par_chunks_mut(dim * MIN_DOFS_PER_TASK))
+        .zip(f.par_chunks(dim * MIN_DOFS_PER_TASK))
+        .enumerate()
+        .for_each(|(c, ((u, v), f))| {
+            for (k, ((u, v), f)) in u.iter_mut().zip(v.iter_mut()).zip(f).enumerate() {
+                let ir = inv_rho[block[c * MIN_DOFS_PER_TASK + k / dim] as usize];
+                *v += h * (f * ir - damping * *v);
                 *u += dt * *v;
             }
         });
 }
 
 /// Second half-kick over the free components (damping taken implicitly at t + Δt).
-pub fn kick(dt: f64, damping: f64, density: f64, dofs: &[Dof], f: &[f64], v: &mut [f64]) {
+#[allow(clippy::too_many_arguments)]
+pub fn kick(
+    dt: f64,
+    damping: f64,
+    dim: usize,
+    block: &[u32],
+    inv_rho: &[f64],
+    f: &[f64],
+    v: &mut [f64],
+) {
     let h = 0.5 * dt;
-    let inv_rho = 1.0 / density;
     let denom = 1.0 / (1.0 + h * damping);
-    v.par_iter_mut()
-        .zip(f.par_iter())
-        .zip(dofs.par_iter())
-        .with_min_len(MIN_DOFS_PER_TASK)
-        .for_each(|((v, f), d)| {
-            if let Dof::Free = d {
-                *v = (*v + h * f * inv_rho) * denom;
+    v.par_chunks_mut(dim * MIN_DOFS_PER_TASK)
+        .zip(f.par_chunks(dim * MIN_DOFS_PER_TASK))
+        .enumerate()
+        .for_each(|(c, (v, f))| {
+            for (k, (v, f)) in v.iter_mut().zip(f).enumerate() {
+                let ir = inv_rho[block[c * MIN_DOFS_PER_TASK + k / dim] as usize];
+                *v = (*v + h * f * ir) * denom;
             }
         });
 }
@@ -63,19 +73,29 @@ pub fn micromodulus_2d(kappa: f64, horizon: f64) -> f64 {
     12.0 * kappa / (std::f64::consts::PI * horizon.powi(3))
 }
 
-/// Silling & Askari (2005) stable step: min_i sqrt(2ρ / Σ_j V_j c/|ξ_ij|) over the initial
-/// families (s; not multiplied by the safety factor). `f64::INFINITY` if no particle has
-/// a bond.
-pub fn stable_time_step(bonds: &Bonds, volumes: &[f64], density: f64, micromodulus: f64) -> f64 {
+/// 3D bond-based equivalent micromodulus c = 18K/(πδ⁴), N/m^6.
+pub fn micromodulus_3d(bulk: f64, horizon: f64) -> f64 {
+    18.0 * bulk / (std::f64::consts::PI * horizon.powi(4))
+}
+
+/// Silling & Askari (2005) stable step: min_i sqrt(2ρ_i / Σ_j V_j c_i/|ξ_ij|) over the
+/// initial families, with ρ_i and c_i the density and micromodulus of i's block (s; not
+/// multiplied by the safety factor). `f64::INFINITY` if no particle has a bond.
+pub fn stable_time_step(
+    bonds: &BondList,
+    volumes: &[f64],
+    density_micromodulus: &(dyn Fn(usize) -> (f64, f64) + Sync),
+) -> f64 {
     (0..bonds.num_particles())
         .into_par_iter()
         .map(|i| {
+            let (rho, c) = density_micromodulus(i);
             let s: f64 = bonds
                 .range(i)
-                .map(|b| volumes[bonds.neighbor[b] as usize] * micromodulus / bonds.length[b])
+                .map(|b| volumes[bonds.neighbor[b] as usize] * c / bonds.r0(b))
                 .sum();
             if s > 0.0 {
-                (2.0 * density / s).sqrt()
+                (2.0 * rho / s).sqrt()
             } else {
                 f64::INFINITY
             }
@@ -92,15 +112,15 @@ mod tests {
         // One dof, f = −k u per unit volume, ρ = 1: ω = sqrt(k). Velocity Verlet conserves
         // the energy to O(Δt²) and damping decays it.
         let k = 4.0;
-        let dofs = [Dof::Free];
+        let inv_rho = [1.0];
         for (damping, decays) in [(0.0, false), (1.0, true)] {
             let (mut u, mut v) = ([1.0], [0.0]);
             let mut f = [-k * u[0]];
             let dt = 0.01;
             for _ in 0..10_000 {
-                kick_drift(dt, damping, 1.0, &dofs, &f, &mut u, &mut v);
+                kick_drift(dt, damping, 1, &[0], &inv_rho, &f, &mut u, &mut v);
                 f[0] = -k * u[0];
-                kick(dt, damping, 1.0, &dofs, &f, &mut v);
+                kick(dt, damping, 1, &[0], &inv_rho, &f, &mut v);
             }
             let e = 0.5 * v[0] * v[0] + 0.5 * k * u[0] * u[0];
             if decays {

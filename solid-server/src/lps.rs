@@ -99,13 +99,15 @@ pub struct Reference<'a> {
     pub weight: &'a [f64],
 }
 
-/// Per-bond weights w_b = ω(|ξ_b|)·V_j.
+/// Per-bond weights w_b = ω(|ξ_b|)·V_j (reference kernels; a Gaussian ω takes δ = the
+/// longest bond).
 pub fn bond_weights(bonds: &Bonds, volumes: &[f64], influence: Influence) -> Vec<f64> {
+    let horizon = bonds.length.iter().copied().fold(0.0, f64::max);
     bonds
         .neighbor
         .par_iter()
         .zip(bonds.length.par_iter())
-        .map(|(&j, &r0)| influence.eval(r0) * volumes[j as usize])
+        .map(|(&j, &r0)| influence.eval(r0, horizon) * volumes[j as usize])
         .collect()
 }
 

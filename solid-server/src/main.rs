@@ -18,7 +18,7 @@ impl Solver for SolidSolver {
         vec![FieldId::Damage, FieldId::Displacement]
     }
     fn dimensions(&self) -> Vec<u32> {
-        vec![2]
+        vec![2, 3]
     }
     fn setup(&mut self, setup: &Setup) -> Result<Ready, String> {
         let cfg: SolidConfig =
@@ -63,6 +63,7 @@ impl Solver for SolidSolver {
             counters: vec![
                 ("substeps".into(), u64::from(stats.substeps)),
                 ("newly_broken_bonds".into(), stats.newly_broken),
+                ("adr_iterations".into(), stats.iterations),
             ],
         })
     }

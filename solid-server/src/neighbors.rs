@@ -169,6 +169,274 @@ pub fn build_bonds(dim: usize, positions: &[f64], horizon: f64) -> Bonds {
     }
 }
 
+/// Cell list over particle positions (cells of side ≥ the cut-off), for O(N) searches.
+pub(crate) struct CellGrid<'a> {
+    dim: usize,
+    positions: &'a [f64],
+    lo: [f64; 3],
+    ncell: [usize; 3],
+    cell: f64,
+    start: Vec<usize>,
+    sorted: Vec<u32>,
+    cut2: f64,
+}
+
+impl<'a> CellGrid<'a> {
+    pub(crate) fn new(dim: usize, positions: &'a [f64], horizon: f64) -> Self {
+        let cut = horizon * (1.0 + HORIZON_REL_TOL);
+        let mut lo = [0.0; 3];
+        let mut hi = [0.0; 3];
+        for k in 0..dim {
+            lo[k] = f64::INFINITY;
+            hi[k] = f64::NEG_INFINITY;
+        }
+        for p in positions.chunks_exact(dim) {
+            for k in 0..dim {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        let cell = cut.max(f64::MIN_POSITIVE);
+        let mut ncell = [1usize; 3];
+        for k in 0..dim {
+            ncell[k] = if positions.is_empty() {
+                1
+            } else {
+                (((hi[k] - lo[k]) / cell).floor() as usize).saturating_add(1)
+            };
+        }
+        let mut g = CellGrid {
+            dim,
+            positions,
+            lo,
+            ncell,
+            cell,
+            start: Vec::new(),
+            sorted: Vec::new(),
+            cut2: cut * cut,
+        };
+        let total: usize = ncell.iter().product();
+        let cells: Vec<u32> = positions
+            .par_chunks_exact(dim)
+            .map(|p| g.cell_index(&g.home(p)) as u32)
+            .collect();
+        let mut start = vec![0usize; total + 1];
+        for &c in &cells {
+            start[c as usize + 1] += 1;
+        }
+        for c in 0..total {
+            start[c + 1] += start[c];
+        }
+        let mut fill = start.clone();
+        let mut sorted = vec![0u32; cells.len()];
+        for (i, &c) in cells.iter().enumerate() {
+            sorted[fill[c as usize]] = i as u32;
+            fill[c as usize] += 1;
+        }
+        g.start = start;
+        g.sorted = sorted;
+        g
+    }
+
+    fn home(&self, p: &[f64]) -> [usize; 3] {
+        let mut h = [0usize; 3];
+        for k in 0..self.dim {
+            h[k] = (((p[k] - self.lo[k]) / self.cell).floor().max(0.0) as usize)
+                .min(self.ncell[k] - 1);
+        }
+        h
+    }
+
+    fn cell_index(&self, c: &[usize; 3]) -> usize {
+        c[0] + self.ncell[0] * (c[1] + self.ncell[1] * c[2])
+    }
+
+    /// Calls `f(j, |X_j − X_i|²)` for every j ≠ i within the horizon (cell order).
+    pub(crate) fn for_each_neighbor(&self, i: usize, mut f: impl FnMut(usize, f64)) {
+        let d = self.dim;
+        let p = &self.positions[i * d..(i + 1) * d];
+        let h = self.home(p);
+        let range = |k: usize| -> (usize, usize) {
+            if k < d {
+                (h[k].saturating_sub(1), (h[k] + 1).min(self.ncell[k] - 1))
+            } else {
+                (0, 0)
+            }
+        };
+        let (rz, ry, rx) = (range(2), range(1), range(0));
+        for cz in rz.0..=rz.1 {
+            for cy in ry.0..=ry.1 {
+                for cx in rx.0..=rx.1 {
+                    let c = self.cell_index(&[cx, cy, cz]);
+                    for &j in &self.sorted[self.start[c]..self.start[c + 1]] {
+                        let j = j as usize;
+                        if j != i {
+                            let d2 = dist2(d, self.positions, i, j);
+                            if d2 <= self.cut2 {
+                                f(j, d2);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Directed bonds in compact CSR form, the model's working layout: 8 bytes per directed
+/// bond (u32 neighbour, f32 reference length whose sign bit marks a broken bond).
+///
+/// The f32 length is used only where its rounding (6e-8 relative) is harmless: ω(r0), the
+/// partial-volume factor and the denominator of the extension e = (2ξ·η + η·η)/(|Y| + r0);
+/// the numerator uses the exact f64 ξ from the positions, so e is exact to 6e-8 relative
+/// and vanishes exactly at η = 0. Both directed copies of a bond hold the same f32.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BondList {
+    /// Bonds of particle i are `offsets[i]..offsets[i + 1]`; length N + 1.
+    pub offsets: Vec<usize>,
+    /// Neighbour index j of each bond (sorted within a family).
+    pub neighbor: Vec<u32>,
+    /// Reference length |ξ| as f32, m; negative (sign bit set) = broken.
+    pub length: Vec<f32>,
+}
+
+impl BondList {
+    /// Number of particles.
+    pub fn num_particles(&self) -> usize {
+        self.offsets.len().saturating_sub(1)
+    }
+
+    /// Number of directed bonds (twice the number of bonds).
+    pub fn num_directed(&self) -> usize {
+        self.neighbor.len()
+    }
+
+    /// Bond index range of particle `i`.
+    pub fn range(&self, i: usize) -> std::ops::Range<usize> {
+        self.offsets[i]..self.offsets[i + 1]
+    }
+
+    /// True when directed bond `b` is intact.
+    #[inline]
+    pub fn intact(&self, b: usize) -> bool {
+        self.length[b].is_sign_positive()
+    }
+
+    /// Reference length of bond `b` (broken or not), m.
+    #[inline]
+    pub fn r0(&self, b: usize) -> f64 {
+        self.length[b].abs() as f64
+    }
+
+    /// Marks bond `b` broken.
+    #[inline]
+    pub fn break_bond(&mut self, b: usize) {
+        self.length[b] = -self.length[b].abs();
+    }
+
+    /// Intact flag per directed bond.
+    pub fn intact_flags(&self) -> Vec<bool> {
+        self.length.iter().map(|l| l.is_sign_positive()).collect()
+    }
+
+    /// Broken directed bonds.
+    pub fn count_broken(&self) -> u64 {
+        self.length
+            .par_iter()
+            .filter(|l| l.is_sign_negative())
+            .count() as u64
+    }
+}
+
+/// Builds the compact families of `positions` for `horizon` (same membership rule and
+/// order as [`build_bonds`]), keeping only pairs with `keep(i, j)` (must be symmetric).
+/// Two passes (count, then fill in place), so the peak memory is the final arrays plus
+/// the cell list.
+pub fn build_bond_list(
+    dim: usize,
+    positions: &[f64],
+    horizon: f64,
+    keep: &(dyn Fn(usize, usize) -> bool + Sync),
+) -> BondList {
+    let n = positions.len() / dim;
+    assert!(n < u32::MAX as usize, "particle count must fit in u32");
+    let grid = CellGrid::new(dim, positions, horizon);
+    let counts: Vec<usize> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            let mut c = 0;
+            grid.for_each_neighbor(i, |j, _| {
+                if keep(i, j) {
+                    c += 1
+                }
+            });
+            c
+        })
+        .collect();
+    let mut offsets = Vec::with_capacity(n + 1);
+    offsets.push(0usize);
+    for c in &counts {
+        offsets.push(offsets.last().copied().unwrap_or(0) + c);
+    }
+    drop(counts);
+    let total = offsets[n];
+    let mut neighbor = vec![0u32; total];
+    let mut length = vec![0f32; total];
+    // Split the bond arrays into per-particle slices and fill them in parallel.
+    let mut slices: Vec<(usize, &mut [u32], &mut [f32])> = Vec::with_capacity(n);
+    {
+        let (mut nb, mut ln) = (&mut neighbor[..], &mut length[..]);
+        for i in 0..n {
+            let k = offsets[i + 1] - offsets[i];
+            let (a, ra) = nb.split_at_mut(k);
+            let (b, rb) = ln.split_at_mut(k);
+            slices.push((i, a, b));
+            nb = ra;
+            ln = rb;
+        }
+    }
+    slices.into_par_iter().with_min_len(256).for_each_init(
+        Vec::new,
+        |fam: &mut Vec<(u32, f32)>, (i, nb, ln)| {
+            fam.clear();
+            grid.for_each_neighbor(i, |j, d2| {
+                if keep(i, j) {
+                    fam.push((j as u32, d2.sqrt() as f32))
+                }
+            });
+            fam.sort_unstable_by_key(|&(j, _)| j);
+            for (k, &(j, r)) in fam.iter().enumerate() {
+                nb[k] = j;
+                ln[k] = r;
+            }
+        },
+    );
+    BondList {
+        offsets,
+        neighbor,
+        length,
+    }
+}
+
+/// For every directed bond i→j of a CSR family list, the index of its twin j→i
+/// (`usize::MAX` if missing).
+pub fn reverse_index_csr(offsets: &[usize], neighbor: &[u32]) -> Vec<usize> {
+    let n = offsets.len().saturating_sub(1);
+    (0..n)
+        .into_par_iter()
+        .flat_map_iter(|i| {
+            (offsets[i]..offsets[i + 1]).map(move |b| {
+                let j = neighbor[b] as usize;
+                let fam = &neighbor[offsets[j]..offsets[j + 1]];
+                match fam.binary_search(&(i as u32)) {
+                    Ok(k) => offsets[j] + k,
+                    Err(_) => usize::MAX,
+                }
+            })
+        })
+        .collect()
+}
+
 /// Reference O(N²) search with the same membership rule (for tests and checks).
 pub fn build_bonds_brute_force(dim: usize, positions: &[f64], horizon: f64) -> Bonds {
     let n = positions.len() / dim;
@@ -269,6 +537,29 @@ mod tests {
                 let b = build_bonds_brute_force(dim, &x, delta);
                 assert_eq!(a, b, "dim {dim} delta {delta}");
             }
+        }
+    }
+
+    #[test]
+    fn compact_list_matches_reference_families() {
+        let mut s: u64 = 99;
+        let mut rnd = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for dim in [2usize, 3] {
+            let x: Vec<f64> = (0..400 * dim).map(|_| rnd()).collect();
+            let a = build_bonds_brute_force(dim, &x, 0.21);
+            let b = build_bond_list(dim, &x, 0.21, &|_, _| true);
+            assert_eq!(a.offsets, b.offsets);
+            assert_eq!(a.neighbor, b.neighbor);
+            for (r, l) in a.length.iter().zip(&b.length) {
+                assert_eq!(*r as f32, *l);
+            }
+            let rev = reverse_index_csr(&b.offsets, &b.neighbor);
+            assert!(rev.iter().enumerate().all(|(k, &r)| rev[r] == k));
         }
     }
 

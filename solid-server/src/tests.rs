@@ -1,35 +1,50 @@
 //! Model-level tests (the kernel tests live next to their kernels).
 
-use crate::boundary::Dof;
 use crate::config::tests::example;
 use crate::config::{
     BoundaryConfig, BoundaryKind, Component, Influence, IntegratorConfig, LatticeConfig,
     MaterialConfig, ModelConfig, Plane, RegionConfig, SolidConfig,
 };
+use crate::neighbors::reverse_index_csr;
 use crate::{SolidError, SolidModel};
 
 fn plate(nx: usize, ny: usize, h: f64) -> SolidConfig {
     SolidConfig {
-        lattice: LatticeConfig {
+        lattice: Some(LatticeConfig {
             x: [0.0, nx as f64 * h],
             y: [0.0, ny as f64 * h],
+            z: None,
             spacing: h,
-        },
-        material: MaterialConfig {
-            density: 2500.0,
-            bulk_modulus: 1.0e10,
-            shear_modulus: 6.0e9,
-            biot_coefficient: 0.8,
-            critical_stretch: f64::INFINITY,
-        },
+            remove: Vec::new(),
+        }),
+        mesh: None,
+        material: material(),
+        block: Vec::new(),
         model: ModelConfig {
-            plane: Plane::Strain,
+            plane: Some(Plane::Strain),
             horizon: 3.015 * h,
             influence: Influence::One,
+            partial_volume: Default::default(),
+            interface: Default::default(),
         },
         integrator: IntegratorConfig::default(),
+        initial: None,
         notch: Vec::new(),
         boundary: Vec::new(),
+        qoi: Vec::new(),
+    }
+}
+
+pub(crate) fn material() -> MaterialConfig {
+    MaterialConfig {
+        density: 2500.0,
+        bulk_modulus: 1.0e10,
+        shear_modulus: 6.0e9,
+        biot_coefficient: 0.8,
+        critical_stretch: Some(f64::INFINITY),
+        fracture_energy: None,
+        random_critical_stretch: None,
+        thermal_expansion: 0.0,
     }
 }
 
@@ -43,11 +58,14 @@ fn bc(
 ) -> BoundaryConfig {
     BoundaryConfig {
         name: name.into(),
-        region: RegionConfig { x, y },
+        region: Some(RegionConfig { x, y, z: None }),
+        block: None,
         kind,
         component: comp,
         value: None,
         rate,
+        table: None,
+        vector: None,
     }
 }
 
@@ -96,7 +114,7 @@ fn example_config_builds() {
 #[test]
 fn empty_boundary_region_is_an_error() {
     let mut cfg = example();
-    cfg.boundary[1].region.y = [0.06, 0.07];
+    cfg.boundary[1].region.as_mut().expect("box").y = [0.06, 0.07];
     match SolidModel::new(&cfg) {
         Err(SolidError::Config(e)) => assert_eq!(e.key, "boundary[1].region"),
         other => panic!("{other:?}"),
@@ -153,7 +171,7 @@ fn stretched_bond_breaks_and_stays_broken_in_model() {
     // Two particles 1 mm apart, one bond (δ = 1.5 mm); left fixed, right pulled along x.
     let mut cfg = plate(2, 1, 1e-3);
     cfg.model.horizon = 1.5e-3;
-    cfg.material.critical_stretch = 1.0e-3;
+    cfg.material.critical_stretch = Some(1.0e-3);
     cfg.boundary.push(bc(
         "left",
         [0.0, 1e-3],
@@ -183,17 +201,14 @@ fn stretched_bond_breaks_and_stays_broken_in_model() {
     // Stretch 1.1e-3: breaks, both copies, in one step.
     let s = m.advance(0.9e-3, 1.1e-3).expect("advance");
     assert_eq!((s.newly_broken, m.broken_bonds()), (1, 1));
-    assert_eq!(m.intact(), &[false, false]);
+    assert_eq!(m.intact(), vec![false, false]);
     assert_eq!(m.damage(), &[1.0, 1.0]);
     // Bring the particle back to the reference position (u = 2.2e-6 − 1e-3·t → 0 at 2.2 ms).
-    m.dofs[2] = Dof::Prescribed {
-        value: 2.2e-6,
-        rate: -1e-3,
-    };
+    m.constraints.prescribe(2, 2.2e-6, -1e-3);
     let s = m.advance(1.1e-3, 2.2e-3).expect("advance");
     assert!(m.displacement()[2].abs() < 1e-18);
     assert_eq!((s.newly_broken, m.broken_bonds()), (0, 1));
-    assert_eq!(m.intact(), &[false, false]);
+    assert_eq!(m.intact(), vec![false, false]);
     assert_eq!(m.damage(), &[1.0, 1.0]);
     assert_eq!(m.force_density(), &[0.0; 4]);
 }
@@ -201,7 +216,7 @@ fn stretched_bond_breaks_and_stays_broken_in_model() {
 #[test]
 fn broken_bonds_are_always_symmetric() {
     let mut cfg = plate(30, 20, 1e-3);
-    cfg.material.critical_stretch = 2.0e-4;
+    cfg.material.critical_stretch = Some(2.0e-4);
     cfg.notch.push(crate::config::NotchConfig {
         from: [0.0, 0.01],
         to: [0.008, 0.01],
@@ -234,19 +249,17 @@ fn broken_bonds_are_always_symmetric() {
     }
     assert!(total > 0, "the test must break bonds");
     assert_eq!(m.broken_bonds(), notch + total);
-    let rev = crate::neighbors::reverse_index(m.bonds());
+    let rev = reverse_index_csr(&m.bonds().offsets, &m.bonds().neighbor);
+    let intact = m.intact();
     for (b, &r) in rev.iter().enumerate() {
-        assert_eq!(m.intact()[b], m.intact()[r]);
+        assert_eq!(intact[b], intact[r]);
     }
-    assert_eq!(
-        crate::damage::count_broken(m.intact()),
-        2 * m.broken_bonds()
-    );
+    assert_eq!(m.bonds().count_broken(), 2 * m.broken_bonds());
 }
 
 fn loaded_run() -> (Vec<u64>, Vec<u64>, u64) {
     let mut cfg = plate(40, 25, 1e-3);
-    cfg.material.critical_stretch = 1.0e-4;
+    cfg.material.critical_stretch = Some(1.0e-4);
     cfg.model.influence = Influence::InverseDistance;
     cfg.integrator.damping = 1.0e4;
     cfg.boundary.push(bc(
@@ -349,7 +362,7 @@ fn pore_pressure_expands_free_lattice() {
         let h = 1e-3;
         let (nx, ny) = (24, 24);
         let mut cfg = plate(nx, ny, h);
-        cfg.model.plane = plane;
+        cfg.model.plane = Some(plane);
         cfg.integrator.damping = 4.0e5;
         let mut m = SolidModel::new(&cfg).expect("model");
         let p = 1.0e6;

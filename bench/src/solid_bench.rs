@@ -1,0 +1,320 @@
+//! `solid-bench`: the LAMMPS peri/lps notched brittle plate
+//! (`shared/bench/lammps/in.lps_plate`) run by our solid-server library and by
+//! LAMMPS in the same run, at several sizes, on 1 and 2 threads/ranks. Prints
+//! directed bond-updates per second per core, the 2-thread speedup, peak memory
+//! per particle and both codes' broken-bond counts.
+//!
+//! The problem is reproduced exactly: simple cubic lattice of spacing a = 0.5 mm,
+//! n x (n+1) x 12 sites, the notch row deleted, δ = 3.015a, ω = 1/r, LAMMPS's
+//! partial-volume factor, K = 12 GPa, μ = 9 GPa, s0 = 5e-4, the uniaxial-stress
+//! pre-strain ε0 = 4e-4 about the lattice centre, grips (3 rows at each end) held,
+//! velocity Verlet with Δt = 5e-8 s. Each of our runs is a child process of its
+//! own (`--single`) so its peak RSS is its own.
+
+use std::fmt::Write as _;
+use std::process::Command;
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+use clap::Parser;
+use serde::{Deserialize, Serialize};
+use solid_server::{SolidConfig, SolidModel};
+
+const A: f64 = 5.0e-4;
+const NZ: usize = 12;
+const DT: f64 = 5.0e-8;
+
+#[derive(Parser)]
+#[command(about = "solid-server vs LAMMPS peri/lps on the notched plate")]
+struct Args {
+    /// Plate sizes n (multiples of 4) with their step counts, as n:steps.
+    #[arg(long, value_delimiter = ',', default_value = "40:200,80:100")]
+    cases: Vec<String>,
+    /// LAMMPS runner (installs Debian's lammps if missing); empty to skip LAMMPS.
+    #[arg(long, default_value = "../shared/bench/lammps/run.sh")]
+    lammps: String,
+    #[arg(long, hide = true)]
+    single: bool,
+    #[arg(long, hide = true, default_value_t = 40)]
+    n: usize,
+    #[arg(long, hide = true, default_value_t = 10)]
+    steps: usize,
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+struct Run {
+    particles: usize,
+    directed_bonds: u64,
+    steps: usize,
+    loop_seconds: f64,
+    broken_bonds: f64,
+    damage_sum: f64,
+    damaged_over_0_3: usize,
+    crack_tip_sites: f64,
+    peak_rss_mb: f64,
+}
+
+impl Run {
+    fn bond_updates_per_second(&self) -> f64 {
+        self.directed_bonds as f64 * self.steps as f64 / self.loop_seconds
+    }
+    fn bytes_per_particle(&self) -> f64 {
+        self.peak_rss_mb * 1024.0 * 1024.0 / self.particles as f64
+    }
+}
+
+/// The solid table of the LAMMPS plate of size `n`.
+fn plate_config(n: usize) -> String {
+    let nf = n as f64;
+    let h = A / 2.0;
+    let (x0, x1) = (-h, (nf - 0.5) * A);
+    let (y0, y1) = (-h, (nf + 0.5) * A);
+    let (z0, z1) = (-h, (NZ as f64 - 0.5) * A);
+    let (k, g) = (12.0e9, 9.0e9);
+    let nu = (3.0 * k - 2.0 * g) / (2.0 * (3.0 * k + g));
+    let eps0 = 0.8 * 5.0e-4;
+    let (xc, yc, zc) = (
+        (nf - 1.0) * A / 2.0,
+        nf * A / 2.0,
+        (NZ as f64 - 1.0) * A / 2.0,
+    );
+    let jm = (n / 2) as f64;
+    format!(
+        r#"[lattice]
+x = [{x0:e}, {x1:e}]
+y = [{y0:e}, {y1:e}]
+z = [{z0:e}, {z1:e}]
+spacing = {A:e}
+
+[[lattice.remove]]
+x = [{x0:e}, {nx:e}]
+y = [{ry0:e}, {ry1:e}]
+z = [{z0:e}, {z1:e}]
+
+[material]
+density = 2200.0
+bulk_modulus = {k:e}
+shear_modulus = {g:e}
+biot_coefficient = 0.0
+critical_stretch = 5.0e-4
+
+[model]
+horizon = {delta:e}
+influence = "inverse_distance"
+partial_volume = "lammps"
+
+[integrator]
+kind = "verlet"
+time_step = {DT:e}
+damping = 0.0
+
+[initial]
+displacement_gradient = [[{mnu:e}, 0.0, 0.0], [0.0, {eps0:e}, 0.0], [0.0, 0.0, {mnu:e}]]
+center = [{xc:e}, {yc:e}, {zc:e}]
+
+[[boundary]]
+name = "bottom_grip"
+region = {{ x = [{x0:e}, {x1:e}], y = [{y0:e}, {gb:e}], z = [{z0:e}, {z1:e}] }}
+kind = "hold"
+
+[[boundary]]
+name = "top_grip"
+region = {{ x = [{x0:e}, {x1:e}], y = [{gt:e}, {y1:e}], z = [{z0:e}, {z1:e}] }}
+kind = "hold"
+"#,
+        nx = (nf / 4.0 - 0.5) * A,
+        ry0 = (jm - 0.5) * A,
+        ry1 = (jm + 0.5) * A,
+        delta = 3.015 * A,
+        mnu = -nu * eps0,
+        gb = 2.5 * A,
+        gt = (nf - 2.5) * A,
+    )
+}
+
+fn peak_rss_mb() -> f64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| {
+                l.split_whitespace()
+                    .nth(1)
+                    .and_then(|v| v.parse::<f64>().ok())
+            })
+        })
+        .map(|kb| kb / 1024.0)
+        .unwrap_or(f64::NAN)
+}
+
+fn single(n: usize, steps: usize) -> Result<()> {
+    let cfg: SolidConfig = toml::from_str(&plate_config(n)).context("plate config")?;
+    cfg.validate().map_err(|e| anyhow::anyhow!("{e}"))?;
+    let mut model = SolidModel::new(&cfg)?;
+    let t = Instant::now();
+    model.advance(0.0, steps as f64 * DT)?;
+    let loop_seconds = t.elapsed().as_secs_f64();
+    let damage = model.damage();
+    let positions = model.positions();
+    let tip = damage
+        .iter()
+        .enumerate()
+        .filter(|(_, d)| **d > 0.3)
+        .map(|(i, _)| positions[3 * i] / A)
+        .fold(f64::NAN, f64::max);
+    let run = Run {
+        particles: model.num_particles(),
+        directed_bonds: model.num_directed_bonds(),
+        steps,
+        loop_seconds,
+        broken_bonds: model.broken_bonds() as f64,
+        damage_sum: damage.iter().sum(),
+        damaged_over_0_3: damage.iter().filter(|d| **d > 0.3).count(),
+        crack_tip_sites: tip,
+        peak_rss_mb: peak_rss_mb(),
+    };
+    println!("{}", serde_json::to_string(&run)?);
+    Ok(())
+}
+
+fn ours(n: usize, steps: usize, threads: usize) -> Result<Run> {
+    let out = Command::new(std::env::current_exe()?)
+        .args([
+            "--single",
+            "--n",
+            &n.to_string(),
+            "--steps",
+            &steps.to_string(),
+        ])
+        .env("RAYON_NUM_THREADS", threads.to_string())
+        .output()?;
+    if !out.status.success() {
+        bail!("our run n={n}: {}", String::from_utf8_lossy(&out.stderr));
+    }
+    Ok(serde_json::from_slice(&out.stdout)?)
+}
+
+fn field<'a>(text: &'a str, key: &str) -> Option<&'a str> {
+    let at = text.find(key)? + key.len();
+    text[at..].split_whitespace().next()
+}
+
+fn lammps(script: &str, n: usize, steps: usize, ranks: usize) -> Result<Run> {
+    let out = Command::new("bash")
+        .arg(script)
+        .args([n.to_string(), steps.to_string(), ranks.to_string()])
+        .output()
+        .with_context(|| format!("cannot run {script}"))?;
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    if !out.status.success() {
+        bail!("LAMMPS n={n} failed:\n{text}");
+    }
+    let log = text
+        .lines()
+        .find_map(|l| l.strip_prefix("log: "))
+        .context("no log path in the LAMMPS output")?;
+    let log = std::fs::read_to_string(log.trim())?;
+    let num = |t: &str, k: &str| -> Result<f64> {
+        field(t, k)
+            .with_context(|| format!("`{k}` not in the LAMMPS output"))?
+            .trim_start_matches('=')
+            .parse::<f64>()
+            .with_context(|| format!("`{k}` is not a number"))
+    };
+    let final_line = log
+        .lines()
+        .find(|l| l.starts_with("FINAL"))
+        .context("no FINAL line")?;
+    let loop_line = log
+        .lines()
+        .rev()
+        .find(|l| l.starts_with("Loop time of"))
+        .context("no loop time")?;
+    Ok(Run {
+        particles: num(final_line, "natoms")? as usize,
+        directed_bonds: num(final_line, "bonds_directed")? as u64,
+        steps,
+        loop_seconds: num(loop_line, "Loop time of")?,
+        broken_bonds: num(final_line, "broken_bonds")?,
+        damage_sum: num(final_line, "damage_sum")?,
+        damaged_over_0_3: num(final_line, "n_damage_gt_0.3")? as usize,
+        crack_tip_sites: num(final_line, "crack_tip_x_sites")?,
+        peak_rss_mb: num(&text, "peak_rss_kB")? / 1024.0,
+    })
+}
+
+fn main() -> Result<()> {
+    let args = Args::parse();
+    if args.single {
+        return single(args.n, args.steps);
+    }
+    let mut table = String::new();
+    writeln!(table, "| n | particles | directed bonds | steps | code | threads/ranks | loop s | bond-updates/s | per core | speedup 2 vs 1 | peak B/particle | broken bonds | damage sum | sites d>0.3 | crack tip (sites) |")?;
+    writeln!(
+        table,
+        "|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+    )?;
+    let mut ratios = Vec::new();
+    for case in &args.cases {
+        let (n, steps) = case
+            .split_once(':')
+            .and_then(|(n, s)| Some((n.parse::<usize>().ok()?, s.parse::<usize>().ok()?)))
+            .with_context(|| format!("case `{case}` is not n:steps"))?;
+        let mut rows: Vec<(String, usize, Run)> = Vec::new();
+        for threads in [1, 2] {
+            eprintln!("ours n={n} steps={steps} threads={threads} ...");
+            rows.push(("continua".into(), threads, ours(n, steps, threads)?));
+        }
+        if !args.lammps.is_empty() {
+            for ranks in [1, 2] {
+                eprintln!("LAMMPS n={n} steps={steps} ranks={ranks} ...");
+                rows.push((
+                    "LAMMPS".into(),
+                    ranks,
+                    lammps(&args.lammps, n, steps, ranks)?,
+                ));
+            }
+        }
+        let per_core = |code: &str, t: usize| {
+            rows.iter()
+                .find(|(c, th, _)| c == code && *th == t)
+                .map(|(_, th, r)| r.bond_updates_per_second() / *th as f64)
+        };
+        if let (Some(o), Some(l)) = (per_core("continua", 1), per_core("LAMMPS", 1)) {
+            ratios.push((n, o / l));
+        }
+        for (code, t, r) in &rows {
+            let speedup = if *t == 2 {
+                rows.iter()
+                    .find(|(c, th, _)| c == code && *th == 1)
+                    .map(|(_, _, r1)| format!("{:.2}", r1.loop_seconds / r.loop_seconds))
+                    .unwrap_or_default()
+            } else {
+                String::new()
+            };
+            writeln!(
+                table,
+                "| {n} | {} | {} | {} | {code} | {t} | {:.3} | {:.3e} | {:.3e} | {speedup} | {:.0} | {:.0} | {:.2} | {} | {:.1} |",
+                r.particles,
+                r.directed_bonds,
+                r.steps,
+                r.loop_seconds,
+                r.bond_updates_per_second(),
+                r.bond_updates_per_second() / *t as f64,
+                r.bytes_per_particle(),
+                r.broken_bonds,
+                r.damage_sum,
+                r.damaged_over_0_3,
+                r.crack_tip_sites
+            )?;
+        }
+    }
+    println!("{table}");
+    for (n, r) in ratios {
+        println!("n={n}: continua / LAMMPS bond-updates per second per core (1 thread vs 1 rank) = {r:.2}x");
+    }
+    Ok(())
+}

@@ -1,0 +1,238 @@
+//! Glue between the model and the self-contained modules: per-particle critical stretch
+//! ([`crate::fracture`], [`crate::random_field`]), configured QoIs ([`crate::fragments`]),
+//! and quasi-static ADR load steps ([`crate::adr`]).
+
+use crate::adr::{bond_stiffness_sum, fictitious_density_lps, relax, AdrSettings};
+use crate::config::{Covariance, MaterialConfig, Plane, QoiConfig, QoiKind};
+use crate::error::SolidError;
+use crate::integrator::{micromodulus_2d, micromodulus_3d};
+use crate::kernel::{self, dilatation_and_coefficients, Ctx};
+use crate::model::{Qoi, SolidModel, SolidStepStats};
+use crate::random_field::{bounded, coarse_grid, KlField};
+use crate::ConfigError;
+
+/// Critical stretch of the particles of block `block` (pairs (particle, s_c)):
+/// `critical_stretch` as given; `fracture_energy` G0 through
+/// [`crate::fracture::critical_stretch_from_energy`] (with the block's K, μ and δ);
+/// `random_critical_stretch`: s_c(x) = bounded(g(x), min, max), g the KL field built on a
+/// `coarse` cell-centred grid over the bounding box of the block's particles, sampled at
+/// the particle positions. A bond uses the smaller end value (see `interface`).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn critical_stretch(
+    key: &str,
+    dim: usize,
+    plane: Option<Plane>,
+    horizon: f64,
+    mat: &MaterialConfig,
+    positions: &[f64],
+    block_ids: &[u32],
+    block: u32,
+) -> Result<Vec<(usize, f64)>, SolidError> {
+    let members: Vec<usize> = block_ids
+        .iter()
+        .enumerate()
+        .filter(|(_, &b)| b == block)
+        .map(|(i, _)| i)
+        .collect();
+    if let Some(s) = mat.critical_stretch {
+        return Ok(members.into_iter().map(|i| (i, s)).collect());
+    }
+    if let Some(g0) = mat.fracture_energy {
+        let s = crate::fracture::critical_stretch_from_energy(
+            dim,
+            plane == Some(Plane::Stress),
+            g0,
+            mat.bulk_modulus,
+            mat.shear_modulus,
+            horizon,
+        );
+        return Ok(members.into_iter().map(|i| (i, s)).collect());
+    }
+    let r = mat
+        .random_critical_stretch
+        .as_ref()
+        .ok_or_else(|| ConfigError::new(format!("{key}.critical_stretch"), "missing"))?;
+    if members.is_empty() {
+        return Ok(Vec::new());
+    }
+    let mut lo = vec![f64::INFINITY; dim];
+    let mut hi = vec![f64::NEG_INFINITY; dim];
+    let mut pts = Vec::with_capacity(members.len() * dim);
+    for &i in &members {
+        for k in 0..dim {
+            let x = positions[i * dim + k];
+            lo[k] = lo[k].min(x);
+            hi[k] = hi[k].max(x);
+            pts.push(x);
+        }
+    }
+    for k in 0..dim {
+        if hi[k] <= lo[k] {
+            hi[k] = lo[k] + horizon;
+        }
+    }
+    let (grid, weights) = coarse_grid(&lo, &hi, &r.coarse);
+    let cov = match r.covariance {
+        Covariance::Exponential => crate::random_field::Covariance::Exponential {
+            correlation_length: r.correlation_length,
+        },
+        Covariance::SquaredExponential => crate::random_field::Covariance::SquaredExponential {
+            correlation_length: r.correlation_length,
+        },
+    };
+    let field = KlField::new(
+        cov,
+        &grid,
+        dim,
+        &weights,
+        r.captured_variance,
+        weights.len(),
+    )
+    .map_err(|e| ConfigError::new(format!("{key}.random_critical_stretch"), e.to_string()))?;
+    let g = field.sample(r.seed, &pts);
+    Ok(members
+        .into_iter()
+        .zip(g)
+        .map(|(i, g)| (i, bounded(g, r.min, r.max)))
+        .collect())
+}
+
+/// Values of one configured `[[qoi]]`: `crack_length` [m] (damaged cluster reached from
+/// `from`, damage ≥ `threshold`, default 0.5), or `fragment_count` [-] (fragments of at
+/// least 2 particles) and `largest_fragment_mass` [kg, kg/m in 2D].
+pub(crate) fn configured_qoi(m: &SolidModel, q: &QoiConfig) -> Vec<Qoi> {
+    let name = |default: &str| q.name.clone().unwrap_or_else(|| default.to_string());
+    match q.kind {
+        QoiKind::CrackLength => {
+            let from = q.from.clone().unwrap_or_default();
+            let b = m.bonds();
+            let value = crate::fragments::crack_length(
+                &from,
+                q.threshold.unwrap_or(0.5),
+                m.damage(),
+                m.positions(),
+                m.dim(),
+                &b.offsets,
+                &b.neighbor,
+            );
+            vec![Qoi {
+                name: name("crack_length"),
+                unit: "m".into(),
+                value,
+            }]
+        }
+        QoiKind::Fragments => {
+            let fr = m.fragments();
+            let big = crate::fragments::significant(&fr, 2);
+            let base = q.name.clone();
+            let with = |s: &str| match &base {
+                Some(b) => format!("{b}_{s}"),
+                None => s.to_string(),
+            };
+            vec![
+                Qoi {
+                    name: with("fragment_count"),
+                    unit: "-".into(),
+                    value: big.len() as f64,
+                },
+                Qoi {
+                    name: with("largest_fragment_mass"),
+                    unit: if m.dim() == 3 { "kg" } else { "kg/m" }.into(),
+                    value: big.first().map_or(0.0, |f| f.mass),
+                },
+            ]
+        }
+    }
+}
+
+/// Relax-and-break rounds per ADR load step at most.
+const MAX_BREAK_ROUNDS: usize = 200;
+
+/// One ADR load step to the state at `t_end`: constrained components set at `t_end`, then
+/// (relax to equilibrium with [`relax`], break over-stretched bonds) repeated until no bond
+/// breaks. The residual is ‖f‖ over free dofs relative to the initial one
+/// ([`AdrSettings`]); velocities are zeroed afterwards (quasi-static).
+pub(crate) fn adr_load_step(
+    m: &mut SolidModel,
+    _t_start: f64,
+    t_end: f64,
+) -> Result<SolidStepStats, SolidError> {
+    let p = m.parts_mut();
+    let dim = p.dim;
+    let ndof = p.u.len();
+    p.constraints.apply(t_end, p.u, p.v);
+    let fixed = p.constraints.mask(ndof);
+    // Fictitious density from the bond-based equivalent stiffness (Kilic–Madenci).
+    let lengths: Vec<f64> = (0..p.bonds.num_directed()).map(|b| p.bonds.r0(b)).collect();
+    let stiff = bond_stiffness_sum(
+        &p.bonds.offsets,
+        &p.bonds.neighbor,
+        &lengths,
+        p.volumes,
+        |i, _| {
+            let mat = &p.materials[p.block_ids[i] as usize];
+            if dim == 3 {
+                micromodulus_3d(mat.kappa + mat.mu, p.weight.horizon)
+            } else {
+                micromodulus_2d(mat.kappa + mat.mu, p.weight.horizon)
+            }
+        },
+    );
+    drop(lengths);
+    let lam = fictitious_density_lps(&stiff, dim);
+    drop(stiff);
+    let settings = AdrSettings {
+        max_iterations: p.max_iterations as usize,
+        tolerance: p.tolerance,
+        ..AdrSettings::default()
+    };
+    let n = p.volumes.len();
+    let mut theta = vec![0.0; n];
+    let mut coef = vec![[0.0; 2]; n];
+    let mut iterations = 0u64;
+    let mut directed = 0u64;
+    let mut u = std::mem::take(p.u);
+    let mut v = vec![0.0; ndof];
+    let mut last = None;
+    for _ in 0..MAX_BREAK_ROUNDS {
+        let c = Ctx {
+            dim,
+            positions: p.positions,
+            volumes: p.volumes,
+            block: p.block_ids,
+            weight: p.weight,
+            materials: p.materials,
+            m: p.m,
+        };
+        let bonds = &*p.bonds;
+        let (pressure, dtemp, body) = (p.pressure, p.dtemp, p.body);
+        let report = relax(&mut u, &mut v, &lam, &fixed, &settings, |uu, f| {
+            dilatation_and_coefficients(&c, bonds, uu, pressure, dtemp, &mut theta, &mut coef);
+            kernel::force_only(&c, bonds, uu, &coef, body, f);
+        });
+        iterations += report.iterations as u64;
+        last = Some(report);
+        let broke = kernel::break_only(&c, p.bonds, &u, p.sc, p.rule);
+        directed += broke;
+        if broke == 0 {
+            break;
+        }
+    }
+    *p.u = u;
+    p.v.iter_mut().for_each(|x| *x = 0.0);
+    p.constraints.apply(t_end, p.u, p.v);
+    let report = last.expect("at least one round");
+    let newly_broken = m.finish_load_step(directed);
+    m.evaluate_forces();
+    if !report.converged {
+        return Err(SolidError::NotConverged {
+            iterations,
+            residual: report.residual,
+        });
+    }
+    Ok(SolidStepStats {
+        substeps: 1,
+        newly_broken,
+        iterations,
+    })
+}
