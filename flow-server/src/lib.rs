@@ -42,7 +42,6 @@ pub mod model;
 mod assembly;
 mod bc;
 mod chemistry;
-mod meshes;
 mod newton;
 mod qoi;
 mod solver;

@@ -9,6 +9,7 @@ use crate::{Boundary, CellKind, Mesh, MeshError};
 /// One layer of a layered mesh: a named region of `thickness` m meshed with `cells` cells
 /// across its thickness.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Layer {
     /// Region name of the layer's cells.
     pub name: String,

@@ -30,8 +30,10 @@ pub mod generate;
 pub mod gmsh;
 mod locate;
 pub mod shape;
+pub mod spec;
 
 pub use locate::PointLocator;
+pub use spec::MeshSpec;
 
 /// Largest number of nodes per cell over all supported kinds (hexahedra).
 pub const MAX_NODES_PER_CELL: usize = 8;

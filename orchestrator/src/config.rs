@@ -220,23 +220,9 @@ fn validate(path: &Path, mut config: RunConfig, beside: &Path) -> Result<Validat
     // A mesh file is resolved against the config's directory, so the server (which
     // gets the table as text) reads the same file; then the whole mesh is built once
     // here, so every tag and region the config names is checked before anything starts.
-    if let flow_server::MeshConfig::Gmsh { file } = &mut config.flow.mesh {
-        let resolved = base.join(&*file);
-        if !resolved.is_file() {
-            return Err(format!(
-                "`flow.mesh.file`: {} does not exist",
-                resolved.display()
-            ));
-        }
-        *file = resolved
-            .to_str()
-            .ok_or_else(|| {
-                format!(
-                    "`flow.mesh.file`: {} is not valid UTF-8",
-                    resolved.display()
-                )
-            })?
-            .to_string();
+    resolve_mesh_file(&mut config.flow.mesh, base, "flow.mesh.file")?;
+    if let Some(mesh) = &mut config.solid.mesh {
+        resolve_mesh_file(mesh, base, "solid.mesh.file")?;
     }
     let flow_mesh = config
         .flow
@@ -265,6 +251,24 @@ fn validate(path: &Path, mut config: RunConfig, beside: &Path) -> Result<Validat
         flow_executable,
         solid_executable,
     })
+}
+
+/// Resolves a `gmsh` mesh file against the config's directory (in place) and checks
+/// that it exists; `key` names it in the error. Generators are left alone.
+fn resolve_mesh_file(mesh: &mut mesh::MeshSpec, base: &Path, key: &str) -> Result<(), String> {
+    let Some(resolved) = mesh.resolve_file(base) else {
+        return Ok(());
+    };
+    if !resolved.is_file() {
+        return Err(format!("`{key}`: {} does not exist", resolved.display()));
+    }
+    if resolved.to_str().is_none() {
+        return Err(format!(
+            "`{key}`: {} is not valid UTF-8",
+            resolved.display()
+        ));
+    }
+    Ok(())
 }
 
 fn resolve_executable(
@@ -343,6 +347,43 @@ mod load_tests {
         let e = load(&example(), empty.path()).unwrap_err().to_string();
         assert!(e.contains("servers.flow.executable (default)"), "{e}");
         assert!(e.contains("caprock_tension.toml"), "{e}");
+    }
+
+    #[test]
+    fn a_solid_gmsh_mesh_is_resolved_against_the_config_directory() {
+        let bin = fake_servers();
+        let dir = tempfile::tempdir().unwrap();
+        let text = std::fs::read_to_string(example()).unwrap();
+        assert!(text.contains("[solid.lattice]\nx = [0.0, 0.1]\ny = [0.0, 0.05]\nspacing = 1.0e-3"));
+        let text = text.replacen(
+            "[solid.lattice]\nx = [0.0, 0.1]\ny = [0.0, 0.05]\nspacing = 1.0e-3",
+            "[solid.mesh]\ngenerator = \"gmsh\"\nfile = \"plate.msh\"\n#",
+            1,
+        );
+        let config = dir.path().join("run.toml");
+        std::fs::write(&config, &text).unwrap();
+        let e = load(&config, bin.path()).unwrap_err().to_string();
+        let missing = dir.path().join("plate.msh");
+        assert!(
+            e.contains(&format!(
+                "`solid.mesh.file`: {} does not exist",
+                missing.display()
+            )),
+            "{e}"
+        );
+        std::fs::copy(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/meshes/caprock_plate.msh"),
+            &missing,
+        )
+        .unwrap();
+        let cfg = load(&config, bin.path()).unwrap();
+        let solid: SolidConfig = toml::from_str(&cfg.server_table(Role::Solid).unwrap()).unwrap();
+        assert_eq!(
+            solid.mesh,
+            Some(mesh::MeshSpec::Gmsh {
+                file: missing.to_str().unwrap().to_string()
+            })
+        );
     }
 
     #[test]

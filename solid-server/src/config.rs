@@ -26,7 +26,7 @@ pub struct SolidConfig {
     /// Particles at the cell centroids of a mesh (`[solid.mesh]`); exactly one of
     /// `lattice` and `mesh`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub mesh: Option<SolidMeshConfig>,
+    pub mesh: Option<mesh::MeshSpec>,
     /// Material of block 0 (`[solid.material]`): every particle no `[[solid.block]]` claims.
     pub material: MaterialConfig,
     /// Further material blocks (`[[solid.block]]`), block id = 1 + index; later entries win
@@ -73,125 +73,16 @@ pub struct LatticeConfig {
     pub remove: Vec<RegionConfig>,
 }
 
-/// Mesh source for particles at cell centroids (volume = cell volume, block = region),
-/// selected by `generator` (same generators as the flow server's `[flow.mesh]`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "generator", rename_all = "snake_case", deny_unknown_fields)]
-pub enum SolidMeshConfig {
-    /// Structured rectangle (`cell = "tri3" | "quad4"`).
-    Rectangle {
-        /// Cell kind.
-        cell: mesh::CellKind,
-        /// x range, m.
-        x: [f64; 2],
-        /// y range, m.
-        y: [f64; 2],
-        /// Cells along x.
-        nx: usize,
-        /// Cells along y.
-        ny: usize,
-    },
-    /// Rectangle of layers stacked in y; one region per layer.
-    LayeredRectangle {
-        /// Cell kind.
-        cell: mesh::CellKind,
-        /// x range, m.
-        x: [f64; 2],
-        /// Bottom, m.
-        y0: f64,
-        /// Cells along x.
-        nx: usize,
-        /// Layers bottom to top.
-        layers: Vec<mesh::generate::Layer>,
-    },
-    /// Structured box (`cell = "tet4" | "hex8"`).
-    Box {
-        /// Cell kind.
-        cell: mesh::CellKind,
-        /// x range, m.
-        x: [f64; 2],
-        /// y range, m.
-        y: [f64; 2],
-        /// z range, m.
-        z: [f64; 2],
-        /// Cells along x.
-        nx: usize,
-        /// Cells along y.
-        ny: usize,
-        /// Cells along z.
-        nz: usize,
-    },
-    /// Box of layers stacked in z; one region per layer.
-    LayeredBox {
-        /// Cell kind.
-        cell: mesh::CellKind,
-        /// x range, m.
-        x: [f64; 2],
-        /// y range, m.
-        y: [f64; 2],
-        /// Bottom, m.
-        z0: f64,
-        /// Cells along x.
-        nx: usize,
-        /// Cells along y.
-        ny: usize,
-        /// Layers bottom to top.
-        layers: Vec<mesh::generate::Layer>,
-    },
-    /// Gmsh `.msh` file (read by [`crate::lattice::mesh_particles`]); physical groups give
-    /// the regions.
-    Gmsh {
-        /// Path of the `.msh` file (used as given).
-        file: String,
-    },
-}
-
-impl SolidMeshConfig {
-    /// Builds the mesh (reads the file for `gmsh`).
-    pub fn build(&self) -> Result<mesh::Mesh, mesh::MeshError> {
-        use mesh::generate as g;
-        match self {
-            SolidMeshConfig::Rectangle { cell, x, y, nx, ny } => {
-                g::rectangle(*x, *y, *nx, *ny, *cell)
-            }
-            SolidMeshConfig::LayeredRectangle {
-                cell,
-                x,
-                y0,
-                nx,
-                layers,
-            } => g::layered_rectangle(*x, *y0, *nx, layers, *cell),
-            SolidMeshConfig::Box {
-                cell,
-                x,
-                y,
-                z,
-                nx,
-                ny,
-                nz,
-            } => g::box_mesh(*x, *y, *z, *nx, *ny, *nz, *cell),
-            SolidMeshConfig::LayeredBox {
-                cell,
-                x,
-                y,
-                z0,
-                nx,
-                ny,
-                layers,
-            } => g::layered_box(*x, *y, *z0, *nx, *ny, layers, *cell),
-            SolidMeshConfig::Gmsh { file } => mesh::gmsh::read(std::path::Path::new(file)),
-        }
-    }
-
-    /// Dimension known without building the mesh (`None` for gmsh).
-    pub fn known_dim(&self) -> Option<usize> {
-        match self {
-            SolidMeshConfig::Rectangle { .. } | SolidMeshConfig::LayeredRectangle { .. } => Some(2),
-            SolidMeshConfig::Box { .. } | SolidMeshConfig::LayeredBox { .. } => Some(3),
-            SolidMeshConfig::Gmsh { .. } => None,
-        }
-    }
-}
+/// Generators `[solid.mesh]` accepts (particles at cell centroids, volume = cell volume,
+/// block = region); the others of [`mesh::MeshSpec`] are refused by
+/// [`SolidConfig::validate`] under `mesh.generator`.
+pub const MESH_GENERATORS: &[&str] = &[
+    "rectangle",
+    "layered_rectangle",
+    "box",
+    "layered_box",
+    "gmsh",
+];
 
 /// A material block: its particles and its material.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -732,7 +623,7 @@ impl SolidConfig {
         }
         match &self.mesh {
             Some(m) => m
-                .known_dim()
+                .dim()
                 .unwrap_or_else(|| m.build().map(|m| m.dim).unwrap_or(3)),
             None => 2,
         }
@@ -816,7 +707,21 @@ impl SolidConfig {
                 }
                 dim
             }
-            (None, Some(m)) => m.known_dim().unwrap_or(0),
+            (None, Some(m)) => {
+                if !MESH_GENERATORS.contains(&m.generator()) {
+                    return Err(ConfigError::new(
+                        "mesh.generator",
+                        format!(
+                            "`{}` is not supported by the solid (use one of: {})",
+                            m.generator(),
+                            MESH_GENERATORS.join(", ")
+                        ),
+                    ));
+                }
+                m.validate()
+                    .map_err(|(key, reason)| ConfigError::new(format!("mesh.{key}"), reason))?;
+                m.dim().unwrap_or(0)
+            }
         };
 
         self.material.validate("material", dim.max(2))?;
@@ -1136,6 +1041,44 @@ rate = 1.0e-3
             SolidConfig::from_toml_str(&inner).expect("reparses"),
             deck.solid
         );
+    }
+
+    #[test]
+    fn mesh_is_checked_naming_mesh_keys() {
+        let with = |m: mesh::MeshSpec| {
+            let mut cfg = example();
+            cfg.lattice = None;
+            cfg.mesh = Some(m);
+            cfg.validate()
+        };
+        let rect = |nx| mesh::MeshSpec::Rectangle {
+            cell: mesh::CellKind::Quad4,
+            x: [0.0, 0.1],
+            y: [0.0, 0.05],
+            nx,
+            ny: 50,
+        };
+        with(rect(100)).expect("a rectangle mesh is valid");
+        assert_eq!(with(rect(0)).unwrap_err().key, "mesh.nx");
+        let e = with(mesh::MeshSpec::QuarterAnnulus {
+            cell: mesh::CellKind::Quad4,
+            r_inner: 0.01,
+            r_outer: 0.1,
+            n_radial: 4,
+            n_angular: 4,
+        })
+        .unwrap_err();
+        assert_eq!(e.key, "mesh.generator");
+        assert!(
+            e.reason.contains("`quarter_annulus` is not supported"),
+            "{e}"
+        );
+        let s = EXAMPLE.replace(
+            "[lattice]\nx = [0.0, 0.1]\ny = [0.0, 0.05]\nspacing = 1.0e-3\n",
+            "[mesh]\ngenerator = \"cylinder\"\nradius = 0.1\nheight = 0.1\nn_radial = 2\nn_axial = 2\n",
+        );
+        let cfg = SolidConfig::from_toml_str(&s).expect("a cylinder parses");
+        assert_eq!(cfg.validate().unwrap_err().key, "mesh.generator");
     }
 
     #[test]

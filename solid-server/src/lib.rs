@@ -18,7 +18,7 @@
 //! locality order), [`neighbors`] (cell list, CSR; the compact [`BondList`] the model runs
 //! on: u32 neighbour + f32 length whose sign bit marks a broken bond, 8 B per directed
 //! bond), [`kernel`] (the model's two-pass 2D/3D LPS kernels: dilatation + per-particle
-//! coefficients, then force + breaking; lane-blocked, AVX-512/AVX2 when the CPU has them,
+//! coefficients, then force + breaking; lane-blocked, compiled for AVX-512 when the CPU has it,
 //! bit-identical results either way and for any thread count), [`lps`] and [`damage`]
 //! (reference kernels on f64 bonds, notches), [`integrator`] (velocity Verlet, stable
 //! step), [`boundary`], [`model`], and the self-contained [`random_field`], [`fragments`],
