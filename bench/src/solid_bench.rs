@@ -63,75 +63,6 @@ impl Run {
     }
 }
 
-/// The solid table of the LAMMPS plate of size `n`.
-fn plate_config(n: usize) -> String {
-    let nf = n as f64;
-    let h = A / 2.0;
-    let (x0, x1) = (-h, (nf - 0.5) * A);
-    let (y0, y1) = (-h, (nf + 0.5) * A);
-    let (z0, z1) = (-h, (NZ as f64 - 0.5) * A);
-    let (k, g) = (12.0e9, 9.0e9);
-    let nu = (3.0 * k - 2.0 * g) / (2.0 * (3.0 * k + g));
-    let eps0 = 0.8 * 5.0e-4;
-    let (xc, yc, zc) = (
-        (nf - 1.0) * A / 2.0,
-        nf * A / 2.0,
-        (NZ as f64 - 1.0) * A / 2.0,
-    );
-    let jm = (n / 2) as f64;
-    format!(
-        r#"[lattice]
-x = [{x0:e}, {x1:e}]
-y = [{y0:e}, {y1:e}]
-z = [{z0:e}, {z1:e}]
-spacing = {A:e}
-
-[[lattice.remove]]
-x = [{x0:e}, {nx:e}]
-y = [{ry0:e}, {ry1:e}]
-z = [{z0:e}, {z1:e}]
-
-[material]
-density = 2200.0
-bulk_modulus = {k:e}
-shear_modulus = {g:e}
-biot_coefficient = 0.0
-critical_stretch = 5.0e-4
-
-[model]
-horizon = {delta:e}
-influence = "inverse_distance"
-partial_volume = "lammps"
-
-[integrator]
-kind = "verlet"
-time_step = {DT:e}
-damping = 0.0
-
-[initial]
-displacement_gradient = [[{mnu:e}, 0.0, 0.0], [0.0, {eps0:e}, 0.0], [0.0, 0.0, {mnu:e}]]
-center = [{xc:e}, {yc:e}, {zc:e}]
-
-[[boundary]]
-name = "bottom_grip"
-region = {{ x = [{x0:e}, {x1:e}], y = [{y0:e}, {gb:e}], z = [{z0:e}, {z1:e}] }}
-kind = "hold"
-
-[[boundary]]
-name = "top_grip"
-region = {{ x = [{x0:e}, {x1:e}], y = [{gt:e}, {y1:e}], z = [{z0:e}, {z1:e}] }}
-kind = "hold"
-"#,
-        nx = (nf / 4.0 - 0.5) * A,
-        ry0 = (jm - 0.5) * A,
-        ry1 = (jm + 0.5) * A,
-        delta = 3.015 * A,
-        mnu = -nu * eps0,
-        gb = 2.5 * A,
-        gt = (nf - 2.5) * A,
-    )
-}
-
 fn peak_rss_mb() -> f64 {
     std::fs::read_to_string("/proc/self/status")
         .ok()
@@ -147,7 +78,8 @@ fn peak_rss_mb() -> f64 {
 }
 
 fn single(n: usize, steps: usize) -> Result<()> {
-    let cfg: SolidConfig = toml::from_str(&plate_config(n)).context("plate config")?;
+    let cfg: SolidConfig =
+        toml::from_str(&solid_server::anchor::lammps_plate(n, NZ)).context("plate config")?;
     cfg.validate().map_err(|e| anyhow::anyhow!("{e}"))?;
     let mut model = SolidModel::new(&cfg)?;
     let t = Instant::now();

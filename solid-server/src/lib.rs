@@ -25,6 +25,7 @@
 //! [`adr`], [`fracture`] modules, wired in by the private `wiring` module.
 
 pub mod adr;
+pub mod anchor;
 pub mod boundary;
 pub mod config;
 pub mod damage;

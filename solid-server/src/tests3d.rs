@@ -3,66 +3,7 @@
 use crate::config::SolidConfig;
 use crate::SolidModel;
 
-/// The `[solid]` table of the LAMMPS notched plate (`shared/bench/lammps/in.lps_plate`).
-pub(crate) fn lammps_plate(n: usize, nz: usize) -> String {
-    let a = 5.0e-4;
-    let nf = n as f64;
-    let h = a / 2.0;
-    let (x0, x1) = (-h, (nf - 0.5) * a);
-    let (y0, y1) = (-h, (nf + 0.5) * a);
-    let (z0, z1) = (-h, (nz as f64 - 0.5) * a);
-    let (k, g) = (12.0e9, 9.0e9);
-    let nu = (3.0 * k - 2.0 * g) / (2.0 * (3.0 * k + g));
-    let eps0 = 0.8 * 5.0e-4;
-    let (xc, yc, zc) = (
-        (nf - 1.0) * a / 2.0,
-        nf * a / 2.0,
-        (nz as f64 - 1.0) * a / 2.0,
-    );
-    let jm = (n / 2) as f64;
-    let mnu = -nu * eps0;
-    format!(
-        r#"[lattice]
-x = [{x0:e}, {x1:e}]
-y = [{y0:e}, {y1:e}]
-z = [{z0:e}, {z1:e}]
-spacing = {a:e}
-[[lattice.remove]]
-x = [{x0:e}, {nx:e}]
-y = [{ry0:e}, {ry1:e}]
-z = [{z0:e}, {z1:e}]
-[material]
-density = 2200.0
-bulk_modulus = {k:e}
-shear_modulus = {g:e}
-critical_stretch = 5.0e-4
-[model]
-horizon = {delta:e}
-influence = "inverse_distance"
-partial_volume = "lammps"
-[integrator]
-kind = "verlet"
-time_step = 5.0e-8
-[initial]
-displacement_gradient = [[{mnu:e}, 0.0, 0.0], [0.0, {eps0:e}, 0.0], [0.0, 0.0, {mnu:e}]]
-center = [{xc:e}, {yc:e}, {zc:e}]
-[[boundary]]
-name = "bottom_grip"
-region = {{ x = [{x0:e}, {x1:e}], y = [{y0:e}, {gb:e}], z = [{z0:e}, {z1:e}] }}
-kind = "hold"
-[[boundary]]
-name = "top_grip"
-region = {{ x = [{x0:e}, {x1:e}], y = [{gt:e}, {y1:e}], z = [{z0:e}, {z1:e}] }}
-kind = "hold"
-"#,
-        nx = (nf / 4.0 - 0.5) * a,
-        ry0 = (jm - 0.5) * a,
-        ry1 = (jm + 0.5) * a,
-        delta = 3.015 * a,
-        gb = 2.5 * a,
-        gt = (nf - 2.5) * a,
-    )
-}
+use crate::anchor::lammps_plate;
 
 fn peak_rss_kb() -> f64 {
     std::fs::read_to_string("/proc/self/status")
