@@ -81,7 +81,9 @@ fn single(n: usize, steps: usize) -> Result<()> {
     let cfg: SolidConfig =
         toml::from_str(&solid_server::anchor::lammps_plate(n, NZ)).context("plate config")?;
     cfg.validate().map_err(|e| anyhow::anyhow!("{e}"))?;
+    eprintln!("RSSDBG before {}", std::fs::read_to_string("/proc/self/status").unwrap().lines().find(|l| l.starts_with("VmRSS")).unwrap());
     let mut model = SolidModel::new(&cfg)?;
+    eprintln!("RSSDBG new {} {}", std::fs::read_to_string("/proc/self/status").unwrap().lines().find(|l| l.starts_with("VmRSS")).unwrap(), peak_rss_mb());
     let t = Instant::now();
     model.advance(0.0, steps as f64 * DT)?;
     let loop_seconds = t.elapsed().as_secs_f64();

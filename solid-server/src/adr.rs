@@ -182,22 +182,22 @@ pub fn fictitious_density_lps(stiffness_sum: &[f64], dim: usize) -> Vec<f64> {
         .collect()
 }
 
-/// Per-particle `Σ_j c_ij V_j / |ξ_ij|` over a CSR family (`offsets`, `neighbor`, bond
-/// `length`), with `micromodulus(i, b)` giving c for bond b of particle i and `volume`
-/// the particle volumes; the input of [`fictitious_density_lps`].
+/// Per-particle `Σ_j c_i V_j / |ξ_ij|` over the families of `n` particles
+/// (`family(i, f)` calls `f(j, |ξ_ij|)` for each bond of i), with `micromodulus(i)` the
+/// c of particle i and `volume` the particle volumes; the input of
+/// [`fictitious_density_lps`].
 pub fn bond_stiffness_sum(
-    offsets: &[usize],
-    neighbor: &[u32],
-    length: &[f64],
+    n: usize,
+    family: impl Fn(usize, &mut dyn FnMut(usize, f64)),
     volume: &[f64],
-    micromodulus: impl Fn(usize, usize) -> f64,
+    micromodulus: impl Fn(usize) -> f64,
 ) -> Vec<f64> {
-    let n = offsets.len().saturating_sub(1);
     (0..n)
         .map(|i| {
-            (offsets[i]..offsets[i + 1])
-                .map(|b| micromodulus(i, b) * volume[neighbor[b] as usize] / length[b])
-                .sum()
+            let c = micromodulus(i);
+            let mut s = 0.0;
+            family(i, &mut |j, r0| s += c * volume[j] / r0);
+            s
         })
         .collect()
 }
@@ -382,7 +382,12 @@ mod tests {
         let neighbor = [1u32, 0];
         let length = [0.5, 0.5];
         let volume = [2.0, 3.0];
-        let s = bond_stiffness_sum(&offsets, &neighbor, &length, &volume, |_, _| 10.0);
+        let family = |i: usize, f: &mut dyn FnMut(usize, f64)| {
+            for b in offsets[i]..offsets[i + 1] {
+                f(neighbor[b] as usize, length[b]);
+            }
+        };
+        let s = bond_stiffness_sum(2, family, &volume, |_| 10.0);
         assert_eq!(s, vec![60.0, 40.0]);
     }
 }

@@ -188,26 +188,27 @@ pub fn apply_notch(
     )
 }
 
-/// [`apply_notch`] on the compact [`crate::neighbors::BondList`] (setup only; 2D).
+/// [`apply_notch`] on the compact [`crate::bond_list::BondList`] (setup only; 2D).
 pub fn apply_notch_list(
     positions: &[f64],
-    bonds: &mut crate::neighbors::BondList,
+    bonds: &mut crate::bond_list::BondList,
     from: [f64; 2],
     to: [f64; 2],
 ) -> u64 {
     let pt = |i: usize| [positions[2 * i], positions[2 * i + 1]];
-    let mut broke = 0;
+    let mut cut = Vec::new();
     for i in 0..bonds.num_particles() {
-        for b in bonds.range(i) {
-            let j = bonds.neighbor[b] as usize;
-            let (lo, hi) = if i < j { (i, j) } else { (j, i) };
-            if bonds.intact(b) && segments_intersect(pt(lo), pt(hi), from, to) {
-                bonds.break_bond(b);
-                broke += 1;
+        bonds.for_each(i, |b| {
+            let (lo, hi) = if i < b.j { (i, b.j) } else { (b.j, i) };
+            if b.intact && segments_intersect(pt(lo), pt(hi), from, to) {
+                cut.push(b.id);
             }
-        }
+        });
     }
-    broke
+    for &id in &cut {
+        bonds.break_bond(id);
+    }
+    cut.len() as u64
 }
 
 #[cfg(test)]

@@ -1,13 +1,54 @@
 //! Fragments (connected components over intact bonds) and crack length from a point.
 //!
-//! Bonds are in the CSR layout of `neighbors::Bonds` (`offsets`, `neighbor`), directed
-//! (each bond stored once in each end's family). Two particles are joined when *any* of the
-//! directed bonds between them is intact (`intact(b)` is asked once per directed bond `b`).
+//! Bonds come as a [`FamilyGraph`]: the model's [`BondList`] or a CSR list ([`Csr`]),
+//! directed (each bond stored once in each end's family). Two particles are joined when
+//! *any* of the directed bonds between them is intact.
 //! Union-find with path compression and union by smaller root index; all output is
 //! deterministic and independent of thread count (the pass is serial).
 
 // Index loops mirror the formulas here; `!(a > b)` is the NaN-safe check.
 #![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
+
+use crate::bond_list::BondList;
+
+/// Directed bonds of a particle set as the fragment and crack searches see them.
+pub trait FamilyGraph {
+    /// Number of particles.
+    fn num_particles(&self) -> usize;
+    /// Calls `f(j, intact)` for every directed bond i → j.
+    fn visit(&self, i: usize, f: &mut dyn FnMut(usize, bool));
+}
+
+impl FamilyGraph for BondList {
+    fn num_particles(&self) -> usize {
+        BondList::num_particles(self)
+    }
+    fn visit(&self, i: usize, f: &mut dyn FnMut(usize, bool)) {
+        self.for_each(i, |b| f(b.j, b.intact));
+    }
+}
+
+/// A CSR family list (`offsets`, `neighbor`, as in `neighbors::Bonds`) with an intact test
+/// per directed bond index.
+pub struct Csr<'a, F> {
+    /// Bonds of i are `offsets[i]..offsets[i + 1]`.
+    pub offsets: &'a [usize],
+    /// Neighbour of each bond.
+    pub neighbor: &'a [u32],
+    /// Intact test of bond b.
+    pub intact: F,
+}
+
+impl<F: Fn(usize) -> bool> FamilyGraph for Csr<'_, F> {
+    fn num_particles(&self) -> usize {
+        self.offsets.len().saturating_sub(1)
+    }
+    fn visit(&self, i: usize, f: &mut dyn FnMut(usize, bool)) {
+        for b in self.offsets[i]..self.offsets[i + 1] {
+            f(self.neighbor[b] as usize, (self.intact)(b));
+        }
+    }
+}
 
 /// One connected body.
 #[derive(Debug, Clone, PartialEq)]
@@ -36,29 +77,23 @@ fn find(parent: &mut [u32], mut i: u32) -> u32 {
 }
 
 /// Root-per-particle, then label/ordering: returns (label per particle, roots in order).
-fn components(
-    n: usize,
-    offsets: &[usize],
-    neighbor: &[u32],
-    intact: impl Fn(usize) -> bool,
-    mass: &[f64],
-) -> (Vec<u32>, usize) {
+fn components(graph: &(impl FamilyGraph + ?Sized), mass: &[f64]) -> (Vec<u32>, usize) {
+    let n = graph.num_particles();
     assert!(n <= u32::MAX as usize, "particle count must fit in u32");
-    assert_eq!(offsets.len(), n + 1, "offsets must have n + 1 entries");
     assert_eq!(mass.len(), n, "one mass per particle");
     let mut parent: Vec<u32> = (0..n as u32).collect();
     for i in 0..n {
-        for b in offsets[i]..offsets[i + 1] {
-            if !intact(b) {
-                continue;
+        graph.visit(i, &mut |j, intact| {
+            if !intact {
+                return;
             }
             let ri = find(&mut parent, i as u32);
-            let rj = find(&mut parent, neighbor[b]);
+            let rj = find(&mut parent, j as u32);
             if ri != rj {
                 let (lo, hi) = if ri < rj { (ri, rj) } else { (rj, ri) };
                 parent[hi as usize] = lo;
             }
-        }
+        });
     }
     // With union by smaller index every root is its component's lowest particle index.
     let mut comp_of_root = vec![u32::MAX; n];
@@ -92,31 +127,22 @@ fn components(
 
 /// Fragment label of every particle: an index into the output of [`fragments`] for the
 /// same inputs (fragments sorted by descending mass, ties by lowest particle index).
-pub fn fragment_labels(
-    n: usize,
-    offsets: &[usize],
-    neighbor: &[u32],
-    intact: impl Fn(usize) -> bool,
-    mass: &[f64],
-) -> Vec<u32> {
-    components(n, offsets, neighbor, intact, mass).0
+pub fn fragment_labels(graph: &(impl FamilyGraph + ?Sized), mass: &[f64]) -> Vec<u32> {
+    components(graph, mass).0
 }
 
 /// Connected components over intact bonds with their particle count, mass, kinetic energy
 /// ½ Σ m |v|² and centre of mass; `velocity` and `positions` hold `dim` (1..=3) values per
 /// particle. Sorted by descending mass, ties by lowest particle index. Isolated particles
 /// are one-particle fragments (filter them with [`significant`]).
-#[allow(clippy::too_many_arguments)]
 pub fn fragments(
-    n: usize,
-    offsets: &[usize],
-    neighbor: &[u32],
-    intact: impl Fn(usize) -> bool,
+    graph: &(impl FamilyGraph + ?Sized),
     mass: &[f64],
     velocity: &[f64],
     dim: usize,
     positions: &[f64],
 ) -> Vec<Fragment> {
+    let n = graph.num_particles();
     assert!((1..=3).contains(&dim), "dim must be 1, 2 or 3");
     assert_eq!(velocity.len(), n * dim, "velocity: dim values per particle");
     assert_eq!(
@@ -124,7 +150,7 @@ pub fn fragments(
         n * dim,
         "positions: dim values per particle"
     );
-    let (labels, nc) = components(n, offsets, neighbor, intact, mass);
+    let (labels, nc) = components(graph, mass);
     let mut out = vec![
         Fragment {
             particles: 0,
@@ -181,17 +207,16 @@ pub fn crack_length(
     damage: &[f64],
     positions: &[f64],
     dim: usize,
-    offsets: &[usize],
-    neighbor: &[u32],
+    graph: &(impl FamilyGraph + ?Sized),
 ) -> f64 {
     let n = damage.len();
+    assert_eq!(graph.num_particles(), n, "one damage value per particle");
     assert!(dim > 0 && from.len() == dim, "from must have dim values");
     assert_eq!(
         positions.len(),
         n * dim,
         "positions: dim values per particle"
     );
-    assert_eq!(offsets.len(), n + 1, "offsets must have n + 1 entries");
     let d2 = |i: usize| -> f64 {
         let mut s = 0.0;
         for k in 0..dim {
@@ -219,13 +244,12 @@ pub fn crack_length(
     let mut far = 0.0f64;
     while let Some(i) = stack.pop() {
         far = far.max(d2(i));
-        for &j in &neighbor[offsets[i]..offsets[i + 1]] {
-            let j = j as usize;
+        graph.visit(i, &mut |j, _| {
             if !seen[j] && damaged(j) {
                 seen[j] = true;
                 stack.push(j);
             }
-        }
+        });
     }
     far.sqrt()
 }
@@ -284,21 +308,17 @@ mod tests {
                 *o = i;
             }
         }
-        let fr = fragments(
-            n,
-            &offsets,
-            &neighbor,
-            |b| intact(owner[b], b),
-            &mass,
-            &vel,
-            dim,
-            &pos,
-        );
+        let cut_graph = Csr {
+            offsets: &offsets,
+            neighbor: &neighbor,
+            intact: |b| intact(owner[b], b),
+        };
+        let fr = fragments(&cut_graph, &mass, &vel, dim, &pos);
         assert_eq!(fr.len(), 2);
         let total = m * n as f64;
         assert!((fr[0].mass - 0.7 * total).abs() < 1e-12 * total);
         assert!((fr[1].mass - 0.3 * total).abs() < 1e-12 * total);
-        let labels = fragment_labels(n, &offsets, &neighbor, |b| intact(owner[b], b), &mass);
+        let labels = fragment_labels(&cut_graph, &mass);
         let mut ke = [0.0; 2];
         for i in 0..n {
             let side = if x(i) < cut { 1 } else { 0 };
@@ -312,11 +332,16 @@ mod tests {
         assert!((fr[1].center_of_mass[0] - 0.15).abs() < 1e-12);
         assert!((fr[0].center_of_mass[0] - 0.65).abs() < 1e-12);
         // Uncut body: one fragment.
-        let one = fragments(n, &offsets, &neighbor, |_| true, &mass, &vel, dim, &pos);
+        let all = |intact: bool| Csr {
+            offsets: &offsets,
+            neighbor: &neighbor,
+            intact: move |_| intact,
+        };
+        let one = fragments(&all(true), &mass, &vel, dim, &pos);
         assert_eq!(one.len(), 1);
         assert_eq!(one[0].particles, n);
         // All bonds broken: n single-particle fragments; significant() filters them.
-        let dust = fragments(n, &offsets, &neighbor, |_| false, &mass, &vel, dim, &pos);
+        let dust = fragments(&all(false), &mass, &vel, dim, &pos);
         assert_eq!(dust.len(), n);
         assert!(significant(&dust, 2).is_empty());
         assert_eq!(significant(&fr, 2).len(), 2);
@@ -350,11 +375,16 @@ mod tests {
             }
         }
         let from = [0.0, 20.5 * h];
-        let len = crack_length(&from, 0.3, &damage, &pos, 2, &offsets, &neighbor);
+        let graph = Csr {
+            offsets: &offsets,
+            neighbor: &neighbor,
+            intact: |_| true,
+        };
+        let len = crack_length(&from, 0.3, &damage, &pos, 2, &graph);
         let exact = 26.0 * h;
         assert!((len - exact).abs() <= h, "crack length {len} vs {exact}");
         assert_eq!(
-            crack_length(&from, 0.95, &damage, &pos, 2, &offsets, &neighbor),
+            crack_length(&from, 0.95, &damage, &pos, 2, &graph),
             0.0
         );
     }

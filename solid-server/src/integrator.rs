@@ -9,7 +9,7 @@
 //! Every component is integrated here; the model then overwrites the constrained ones
 //! ([`crate::boundary::Constraints`]).
 
-use crate::neighbors::BondList;
+use crate::bond_list::BondList;
 use rayon::prelude::*;
 
 const MIN_DOFS_PER_TASK: usize = 1024;
@@ -90,10 +90,8 @@ pub fn stable_time_step(
         .into_par_iter()
         .map(|i| {
             let (rho, c) = density_micromodulus(i);
-            let s: f64 = bonds
-                .range(i)
-                .map(|b| volumes[bonds.neighbor[b] as usize] * c / bonds.r0(b))
-                .sum();
+            let mut s = 0.0;
+            bonds.for_each(i, |b| s += volumes[b.j] * c / b.r0);
             if s > 0.0 {
                 (2.0 * rho / s).sqrt()
             } else {

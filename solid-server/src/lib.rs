@@ -26,6 +26,7 @@
 
 pub mod adr;
 pub mod anchor;
+pub mod bond_list;
 pub mod boundary;
 pub mod config;
 pub mod damage;
@@ -46,7 +47,8 @@ pub use damage::break_bonds;
 pub use error::SolidError;
 pub use lps::{dilatation, force_density, force_density_and_break, LpsParams, Reference};
 pub use model::{Qoi, SolidModel, SolidStepStats};
-pub use neighbors::{BondList, Bonds};
+pub use bond_list::BondList;
+pub use neighbors::Bonds;
 
 #[cfg(test)]
 mod tests;

@@ -1,7 +1,7 @@
 //! [`SolidModel`]: particles + compact bonds + state, advanced over time windows.
 //!
-//! Setup: particles from a lattice or a mesh, blocks assigned, particles sorted into a
-//! locality (Morton-of-cells) order, compact bonds built ([`crate::neighbors::BondList`]),
+//! Setup: particles from a lattice (kept in raster order) or a mesh (sorted into a
+//! Morton-of-cells locality order), blocks assigned, bonds built ([`crate::bond_list`]),
 //! notches, weighted volumes, per-particle critical stretch, constraints, initial fields.
 //! All per-particle outputs are in the sorted order, which [`SolidModel::positions`]
 //! reports.
@@ -18,7 +18,7 @@ use crate::kernel::{
 };
 use crate::lattice::{lattice, locality_order, mesh_particles};
 use crate::lps::{biot_in_plane, kappa_prime, LpsParams};
-use crate::neighbors::{build_bond_list, BondList};
+use crate::bond_list::{build_bond_list, BondList};
 use crate::ConfigError;
 use rayon::prelude::*;
 
@@ -200,10 +200,14 @@ impl SolidModel {
         }
         particles.regions = block_ids;
 
-        // Locality order, then bonds.
-        let order = locality_order(dim, &particles.positions, cfg.model.horizon);
-        particles.permute(&order);
-        drop(order);
+        // Locality order, then bonds. A lattice keeps its raster order (x fastest): a
+        // lattice translation is then an index shift, so the bonds of a block of
+        // consecutive sites share slots and the kernels read neighbours contiguously
+        // (`bond_list`). Mesh particles go into Morton-of-cells order.
+        if cfg.lattice.is_none() {
+            let order = locality_order(dim, &particles.positions, cfg.model.horizon);
+            particles.permute(&order);
+        }
         let block_ids = std::mem::take(&mut particles.regions);
         let keep_all = |_: usize, _: usize| true;
         let same_block = |i: usize, j: usize| block_ids[i] == block_ids[j];
@@ -749,12 +753,8 @@ impl SolidModel {
     /// Fragments: connected components over intact bonds, by descending mass
     /// ([`crate::fragments::fragments`]).
     pub fn fragments(&self) -> Vec<crate::fragments::Fragment> {
-        let b = &self.bonds;
         crate::fragments::fragments(
-            self.num_particles(),
-            &b.offsets,
-            &b.neighbor,
-            |k| b.intact(k),
+            &self.bonds,
             &self.masses(),
             &self.v,
             self.dim,

@@ -105,15 +105,13 @@ pub(crate) fn configured_qoi(m: &SolidModel, q: &QoiConfig) -> Vec<Qoi> {
     match q.kind {
         QoiKind::CrackLength => {
             let from = q.from.clone().unwrap_or_default();
-            let b = m.bonds();
             let value = crate::fragments::crack_length(
                 &from,
                 q.threshold.unwrap_or(0.5),
                 m.damage(),
                 m.positions(),
                 m.dim(),
-                &b.offsets,
-                &b.neighbor,
+                m.bonds(),
             );
             vec![Qoi {
                 name: name("crack_length"),
@@ -163,13 +161,12 @@ pub(crate) fn adr_load_step(
     p.constraints.apply(t_end, p.u, p.v);
     let fixed = p.constraints.mask(ndof);
     // Fictitious density from the bond-based equivalent stiffness (Kilic–Madenci).
-    let lengths: Vec<f64> = (0..p.bonds.num_directed()).map(|b| p.bonds.r0(b)).collect();
+    let bonds = &*p.bonds;
     let stiff = bond_stiffness_sum(
-        &p.bonds.offsets,
-        &p.bonds.neighbor,
-        &lengths,
+        bonds.num_particles(),
+        |i, f| bonds.for_each(i, |b| f(b.j, b.r0)),
         p.volumes,
-        |i, _| {
+        |i| {
             let mat = &p.materials[p.block_ids[i] as usize];
             if dim == 3 {
                 micromodulus_3d(mat.kappa + mat.mu, p.weight.horizon)
@@ -178,7 +175,6 @@ pub(crate) fn adr_load_step(
             }
         },
     );
-    drop(lengths);
     let lam = fictitious_density_lps(&stiff, dim);
     drop(stiff);
     let settings = AdrSettings {

@@ -1,0 +1,476 @@
+//! The compact directed-bond store the model runs on: particles in blocks of [`LANES`],
+//! each block's bonds in *slots* of one bond per lane.
+//!
+//! Particles `LANES·b .. LANES·b + LANES` form block b. A slot holds at most one bond of
+//! each of the block's particles (its lanes), so the kernels work on one slot at a time,
+//! one particle per vector lane, each particle summing its own bonds in slot order (a
+//! gather: bit-identical for any thread count).
+//!
+//! * A **regular** slot holds bonds i → j with j = `base` + lane and one shared f32
+//!   reference length. On a lattice in raster order every bond of the block's interior
+//!   sites falls into one (lattice translation is an index shift), so the kernels read
+//!   the neighbours with contiguous loads and the slot costs 14 bytes for up to 8 bonds:
+//!   `base` (i32), `r0` (f32), the present and intact lane masks (u8 each), and the
+//!   4-byte per-block offset tables amortised.
+//! * An **irregular** slot stores a neighbour (u32) and a length (f32) per lane, 66 bytes;
+//!   the kernels gather. Bonds that do not share a base with at least
+//!   [`MIN_REGULAR_LANES`] lanes of their block, or whose lengths differ in f32, go here.
+//!
+//! Within a block the regular slots come first (by ascending base), then the irregular
+//! ones (each lane's leftover bonds by ascending j). The layout is a function of the
+//! positions and the bond rule only. A bond id is `slot·LANES + lane`, with the irregular
+//! slots numbered after all regular ones; ids of empty lanes are never handed out.
+
+use crate::neighbors::CellGrid;
+use rayon::prelude::*;
+
+/// Particles per block (vector lanes of one slot).
+pub const LANES: usize = 8;
+
+/// Least number of lanes sharing a base for a regular slot.
+pub const MIN_REGULAR_LANES: usize = 4;
+
+/// One directed bond as seen from its owner particle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bond {
+    /// Bond id (see the module docs).
+    pub id: usize,
+    /// Neighbour particle.
+    pub j: usize,
+    /// Reference length |ξ| (stored as f32), m.
+    pub r0: f64,
+    /// Not broken.
+    pub intact: bool,
+}
+
+/// Directed bonds in blocks of [`LANES`] particles (module docs).
+#[derive(Debug, Clone, PartialEq)]
+pub struct BondList {
+    n: usize,
+    directed: usize,
+    /// Regular slots of block b: `reg_start[b]..reg_start[b + 1]`.
+    pub(crate) reg_start: Vec<u32>,
+    /// Neighbour of lane 0 (j = base + lane; may be negative for absent low lanes).
+    pub(crate) reg_base: Vec<i32>,
+    /// Shared reference length, m.
+    pub(crate) reg_r0: Vec<f32>,
+    /// Lanes holding a bond.
+    pub(crate) reg_present: Vec<u8>,
+    /// Lanes whose bond is intact (⊆ present).
+    pub(crate) reg_intact: Vec<u8>,
+    /// Irregular slots of block b: `irr_start[b]..irr_start[b + 1]`.
+    pub(crate) irr_start: Vec<u32>,
+    /// Neighbour per lane (0 in empty lanes).
+    pub(crate) irr_neighbor: Vec<[u32; LANES]>,
+    /// Reference length per lane, m (0 in empty lanes).
+    pub(crate) irr_r0: Vec<[f32; LANES]>,
+    pub(crate) irr_present: Vec<u8>,
+    pub(crate) irr_intact: Vec<u8>,
+}
+
+/// The slots of one block (read-only part).
+#[derive(Clone, Copy)]
+pub(crate) struct BlockSlots<'a> {
+    pub reg_base: &'a [i32],
+    pub reg_r0: &'a [f32],
+    pub irr_neighbor: &'a [[u32; LANES]],
+    pub irr_r0: &'a [[f32; LANES]],
+}
+
+impl BondList {
+    /// Number of particles.
+    pub fn num_particles(&self) -> usize {
+        self.n
+    }
+
+    /// Number of blocks.
+    pub fn num_blocks(&self) -> usize {
+        self.reg_start.len() - 1
+    }
+
+    /// Number of directed bonds (twice the number of bonds).
+    pub fn num_directed(&self) -> usize {
+        self.directed
+    }
+
+    /// Size of the bond-id space (ids are below it).
+    pub fn id_bound(&self) -> usize {
+        (self.reg_base.len() + self.irr_neighbor.len()) * LANES
+    }
+
+    /// Regular and irregular slots (for reports).
+    pub fn slot_counts(&self) -> (usize, usize) {
+        (self.reg_base.len(), self.irr_neighbor.len())
+    }
+
+    /// Heap bytes held.
+    pub fn heap_bytes(&self) -> usize {
+        let (r, i) = self.slot_counts();
+        (self.reg_start.len() + self.irr_start.len()) * 4 + r * 10 + i * (2 * 4 * LANES + 2)
+    }
+
+    pub(crate) fn block(&self, b: usize) -> BlockSlots<'_> {
+        let (r0, r1) = (self.reg_start[b] as usize, self.reg_start[b + 1] as usize);
+        let (i0, i1) = (self.irr_start[b] as usize, self.irr_start[b + 1] as usize);
+        BlockSlots {
+            reg_base: &self.reg_base[r0..r1],
+            reg_r0: &self.reg_r0[r0..r1],
+            irr_neighbor: &self.irr_neighbor[i0..i1],
+            irr_r0: &self.irr_r0[i0..i1],
+        }
+    }
+
+    /// Calls `f` for every directed bond of particle `i`, in the kernels' summation order.
+    #[inline]
+    pub fn for_each(&self, i: usize, mut f: impl FnMut(Bond)) {
+        let (b, l) = (i / LANES, i % LANES);
+        let bit = 1u8 << l;
+        let nreg = self.reg_base.len();
+        for s in self.reg_start[b] as usize..self.reg_start[b + 1] as usize {
+            if self.reg_present[s] & bit != 0 {
+                f(Bond {
+                    id: s * LANES + l,
+                    j: (self.reg_base[s] as i64 + l as i64) as usize,
+                    r0: self.reg_r0[s] as f64,
+                    intact: self.reg_intact[s] & bit != 0,
+                });
+            }
+        }
+        for s in self.irr_start[b] as usize..self.irr_start[b + 1] as usize {
+            if self.irr_present[s] & bit != 0 {
+                f(Bond {
+                    id: (nreg + s) * LANES + l,
+                    j: self.irr_neighbor[s][l] as usize,
+                    r0: self.irr_r0[s][l] as f64,
+                    intact: self.irr_intact[s] & bit != 0,
+                });
+            }
+        }
+    }
+
+    /// The bonds of particle `i` (see [`BondList::for_each`]).
+    pub fn family(&self, i: usize) -> Vec<Bond> {
+        let mut v = Vec::new();
+        self.for_each(i, |b| v.push(b));
+        v
+    }
+
+    fn locate(&self, id: usize) -> (bool, usize, u8) {
+        let (s, l) = (id / LANES, id % LANES);
+        let nreg = self.reg_base.len();
+        if s < nreg {
+            (true, s, 1 << l)
+        } else {
+            (false, s - nreg, 1 << l)
+        }
+    }
+
+    /// True when bond `id` is intact.
+    pub fn intact(&self, id: usize) -> bool {
+        match self.locate(id) {
+            (true, s, bit) => self.reg_intact[s] & bit != 0,
+            (false, s, bit) => self.irr_intact[s] & bit != 0,
+        }
+    }
+
+    /// Marks bond `id` broken.
+    pub fn break_bond(&mut self, id: usize) {
+        match self.locate(id) {
+            (true, s, bit) => self.reg_intact[s] &= !bit,
+            (false, s, bit) => self.irr_intact[s] &= !bit,
+        }
+    }
+
+    /// Intact flag per bond id (false for ids of empty lanes).
+    pub fn intact_flags(&self) -> Vec<bool> {
+        let lanes = |m: &u8| {
+            let m = *m;
+            (0..LANES).map(move |l| m & (1 << l) != 0)
+        };
+        self.reg_intact
+            .iter()
+            .flat_map(lanes)
+            .chain(self.irr_intact.iter().flat_map(lanes))
+            .collect()
+    }
+
+    /// Broken directed bonds.
+    pub fn count_broken(&self) -> u64 {
+        let broken = |p: &[u8], k: &[u8]| -> u64 {
+            p.par_iter()
+                .zip(k.par_iter())
+                .map(|(p, k)| (p & !k).count_ones() as u64)
+                .sum()
+        };
+        broken(&self.reg_present, &self.reg_intact) + broken(&self.irr_present, &self.irr_intact)
+    }
+
+    /// Runs `f(block, slots, reg_intact, irr_intact, out)` on every block in parallel with
+    /// that block's mutable intact masks and its `LANES·stride` values of `out` (the last
+    /// block's slice is shorter when N is not a multiple of LANES); returns Σ f.
+    pub(crate) fn par_blocks<F>(&mut self, out: &mut [f64], stride: usize, f: &F) -> u64
+    where
+        F: Fn(usize, BlockSlots<'_>, &mut [u8], &mut [u8], &mut [f64]) -> u64 + Sync,
+    {
+        let nb = self.num_blocks();
+        let mut reg_intact = std::mem::take(&mut self.reg_intact);
+        let mut irr_intact = std::mem::take(&mut self.irr_intact);
+        let total = {
+            let this = &*self;
+            split_blocks(this, 0, nb, &mut reg_intact, &mut irr_intact, out, stride, f)
+        };
+        self.reg_intact = reg_intact;
+        self.irr_intact = irr_intact;
+        total
+    }
+}
+
+/// Blocks per parallel task at the leaves (fixed, so the schedule is too).
+const MIN_BLOCKS_PER_TASK: usize = 32;
+
+#[allow(clippy::too_many_arguments)]
+fn split_blocks<F>(
+    bl: &BondList,
+    lo: usize,
+    hi: usize,
+    reg: &mut [u8],
+    irr: &mut [u8],
+    out: &mut [f64],
+    stride: usize,
+    f: &F,
+) -> u64
+where
+    F: Fn(usize, BlockSlots<'_>, &mut [u8], &mut [u8], &mut [f64]) -> u64 + Sync,
+{
+    if hi - lo <= MIN_BLOCKS_PER_TASK {
+        let (r_base, i_base) = (bl.reg_start[lo] as usize, bl.irr_start[lo] as usize);
+        let mut total = 0;
+        let mut out = out;
+        for b in lo..hi {
+            let (r0, r1) = (bl.reg_start[b] as usize - r_base, bl.reg_start[b + 1] as usize - r_base);
+            let (i0, i1) = (bl.irr_start[b] as usize - i_base, bl.irr_start[b + 1] as usize - i_base);
+            let lanes = (bl.n - b * LANES).min(LANES);
+            let (mine, rest) = std::mem::take(&mut out).split_at_mut(lanes * stride);
+            out = rest;
+            total += f(b, bl.block(b), &mut reg[r0..r1], &mut irr[i0..i1], mine);
+        }
+        total
+    } else {
+        let mid = lo + (hi - lo) / 2;
+        let (rl, rr) = reg.split_at_mut((bl.reg_start[mid] - bl.reg_start[lo]) as usize);
+        let (il, ir) = irr.split_at_mut((bl.irr_start[mid] - bl.irr_start[lo]) as usize);
+        let (ol, or) = out.split_at_mut(((mid - lo) * LANES * stride).min(out.len()));
+        let (a, b) = rayon::join(
+            || split_blocks(bl, lo, mid, rl, il, ol, stride, f),
+            || split_blocks(bl, mid, hi, rr, ir, or, stride, f),
+        );
+        a + b
+    }
+}
+
+/// The slots of one block while building.
+#[derive(Default)]
+struct BuiltBlock {
+    reg: Vec<(i32, f32, u8)>,
+    irr: Vec<([u32; LANES], [f32; LANES], u8)>,
+}
+
+/// Builds the bonds of `positions` (`dim` per particle) for `horizon`: the family of i is
+/// every j ≠ i with |X_j − X_i| ≤ δ(1 + [`crate::neighbors::HORIZON_REL_TOL`]) and
+/// `keep(i, j)` (must be symmetric), all intact. Particle count below 2³¹.
+pub fn build_bond_list(
+    dim: usize,
+    positions: &[f64],
+    horizon: f64,
+    keep: &(dyn Fn(usize, usize) -> bool + Sync),
+) -> BondList {
+    let n = positions.len() / dim;
+    assert!(n < i32::MAX as usize, "particle count must be below 2^31");
+    let grid = CellGrid::new(dim, positions, horizon);
+    let nblocks = n.div_ceil(LANES);
+    let blocks: Vec<BuiltBlock> = (0..nblocks)
+        .into_par_iter()
+        .map_init(Vec::new, |pairs: &mut Vec<(i64, u8, u32, f32)>, b| {
+            pairs.clear();
+            for l in 0..LANES {
+                let i = b * LANES + l;
+                if i >= n {
+                    break;
+                }
+                grid.for_each_neighbor(i, |j, d2| {
+                    if keep(i, j) {
+                        pairs.push((j as i64 - l as i64, l as u8, j as u32, d2.sqrt() as f32));
+                    }
+                });
+            }
+            pairs.sort_unstable_by_key(|&(base, l, _, _)| (base, l));
+            let mut out = BuiltBlock::default();
+            let mut left: [Vec<(u32, f32)>; LANES] = Default::default();
+            let mut k = 0;
+            while k < pairs.len() {
+                let mut e = k + 1;
+                while e < pairs.len() && pairs[e].0 == pairs[k].0 {
+                    e += 1;
+                }
+                let run = &pairs[k..e];
+                let same_r0 = run.iter().all(|p| p.3.to_bits() == run[0].3.to_bits());
+                if run.len() >= MIN_REGULAR_LANES && same_r0 {
+                    let mask = run.iter().fold(0u8, |m, p| m | (1 << p.1));
+                    out.reg.push((run[0].0 as i32, run[0].3, mask));
+                } else {
+                    for p in run {
+                        left[p.1 as usize].push((p.2, p.3));
+                    }
+                }
+                k = e;
+            }
+            // Leftovers came in ascending base, i.e. ascending j per lane.
+            let width = left.iter().map(Vec::len).max().unwrap_or(0);
+            for s in 0..width {
+                let (mut nb, mut r0, mut mask) = ([0u32; LANES], [0f32; LANES], 0u8);
+                for (l, v) in left.iter().enumerate() {
+                    if let Some(&(j, r)) = v.get(s) {
+                        nb[l] = j;
+                        r0[l] = r;
+                        mask |= 1 << l;
+                    }
+                }
+                out.irr.push((nb, r0, mask));
+            }
+            out
+        })
+        .collect();
+
+    let nreg: usize = blocks.iter().map(|b| b.reg.len()).sum();
+    let nirr: usize = blocks.iter().map(|b| b.irr.len()).sum();
+    assert!(nreg + nirr < u32::MAX as usize / LANES, "too many bond slots");
+    let mut bl = BondList {
+        n,
+        directed: 0,
+        reg_start: Vec::with_capacity(nblocks + 1),
+        reg_base: Vec::with_capacity(nreg),
+        reg_r0: Vec::with_capacity(nreg),
+        reg_present: Vec::with_capacity(nreg),
+        reg_intact: Vec::new(),
+        irr_start: Vec::with_capacity(nblocks + 1),
+        irr_neighbor: Vec::with_capacity(nirr),
+        irr_r0: Vec::with_capacity(nirr),
+        irr_present: Vec::with_capacity(nirr),
+        irr_intact: Vec::new(),
+    };
+    bl.reg_start.push(0);
+    bl.irr_start.push(0);
+    for blk in blocks {
+        for (base, r0, m) in blk.reg {
+            bl.reg_base.push(base);
+            bl.reg_r0.push(r0);
+            bl.reg_present.push(m);
+            bl.directed += m.count_ones() as usize;
+        }
+        for (nb, r0, m) in blk.irr {
+            bl.irr_neighbor.push(nb);
+            bl.irr_r0.push(r0);
+            bl.irr_present.push(m);
+            bl.directed += m.count_ones() as usize;
+        }
+        bl.reg_start.push(bl.reg_base.len() as u32);
+        bl.irr_start.push(bl.irr_neighbor.len() as u32);
+    }
+    bl.reg_intact = bl.reg_present.clone();
+    bl.irr_intact = bl.irr_present.clone();
+    bl
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::neighbors::build_bonds;
+
+    /// A 2D lattice with a hole and a jitter region: every family equals the reference
+    /// CSR family as a set, regular slots really are j = base + lane, and ids round-trip.
+    #[test]
+    fn families_match_the_reference_search() {
+        let (nx, ny, h) = (23usize, 17usize, 1.0);
+        let mut pos = Vec::new();
+        for iy in 0..ny {
+            for ix in 0..nx {
+                if (8..11).contains(&ix) && (5..9).contains(&iy) {
+                    continue; // hole
+                }
+                let jit = if ix > 17 { 0.013 * ((ix * 7 + iy * 3) % 5) as f64 } else { 0.0 };
+                pos.extend_from_slice(&[ix as f64 * h + jit, iy as f64 * h - jit]);
+            }
+        }
+        let delta = 3.015 * h;
+        let bl = build_bond_list(2, &pos, delta, &|_, _| true);
+        let reference = build_bonds(2, &pos, delta);
+        assert_eq!(bl.num_directed(), reference.num_directed());
+        let (nreg, nirr) = bl.slot_counts();
+        assert!(nreg > 4 * nirr, "lattice bonds should be mostly regular: {nreg} vs {nirr}");
+        let mut seen = vec![false; bl.id_bound()];
+        for i in 0..bl.num_particles() {
+            let mut got: Vec<(usize, f32)> =
+                bl.family(i).iter().map(|b| (b.j, b.r0 as f32)).collect();
+            got.sort_by_key(|p| p.0);
+            let want: Vec<(usize, f32)> = reference
+                .range(i)
+                .map(|b| (reference.neighbor[b] as usize, reference.length[b] as f32))
+                .collect();
+            assert_eq!(got, want, "family of {i}");
+            for b in bl.family(i) {
+                assert!(!seen[b.id], "id {} handed out twice", b.id);
+                seen[b.id] = true;
+                assert!(bl.intact(b.id));
+            }
+        }
+        let mut bl2 = bl.clone();
+        let id = bl2.family(100)[3].id;
+        bl2.break_bond(id);
+        assert!(!bl2.intact(id));
+        assert_eq!(bl2.count_broken(), 1);
+        assert_eq!(bl2.intact_flags().iter().filter(|&&x| x).count(), bl.num_directed() - 1);
+    }
+
+    /// Random points (no lattice structure): the same families as the brute-force search.
+    #[test]
+    fn random_points_match_the_brute_force_search() {
+        let mut s: u64 = 99;
+        let mut rnd = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for dim in [2usize, 3] {
+            let x: Vec<f64> = (0..400 * dim).map(|_| rnd()).collect();
+            let a = crate::neighbors::build_bonds_brute_force(dim, &x, 0.21);
+            let b = build_bond_list(dim, &x, 0.21, &|_, _| true);
+            assert_eq!(a.num_directed(), b.num_directed());
+            for i in 0..400 {
+                let mut got: Vec<(usize, f32)> =
+                    b.family(i).iter().map(|b| (b.j, b.r0 as f32)).collect();
+                got.sort_by_key(|p| p.0);
+                let want: Vec<(usize, f32)> = a
+                    .range(i)
+                    .map(|k| (a.neighbor[k] as usize, a.length[k] as f32))
+                    .collect();
+                assert_eq!(got, want, "dim {dim}, family of {i}");
+            }
+        }
+    }
+
+    #[test]
+    fn par_blocks_visits_every_block_once() {
+        let pos: Vec<f64> = (0..1000).flat_map(|i| [i as f64, 0.0]).collect();
+        let mut bl = build_bond_list(2, &pos, 2.5, &|_, _| true);
+        let mut out = vec![0.0; 1000];
+        let total = bl.par_blocks(&mut out, 1, &|b, _, _, _, o| {
+            for (k, v) in o.iter_mut().enumerate() {
+                *v = (b * LANES + k) as f64;
+            }
+            1
+        });
+        assert_eq!(total as usize, 1000usize.div_ceil(LANES));
+        assert!(out.iter().enumerate().all(|(i, v)| *v == i as f64));
+    }
+}

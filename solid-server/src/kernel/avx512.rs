@@ -1,0 +1,435 @@
+//! AVX-512 block loops: one slot (eight bonds, one per particle of the block) per vector,
+//! no `sqrt` or division per bond. Regular slots read their neighbours with contiguous
+//! masked loads (de-interleaved in registers), irregular ones with hardware gathers.
+//!
+//! The IEEE square root and division of the portable loops cost about half of their
+//! cycles (they share one unpipelined divider). Here 1/|Y| comes from `vrsqrt14pd` and the
+//! reciprocals from `vrcp14pd` (relative error < 2⁻¹⁴), each refined by two Newton steps
+//! (error ≈ 2⁻⁵², a few ulp). The bond extension still comes from the exact form
+//! e = (2ξ·η + η·η)/(|Y| + r0), so the error stays a few ulp of e itself (it is never a
+//! difference of two nearly equal lengths), and the break test `num > s_c r0 (|Y| + r0)`
+//! needs no reciprocal at all.
+//!
+//! Results agree with the [`super::portable`] loops to a few ulp (a unit test checks
+//! 1e-12), are deterministic, and do not depend on the thread count: every lane sums its
+//! particle's bonds in slot order, as the portable loops do.
+
+// Every function here is `unsafe` for one reason: it needs a CPU with AVX-512 F/VL and
+// FMA, which the caller checks (`super::simd`). The helpers are inlined into the two
+// `target_feature` entry points.
+#![allow(unsafe_op_in_unsafe_fn)]
+
+use super::portable::ForceInputs;
+use super::{Beta, Infl, W};
+use crate::bond_list::{BlockSlots, LANES};
+use std::arch::x86_64::*;
+
+/// ω(r0) r0 β(r0) of eight lengths.
+#[inline(always)]
+unsafe fn weight<I: Infl, B: Beta>(w: W<I, B>, r0: __m512d) -> __m512d {
+    let iv = match w.i.vector_form() {
+        InflForm::R0 => r0,
+        InflForm::One => _mm512_set1_pd(1.0),
+        InflForm::Lanes => {
+            let mut a = [0.0f64; 8];
+            _mm512_storeu_pd(a.as_mut_ptr(), r0);
+            for v in a.iter_mut() {
+                *v = w.i.omega_r0(*v);
+            }
+            _mm512_loadu_pd(a.as_ptr())
+        }
+    };
+    match w.b.vector_form() {
+        None => iv,
+        Some((c0, inv_a)) => {
+            let beta = _mm512_min_pd(
+                _mm512_sub_pd(_mm512_set1_pd(c0), _mm512_mul_pd(r0, _mm512_set1_pd(inv_a))),
+                _mm512_set1_pd(1.0),
+            );
+            _mm512_mul_pd(iv, beta)
+        }
+    }
+}
+
+/// How an influence function is evaluated on a vector of lengths.
+pub(crate) enum InflForm {
+    /// ω r0 = r0 (ω = 1).
+    R0,
+    /// ω r0 = 1 (ω = 1/r).
+    One,
+    /// Lane by lane with [`Infl::omega_r0`] (e.g. the Gaussian's `exp`).
+    Lanes,
+}
+
+/// 1/√x to a few ulp: `vrsqrt14pd` and two Newton steps r ← r (3/2 − x r²/2).
+#[inline(always)]
+unsafe fn rsqrt(x: __m512d) -> __m512d {
+    let hx = _mm512_mul_pd(x, _mm512_set1_pd(0.5));
+    let c = _mm512_set1_pd(1.5);
+    let mut r = _mm512_rsqrt14_pd(x);
+    r = _mm512_mul_pd(r, _mm512_fnmadd_pd(_mm512_mul_pd(hx, r), r, c));
+    r = _mm512_mul_pd(r, _mm512_fnmadd_pd(_mm512_mul_pd(hx, r), r, c));
+    r
+}
+
+/// 1/x to a few ulp: `vrcp14pd` and two Newton steps r ← r + r (1 − x r).
+#[inline(always)]
+unsafe fn recip(x: __m512d) -> __m512d {
+    let one = _mm512_set1_pd(1.0);
+    let mut r = _mm512_rcp14_pd(x);
+    r = _mm512_fmadd_pd(r, _mm512_fnmadd_pd(x, r, one), r);
+    r = _mm512_fmadd_pd(r, _mm512_fnmadd_pd(x, r, one), r);
+    r
+}
+
+
+/// Bit k of a lane mask spread to the `d` element bits `d·k .. d·k + d` (AoS layout).
+const fn spread_table(d: usize) -> [u32; 256] {
+    let mut t = [0u32; 256];
+    let mut m = 0;
+    while m < 256 {
+        let mut l = 0;
+        while l < 8 {
+            if m & (1 << l) != 0 {
+                t[m] |= ((1u32 << d) - 1) << (d * l);
+            }
+            l += 1;
+        }
+        m += 1;
+    }
+    t
+}
+const SPREAD2: [u32; 256] = spread_table(2);
+const SPREAD3: [u32; 256] = spread_table(3);
+
+/// Lane mask of the first `lanes` lanes.
+#[inline(always)]
+fn first_lanes(lanes: usize) -> u8 {
+    if lanes >= LANES {
+        0xff
+    } else {
+        ((1u32 << lanes) - 1) as u8
+    }
+}
+
+/// Index vectors that pick component `c` of 8 AoS records of `D` values out of the `D`
+/// registers holding them: `(first, second)` for `permutex2var(r0, first, r1)` and, in 3D,
+/// `permutex2var(that, second, r2)`.
+#[inline(always)]
+unsafe fn pick<const D: usize>(c: usize) -> (__m512i, __m512i) {
+    let (mut a, mut b) = ([0i64; 8], [0i64; 8]);
+    for l in 0..8 {
+        let e = (D * l + c) as i64;
+        a[l] = e.min(15);
+        b[l] = if e < 16 { l as i64 } else { 8 + e - 16 };
+    }
+    (
+        _mm512_loadu_si512(a.as_ptr() as *const _),
+        _mm512_loadu_si512(b.as_ptr() as *const _),
+    )
+}
+
+/// Components of the `D`-vectors of records `p .. p + 8` of the AoS array at `a` (lanes
+/// outside `m` are not read and come out 0).
+#[inline(always)]
+unsafe fn load_records<const D: usize>(a: *const f64, p: isize, m: u8) -> [__m512d; D] {
+    let spread = match D {
+        2 => SPREAD2[m as usize],
+        3 => SPREAD3[m as usize],
+        _ => unreachable!("2 or 3 values per record"),
+    };
+    let ptr = a.wrapping_offset(p * D as isize);
+    let mut r = [_mm512_setzero_pd(); D];
+    for (k, rk) in r.iter_mut().enumerate() {
+        *rk = _mm512_maskz_loadu_pd((spread >> (8 * k)) as u8, ptr.wrapping_add(8 * k));
+    }
+    let mut o = [_mm512_setzero_pd(); D];
+    for (c, oc) in o.iter_mut().enumerate() {
+        let (first, second) = pick::<D>(c);
+        let t = _mm512_permutex2var_pd(r[0], first, r[1]);
+        *oc = if D == 3 {
+            _mm512_permutex2var_pd(t, second, r[2])
+        } else {
+            t
+        };
+    }
+    o
+}
+
+/// Components of the `D`-vectors of the 8 records `idx` (lanes outside `m` are 0).
+#[inline(always)]
+unsafe fn gather_records<const D: usize>(a: &[f64], idx: __m256i, m: u8) -> [__m512d; D] {
+    let base = _mm256_mullo_epi32(idx, _mm256_set1_epi32(D as i32));
+    let mut o = [_mm512_setzero_pd(); D];
+    for (c, oc) in o.iter_mut().enumerate() {
+        let ic = _mm256_add_epi32(base, _mm256_set1_epi32(c as i32));
+        *oc = _mm512_mask_i32gather_pd::<8>(_mm512_setzero_pd(), m, ic, a.as_ptr());
+    }
+    o
+}
+
+/// Bond geometry of eight bonds from the neighbour records: per component Y = ξ + η, and
+/// num = 2ξ·η + η·η, |Y|².
+struct Geometry<const D: usize> {
+    y: [__m512d; D],
+    num: __m512d,
+    yy: __m512d,
+}
+
+#[inline(always)]
+unsafe fn geometry<const D: usize>(
+    xj: &[__m512d; D],
+    uj: &[__m512d; D],
+    xi: &[__m512d; D],
+    ui: &[__m512d; D],
+) -> Geometry<D> {
+    let zero = _mm512_setzero_pd();
+    let mut y = [zero; D];
+    let (mut xe, mut ee, mut yy) = (zero, zero, zero);
+    for c in 0..D {
+        let a = _mm512_sub_pd(xj[c], xi[c]);
+        let e = _mm512_sub_pd(uj[c], ui[c]);
+        y[c] = _mm512_add_pd(a, e);
+        xe = _mm512_fmadd_pd(a, e, xe);
+        ee = _mm512_fmadd_pd(e, e, ee);
+        yy = _mm512_fmadd_pd(y[c], y[c], yy);
+    }
+    let num = _mm512_fmadd_pd(_mm512_set1_pd(2.0), xe, ee);
+    Geometry { y, num, yy }
+}
+
+/// |Y| (0 where |Y|² = 0) and 1/|Y| (unused there).
+#[inline(always)]
+unsafe fn length_and_inverse(yy: __m512d) -> (__m512d, __m512d, __mmask8) {
+    let positive = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(yy, _mm512_setzero_pd());
+    let rs = rsqrt(yy);
+    (_mm512_maskz_mul_pd(positive, yy, rs), rs, positive)
+}
+
+/// Neighbour data of one slot: lane mask, X_j, u_j, V_j, r0, ωr0β, and the neighbour
+/// indices (regular slots: `None`, read contiguously from `base`).
+struct Neighbors<const D: usize> {
+    xj: [__m512d; D],
+    uj: [__m512d; D],
+    vj: __m512d,
+    r0: __m512d,
+    wr0: __m512d,
+    at: Where,
+}
+
+#[derive(Clone, Copy)]
+enum Where {
+    Base(isize),
+    Index(__m256i),
+}
+
+#[inline(always)]
+unsafe fn regular<const D: usize, I: Infl, B: Beta>(
+    x: &[f64],
+    u: &[f64],
+    vol: &[f64],
+    base: i32,
+    r0: f32,
+    m: u8,
+    w: W<I, B>,
+) -> Neighbors<D> {
+    let base = base as isize;
+    let r0 = r0 as f64;
+    Neighbors {
+        xj: load_records::<D>(x.as_ptr(), base, m),
+        uj: load_records::<D>(u.as_ptr(), base, m),
+        vj: _mm512_maskz_loadu_pd(m, vol.as_ptr().wrapping_offset(base)),
+        r0: _mm512_set1_pd(r0),
+        wr0: _mm512_set1_pd(w.wr0(r0)),
+        at: Where::Base(base),
+    }
+}
+
+#[inline(always)]
+unsafe fn irregular<const D: usize, I: Infl, B: Beta>(
+    x: &[f64],
+    u: &[f64],
+    vol: &[f64],
+    nb: &[u32; LANES],
+    len: &[f32; LANES],
+    m: u8,
+    w: W<I, B>,
+) -> Neighbors<D> {
+    let idx = _mm256_loadu_si256(nb.as_ptr() as *const __m256i);
+    let r0 = _mm512_cvtps_pd(_mm256_loadu_ps(len.as_ptr()));
+    Neighbors {
+        xj: gather_records::<D>(x, idx, m),
+        uj: gather_records::<D>(u, idx, m),
+        vj: _mm512_mask_i32gather_pd::<8>(_mm512_setzero_pd(), m, idx, vol.as_ptr()),
+        r0,
+        wr0: weight(w, r0),
+        at: Where::Index(idx),
+    }
+}
+
+/// Σ_intact V_j β ωr0 e per lane of one block (see [`super::portable::dil_block`]).
+#[target_feature(enable = "avx512f,avx512vl,fma")]
+#[allow(clippy::too_many_arguments)]
+pub(super) unsafe fn dil_block<const D: usize, I: Infl, B: Beta>(
+    x: &[f64],
+    u: &[f64],
+    vol: &[f64],
+    s: &BlockSlots,
+    reg_intact: &[u8],
+    irr_intact: &[u8],
+    i0: usize,
+    lanes: usize,
+    w: W<I, B>,
+) -> [f64; LANES] {
+    // SAFETY (whole function): loads touch only lanes in their masks; regular slots hold
+    // j = base + lane < N there, irregular ones particle indices < N (BondList invariant),
+    // and the block's own lanes are i0 + lane < N.
+    let own = first_lanes(lanes);
+    let xi = load_records::<D>(x.as_ptr(), i0 as isize, own);
+    let ui = load_records::<D>(u.as_ptr(), i0 as isize, own);
+    let mut acc = _mm512_setzero_pd();
+    let mut add = |nbr: Neighbors<D>, m: u8| {
+        let g = geometry::<D>(&nbr.xj, &nbr.uj, &xi, &ui);
+        let (ylen, _, _) = length_and_inverse(g.yy);
+        let e = _mm512_mul_pd(g.num, recip(_mm512_add_pd(ylen, nbr.r0)));
+        let t = _mm512_mul_pd(_mm512_mul_pd(nbr.vj, nbr.wr0), e);
+        acc = _mm512_mask_add_pd(acc, m, acc, t);
+    };
+    for k in 0..s.reg_base.len() {
+        let m = reg_intact[k];
+        if m != 0 {
+            add(regular::<D, I, B>(x, u, vol, s.reg_base[k], s.reg_r0[k], m, w), m);
+        }
+    }
+    for k in 0..s.irr_neighbor.len() {
+        let m = irr_intact[k];
+        if m != 0 {
+            let nbr = irregular::<D, I, B>(x, u, vol, &s.irr_neighbor[k], &s.irr_r0[k], m, w);
+            add(nbr, m);
+        }
+    }
+    let mut out = [0.0; LANES];
+    _mm512_storeu_pd(out.as_mut_ptr(), acc);
+    out
+}
+
+/// Force per lane of one block and (with `BREAK`) bond breaking (see
+/// [`super::portable::force_block`]).
+#[target_feature(enable = "avx512f,avx512vl,fma")]
+#[allow(clippy::too_many_arguments)]
+pub(super) unsafe fn force_block<
+    const D: usize,
+    const MAXA: bool,
+    const BREAK: bool,
+    I: Infl,
+    B: Beta,
+>(
+    p: &ForceInputs,
+    s: &BlockSlots,
+    reg_intact: &mut [u8],
+    irr_intact: &mut [u8],
+    i0: usize,
+    lanes: usize,
+    w: W<I, B>,
+    out: &mut [f64],
+) -> u64 {
+    // SAFETY (whole function): as in `dil_block`; `coef` holds 2 f64 per particle.
+    let own = first_lanes(lanes);
+    let zero = _mm512_setzero_pd();
+    let xi = load_records::<D>(p.x.as_ptr(), i0 as isize, own);
+    let ui = load_records::<D>(p.u.as_ptr(), i0 as isize, own);
+    let coef_ptr = p.coef.as_ptr() as *const f64;
+    let [ai, bi] = load_records::<2>(coef_ptr, i0 as isize, own);
+    let sci = _mm512_cvtps_pd(_mm256_maskz_loadu_ps(own, p.sc.as_ptr().add(i0)));
+    let bli = _mm256_maskz_loadu_epi32(own, p.blk.as_ptr().add(i0) as *const i32);
+    let mut acc = [zero; D];
+    let mut broke = 0u64;
+    // Adds the slot's force to `acc`; returns the lanes that break.
+    let mut slot = |nbr: Neighbors<D>, m: u8| -> u8 {
+        let g = geometry::<D>(&nbr.xj, &nbr.uj, &xi, &ui);
+        let (aj, bj, scj, blj) = match nbr.at {
+            Where::Base(base) => {
+                let [aj, bj] = load_records::<2>(coef_ptr, base, m);
+                let scj = _mm256_maskz_loadu_ps(m, p.sc.as_ptr().wrapping_offset(base));
+                let blj = if MAXA {
+                    _mm256_maskz_loadu_epi32(m, p.blk.as_ptr().wrapping_offset(base) as *const i32)
+                } else {
+                    _mm256_setzero_si256()
+                };
+                (aj, bj, scj, blj)
+            }
+            Where::Index(idx) => {
+                let [aj, bj] = gather_records::<2>(
+                    std::slice::from_raw_parts(coef_ptr, 2 * p.coef.len()),
+                    idx,
+                    m,
+                );
+                let scj =
+                    _mm256_mmask_i32gather_ps::<4>(_mm256_setzero_ps(), m, idx, p.sc.as_ptr());
+                let blj = if MAXA {
+                    _mm256_mmask_i32gather_epi32::<4>(
+                        _mm256_setzero_si256(),
+                        m,
+                        idx,
+                        p.blk.as_ptr() as *const i32,
+                    )
+                } else {
+                    _mm256_setzero_si256()
+                };
+                (aj, bj, scj, blj)
+            }
+        };
+        let (ylen, rs, positive) = length_and_inverse(g.yy);
+        let den = _mm512_add_pd(ylen, nbr.r0);
+        let r0den = _mm512_mul_pd(nbr.r0, den);
+        // t = V β ω r0 [(A_i + A_j) + (B_i + B_j) e/r0] / |Y|, applied to Y.
+        let stretch = _mm512_mul_pd(g.num, recip(r0den));
+        let t = _mm512_mul_pd(
+            _mm512_mul_pd(_mm512_mul_pd(nbr.vj, nbr.wr0), rs),
+            _mm512_fmadd_pd(_mm512_add_pd(bi, bj), stretch, _mm512_add_pd(ai, aj)),
+        );
+        let apply = m & positive;
+        for c in 0..D {
+            acc[c] = _mm512_mask3_fmadd_pd(t, g.y[c], acc[c], apply);
+        }
+        if !BREAK {
+            return 0;
+        }
+        let scj = _mm512_cvtps_pd(scj);
+        let sc = if MAXA {
+            let across = _mm256_cmpneq_epi32_mask(blj, bli);
+            _mm512_mask_blend_pd(across, _mm512_min_pd(sci, scj), _mm512_max_pd(sci, scj))
+        } else {
+            _mm512_min_pd(sci, scj)
+        };
+        // Stretch e/r0 = num/(r0 (|Y| + r0)) > s_c; a NaN state breaks too.
+        _mm512_mask_cmp_pd_mask::<_CMP_NLE_UQ>(m, g.num, _mm512_mul_pd(sc, r0den))
+    };
+    for k in 0..s.reg_base.len() {
+        let m = reg_intact[k];
+        if m != 0 {
+            let brk = slot(regular::<D, I, B>(p.x, p.u, p.vol, s.reg_base[k], s.reg_r0[k], m, w), m);
+            reg_intact[k] &= !brk;
+            broke += brk.count_ones() as u64;
+        }
+    }
+    for k in 0..s.irr_neighbor.len() {
+        let m = irr_intact[k];
+        if m != 0 {
+            let nbr = irregular::<D, I, B>(p.x, p.u, p.vol, &s.irr_neighbor[k], &s.irr_r0[k], m, w);
+            let brk = slot(nbr, m);
+            irr_intact[k] &= !brk;
+            broke += brk.count_ones() as u64;
+        }
+    }
+    let mut lanes_out = [[0.0; LANES]; D];
+    for c in 0..D {
+        _mm512_storeu_pd(lanes_out[c].as_mut_ptr(), acc[c]);
+    }
+    for l in 0..lanes {
+        for c in 0..D {
+            out[l * D + c] = lanes_out[c][l];
+        }
+    }
+    broke
+}

@@ -1,0 +1,583 @@
+//! The model's hot kernels on the compact [`BondList`]: 2D and 3D LPS, any influence
+//! function, optional LAMMPS partial volume, per-particle materials.
+//!
+//! Per step there are two passes over the bonds, both gathers (particle i writes only its
+//! own outputs, sums in CSR order), so results are bit-identical for any thread count:
+//!
+//! 1. [`dilatation_and_coefficients`]: θ_i = (d/m_i) Σ_intact V_j β ωr0 e, then the
+//!    per-particle force coefficients (computed once per step) A_i = (d ψ_i − c_d μ θ_i/d)/m_i,
+//!    B_i = c_d μ/m_i, ψ_i = κθ_i − αp_i − τΔT_i (τ = 3Kα_T in 3D and plane strain,
+//!    2κ'α_T in plane stress);
+//! 2. [`force_and_break`]: f_i = Σ_intact V_j β ω [(A_i + A_j) r0 + (B_i + B_j) e] Y/|Y| (+ body
+//!    force), then the bond breaks if its stretch e/r0 of this same state exceeds
+//!    s_c = min(s_i, s_j) (or max across blocks with `interface = "stronger"`).
+//!
+//! With e = num/(|Y| + r0), num = 2ξ·η + η·η, each pass costs one sqrt and one division
+//! per bond: the force term is V β (ω r0) [(A_i+A_j) r0 (|Y|+r0) + (B_i+B_j) num] /
+//! (r0 (|Y|+r0) |Y|) and the break test is num > s_c r0 (|Y|+r0). ω and β are recomputed
+//! from the stored f32 r0 (no per-bond weight array).
+
+use crate::config::Influence;
+use crate::bond_list::{BondList, LANES};
+use portable::ForceInputs;
+use rayon::prelude::*;
+
+#[cfg(target_arch = "x86_64")]
+mod avx512;
+mod portable;
+
+/// Particles per parallel task (fixed: the schedule never affects results anyway).
+pub(crate) const CHUNK: usize = 256;
+
+/// Blocks per parallel task of the read-only block passes.
+const BLOCKS_PER_TASK: usize = 32;
+
+/// ω(r0)·r0·β(r0) settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WeightFn {
+    /// Influence function.
+    pub influence: Influence,
+    /// Horizon δ, m.
+    pub horizon: f64,
+    /// Lattice spacing a for the LAMMPS partial volume, or `None` (β = 1).
+    pub beta_spacing: Option<f64>,
+}
+
+impl WeightFn {
+    /// β(r0): 1 if r0 < δ − a/2, (δ + a/2 − r0)/a within a/2 of the horizon (LAMMPS).
+    pub fn beta(&self, r0: f64) -> f64 {
+        match self.beta_spacing {
+            None => 1.0,
+            Some(a) => Lammps::new(self.horizon, a).beta(r0),
+        }
+    }
+
+    /// ω(r0)·r0·β(r0) (no volume).
+    pub fn wr0(&self, r0: f64) -> f64 {
+        self.influence.eval(r0, self.horizon) * r0 * self.beta(r0)
+    }
+}
+
+pub(crate) trait Infl: Copy + Send + Sync {
+    fn omega_r0(&self, r0: f64) -> f64;
+    /// How the vector loops evaluate it.
+    #[cfg(target_arch = "x86_64")]
+    fn vector_form(&self) -> avx512::InflForm {
+        avx512::InflForm::Lanes
+    }
+}
+pub(crate) trait Beta: Copy + Send + Sync {
+    fn beta(&self, r0: f64) -> f64;
+    /// `Some((c0, 1/a))` for β = min(c0 − r0/a, 1), `None` for β = 1.
+    fn vector_form(&self) -> Option<(f64, f64)>;
+}
+#[derive(Clone, Copy)]
+pub(crate) struct One;
+impl Infl for One {
+    #[inline(always)]
+    fn omega_r0(&self, r0: f64) -> f64 {
+        r0
+    }
+    #[cfg(target_arch = "x86_64")]
+    fn vector_form(&self) -> avx512::InflForm {
+        avx512::InflForm::R0
+    }
+}
+#[derive(Clone, Copy)]
+pub(crate) struct Inv;
+impl Infl for Inv {
+    #[inline(always)]
+    fn omega_r0(&self, _r0: f64) -> f64 {
+        1.0
+    }
+    #[cfg(target_arch = "x86_64")]
+    fn vector_form(&self) -> avx512::InflForm {
+        avx512::InflForm::One
+    }
+}
+#[derive(Clone, Copy)]
+pub(crate) struct Gauss {
+    inv_d2: f64,
+}
+impl Infl for Gauss {
+    #[inline(always)]
+    fn omega_r0(&self, r0: f64) -> f64 {
+        r0 * (-(r0 * r0) * self.inv_d2).exp()
+    }
+}
+#[derive(Clone, Copy)]
+pub(crate) struct NoBeta;
+impl Beta for NoBeta {
+    #[inline(always)]
+    fn beta(&self, _r0: f64) -> f64 {
+        1.0
+    }
+    fn vector_form(&self) -> Option<(f64, f64)> {
+        None
+    }
+}
+#[derive(Clone, Copy)]
+pub(crate) struct Lammps {
+    c0: f64,
+    inv_a: f64,
+}
+impl Lammps {
+    fn new(horizon: f64, a: f64) -> Self {
+        Lammps {
+            c0: (horizon + 0.5 * a) / a,
+            inv_a: 1.0 / a,
+        }
+    }
+}
+impl Beta for Lammps {
+    #[inline(always)]
+    fn beta(&self, r0: f64) -> f64 {
+        (self.c0 - r0 * self.inv_a).min(1.0)
+    }
+    fn vector_form(&self) -> Option<(f64, f64)> {
+        Some((self.c0, self.inv_a))
+    }
+}
+#[derive(Clone, Copy)]
+pub(crate) struct W<I, B> {
+    i: I,
+    b: B,
+}
+impl<I: Infl, B: Beta> W<I, B> {
+    #[inline(always)]
+    fn wr0(&self, r0: f64) -> f64 {
+        self.i.omega_r0(r0) * self.b.beta(r0)
+    }
+}
+
+/// Expands `$body` with `$w` bound to the concrete weight type of `$wf` (6 variants).
+macro_rules! with_weight {
+    ($wf:expr, $w:ident => $body:expr) => {{
+        let wf: WeightFn = $wf;
+        let gauss = Gauss {
+            inv_d2: 1.0 / (wf.horizon * wf.horizon),
+        };
+        match (wf.influence, wf.beta_spacing) {
+            (Influence::One, None) => {
+                let $w = W { i: One, b: NoBeta };
+                $body
+            }
+            (Influence::InverseDistance, None) => {
+                let $w = W { i: Inv, b: NoBeta };
+                $body
+            }
+            (Influence::Gaussian, None) => {
+                let $w = W {
+                    i: gauss,
+                    b: NoBeta,
+                };
+                $body
+            }
+            (Influence::One, Some(a)) => {
+                let $w = W {
+                    i: One,
+                    b: Lammps::new(wf.horizon, a),
+                };
+                $body
+            }
+            (Influence::InverseDistance, Some(a)) => {
+                let $w = W {
+                    i: Inv,
+                    b: Lammps::new(wf.horizon, a),
+                };
+                $body
+            }
+            (Influence::Gaussian, Some(a)) => {
+                let $w = W {
+                    i: gauss,
+                    b: Lammps::new(wf.horizon, a),
+                };
+                $body
+            }
+        }
+    }};
+}
+
+/// True when this CPU runs the [`avx512`] family loops (AVX-512 F and VL, FMA). The
+/// choice depends on the CPU only, never on the thread count.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+fn simd() -> bool {
+    std::is_x86_feature_detected!("avx512f")
+        && std::is_x86_feature_detected!("avx512vl")
+        && std::is_x86_feature_detected!("fma")
+}
+
+/// `$vector` (an `avx512` call) when [`simd`] holds, else `$portable`.
+macro_rules! vector_or_portable {
+    ($vector:expr, $portable:expr) => {{
+        #[cfg(target_arch = "x86_64")]
+        {
+            if simd() {
+                // SAFETY: the CPU has the features the vector loops enable (`simd`).
+                unsafe { $vector }
+            } else {
+                $portable
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            $portable
+        }
+    }};
+}
+
+/// Material constants of one block for the force state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BlockMaterial {
+    /// κ of the d-dimensional model (κ' in 2D, K in 3D), Pa.
+    pub kappa: f64,
+    /// μ, Pa.
+    pub mu: f64,
+    /// Pore-pressure coefficient (α, or α' in plane stress).
+    pub alpha: f64,
+    /// Thermal coefficient τ (ψ = κθ − αp − τΔT), Pa/K.
+    pub tau: f64,
+    /// Density, kg/m^3.
+    pub density: f64,
+}
+
+/// Reference data shared by the kernels.
+#[derive(Clone, Copy)]
+pub struct Ctx<'a> {
+    /// Dimension (2 or 3).
+    pub dim: usize,
+    /// Reference positions, `dim` per particle.
+    pub positions: &'a [f64],
+    /// Volumes.
+    pub volumes: &'a [f64],
+    /// Block id per particle.
+    pub block: &'a [u32],
+    /// Weight settings.
+    pub weight: WeightFn,
+    /// Materials by block id.
+    pub materials: &'a [BlockMaterial],
+    /// Weighted volume m per particle.
+    pub m: &'a [f64],
+}
+
+
+/// `num > limit`, true also when `num` is NaN (a non-finite state breaks the bond).
+#[inline(always)]
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
+fn exceeds(num: f64, limit: f64) -> bool {
+    !(num <= limit)
+}
+
+/// Weighted volume m_i = Σ_all V_j β ω |ξ|² (initial family; |ξ| exact from the positions,
+/// ω and β from the stored f32 length, consistent with the kernels so that θ is exact for
+/// homogeneous strain at interior sites).
+pub fn weighted_volume(c: &Ctx, bonds: &BondList, m_out: &mut [f64]) {
+    let d = c.dim;
+    let wf = c.weight;
+    m_out
+        .par_iter_mut()
+        .with_min_len(CHUNK)
+        .enumerate()
+        .for_each(|(i, m)| {
+            let mut s = 0.0;
+            bonds.for_each(i, |b| {
+                let mut d2 = 0.0;
+                for k in 0..d {
+                    let t = c.positions[b.j * d + k] - c.positions[i * d + k];
+                    d2 += t * t;
+                }
+                s += c.volumes[b.j] * wf.wr0(b.r0) / b.r0 * d2;
+            });
+            *m = s;
+        });
+}
+
+/// Pass 1: dilatation θ and force coefficients `coef[i] = [A_i, B_i]` for every particle.
+#[allow(clippy::too_many_arguments)]
+pub fn dilatation_and_coefficients(
+    c: &Ctx,
+    bonds: &BondList,
+    u: &[f64],
+    pressure: &[f64],
+    dtemp: Option<&[f64]>,
+    theta: &mut [f64],
+    coef: &mut [[f64; 2]],
+) {
+    with_weight!(c.weight, w => match c.dim {
+        2 => dil_d::<2, _, _>(c, bonds, u, pressure, dtemp, theta, coef, w),
+        3 => dil_d::<3, _, _>(c, bonds, u, pressure, dtemp, theta, coef, w),
+        d => panic!("unsupported dimension {d}"),
+    })
+}
+
+#[allow(clippy::too_many_arguments)]
+fn dil_d<const D: usize, I: Infl, B: Beta>(
+    c: &Ctx,
+    bonds: &BondList,
+    u: &[f64],
+    pressure: &[f64],
+    dtemp: Option<&[f64]>,
+    theta: &mut [f64],
+    coef: &mut [[f64; 2]],
+    w: W<I, B>,
+) {
+    let (x, vol) = (c.positions, c.volumes);
+    let d = D as f64;
+    let cd = if D == 2 { 8.0 } else { 15.0 };
+    let (reg_intact, irr_intact) = (&bonds.reg_intact[..], &bonds.irr_intact[..]);
+    theta
+        .par_chunks_mut(LANES)
+        .zip(coef.par_chunks_mut(LANES))
+        .with_min_len(BLOCKS_PER_TASK)
+        .enumerate()
+        .for_each(|(blk, (th_c, co_c))| {
+            let s = bonds.block(blk);
+            let (r0, r1) = (bonds.reg_start[blk] as usize, bonds.reg_start[blk + 1] as usize);
+            let (i0, i1) = (bonds.irr_start[blk] as usize, bonds.irr_start[blk + 1] as usize);
+            let (ri, ii) = (&reg_intact[r0..r1], &irr_intact[i0..i1]);
+            let first = blk * LANES;
+            let lanes = th_c.len();
+            let sums = vector_or_portable!(
+                avx512::dil_block::<D, I, B>(x, u, vol, &s, ri, ii, first, lanes, w),
+                portable::dil_block::<D, I, B>(x, u, vol, &s, ri, ii, first, lanes, w)
+            );
+            for (l, (th, co)) in th_c.iter_mut().zip(co_c.iter_mut()).enumerate() {
+                let i = first + l;
+                let mi = c.m[i];
+                if mi <= 0.0 {
+                    *th = 0.0;
+                    *co = [0.0, 0.0];
+                    continue;
+                }
+                let t = d * sums[l] / mi;
+                let mat = &c.materials[c.block[i] as usize];
+                let dt = dtemp.map_or(0.0, |a| a[i]);
+                let psi = mat.kappa * t - mat.alpha * pressure[i] - mat.tau * dt;
+                *th = t;
+                *co = [(d * psi - cd * mat.mu * t / d) / mi, cd * mat.mu / mi];
+            }
+        });
+}
+
+/// Critical stretch of a bond from its end values: min (same block, or `interface =
+/// "weaker"`), max (`stronger` across blocks).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StretchRule {
+    /// min(s_i, s_j) always.
+    Min,
+    /// min within a block, max across blocks.
+    MaxAcross,
+}
+
+/// Pass 2: force density (plus `body`, N/m^3, `dim` per particle, if given) and bond
+/// breaking. Returns the number of directed bonds newly broken.
+#[allow(clippy::too_many_arguments)]
+pub fn force_and_break(
+    c: &Ctx,
+    bonds: &mut BondList,
+    u: &[f64],
+    coef: &[[f64; 2]],
+    sc: &[f32],
+    rule: StretchRule,
+    body: Option<&[f64]>,
+    f_out: &mut [f64],
+) -> u64 {
+    let p = ForceInputs {
+        x: c.positions,
+        u,
+        vol: c.volumes,
+        blk: c.block,
+        coef,
+        sc,
+    };
+    with_weight!(c.weight, w => match (c.dim, rule) {
+        (2, StretchRule::Min) => force_d::<2, false, true, _, _>(&p, bonds, body, f_out, w),
+        (3, StretchRule::Min) => force_d::<3, false, true, _, _>(&p, bonds, body, f_out, w),
+        (2, StretchRule::MaxAcross) => force_d::<2, true, true, _, _>(&p, bonds, body, f_out, w),
+        (3, StretchRule::MaxAcross) => force_d::<3, true, true, _, _>(&p, bonds, body, f_out, w),
+        (d, _) => panic!("unsupported dimension {d}"),
+    })
+}
+
+/// Force density only, bonds left as they are (e.g. for ADR iterations).
+pub fn force_only(
+    c: &Ctx,
+    bonds: &BondList,
+    u: &[f64],
+    coef: &[[f64; 2]],
+    body: Option<&[f64]>,
+    f_out: &mut [f64],
+) {
+    let p = ForceInputs {
+        x: c.positions,
+        u,
+        vol: c.volumes,
+        blk: c.block,
+        coef,
+        sc: &[],
+    };
+    with_weight!(c.weight, w => match c.dim {
+        2 => force_only_d::<2, _, _>(&p, bonds, body, f_out, w),
+        3 => force_only_d::<3, _, _>(&p, bonds, body, f_out, w),
+        d => panic!("unsupported dimension {d}"),
+    });
+}
+
+fn force_only_d<const D: usize, I: Infl, B: Beta>(
+    p: &ForceInputs,
+    bonds: &BondList,
+    body: Option<&[f64]>,
+    f_out: &mut [f64],
+    w: W<I, B>,
+) {
+    f_out
+        .par_chunks_mut(LANES * D)
+        .with_min_len(BLOCKS_PER_TASK)
+        .enumerate()
+        .for_each_init(
+            || (Vec::new(), Vec::new()),
+            |(ri, ii): &mut (Vec<u8>, Vec<u8>), (blk, out)| {
+                let s = bonds.block(blk);
+                let (r0, r1) = (bonds.reg_start[blk] as usize, bonds.reg_start[blk + 1] as usize);
+                let (i0, i1) = (bonds.irr_start[blk] as usize, bonds.irr_start[blk + 1] as usize);
+                // Working copies of the masks (never changed without breaking).
+                ri.clear();
+                ri.extend_from_slice(&bonds.reg_intact[r0..r1]);
+                ii.clear();
+                ii.extend_from_slice(&bonds.irr_intact[i0..i1]);
+                let first = blk * LANES;
+                let lanes = out.len() / D;
+                vector_or_portable!(
+                    avx512::force_block::<D, false, false, I, B>(p, &s, ri, ii, first, lanes, w, out),
+                    portable::force_block::<D, false, false, I, B>(p, &s, ri, ii, first, lanes, w, out)
+                );
+                if let Some(bf) = body {
+                    for (k, o) in out.iter_mut().enumerate() {
+                        *o += bf[first * D + k];
+                    }
+                }
+            },
+        );
+}
+
+fn force_d<const D: usize, const MAXA: bool, const BREAK: bool, I: Infl, B: Beta>(
+    p: &ForceInputs,
+    bonds: &mut BondList,
+    body: Option<&[f64]>,
+    f_out: &mut [f64],
+    w: W<I, B>,
+) -> u64 {
+    if bonds.num_particles() == 0 {
+        return 0;
+    }
+    bonds.par_blocks(f_out, D, &|blk, s, ri, ii, out| {
+        let first = blk * LANES;
+        let lanes = out.len() / D;
+        let broke = vector_or_portable!(
+            avx512::force_block::<D, MAXA, BREAK, I, B>(p, &s, ri, ii, first, lanes, w, out),
+            portable::force_block::<D, MAXA, BREAK, I, B>(p, &s, ri, ii, first, lanes, w, out)
+        );
+        if let Some(bf) = body {
+            for (k, o) in out.iter_mut().enumerate() {
+                *o += bf[first * D + k];
+            }
+        }
+        broke
+    })
+}
+
+/// Breaks (without computing forces) every intact bond stretched beyond its critical
+/// stretch; returns the directed count. Used between ADR load steps.
+pub fn break_only(c: &Ctx, bonds: &mut BondList, u: &[f64], sc: &[f32], rule: StretchRule) -> u64 {
+    let d = c.dim;
+    let (x, blk) = (c.positions, c.block);
+    let mut broken = Vec::new();
+    for i in 0..bonds.num_particles() {
+        bonds.for_each(i, |b| {
+            if !b.intact {
+                return;
+            }
+            let (mut xe, mut ee, mut yy) = (0.0, 0.0, 0.0);
+            for k in 0..d {
+                let a = x[b.j * d + k] - x[i * d + k];
+                let e = u[b.j * d + k] - u[i * d + k];
+                xe += a * e;
+                ee += e * e;
+                yy += (a + e) * (a + e);
+            }
+            let num = 2.0 * xe + ee;
+            let den = yy.sqrt() + b.r0;
+            let (si, sj) = (sc[i] as f64, sc[b.j] as f64);
+            let s = if rule == StretchRule::MaxAcross && blk[i] != blk[b.j] {
+                si.max(sj)
+            } else {
+                si.min(sj)
+            };
+            if exceeds(num, s * (b.r0 * den)) {
+                broken.push(b.id);
+            }
+        });
+    }
+    for &id in &broken {
+        bonds.break_bond(id);
+    }
+    broken.len() as u64
+}
+
+/// Damage φ_i = 1 − Σ_intact V_j / Σ_all V_j (no ω, no β: LAMMPS `damage/atom`); 0 for an
+/// empty family.
+pub fn damage(bonds: &BondList, volumes: &[f64], out: &mut [f64]) {
+    out.par_iter_mut()
+        .with_min_len(CHUNK)
+        .enumerate()
+        .for_each(|(i, d)| {
+            let (mut all, mut ok) = (0.0, 0.0);
+            bonds.for_each(i, |b| {
+                let v = volumes[b.j];
+                all += v;
+                if b.intact {
+                    ok += v;
+                }
+            });
+            *d = if all > 0.0 { 1.0 - ok / all } else { 0.0 };
+        });
+}
+
+/// Strain-energy density W_i = κθ_i²/2 + (c_d μ/(2 m_i)) Σ_intact V_j β ω e_d², e_d = e −
+/// θ_i r0/d (θ from pass 1 of the same `u`), J/m^3; pore-pressure and thermal work excluded.
+pub fn strain_energy_density(c: &Ctx, bonds: &BondList, u: &[f64], theta: &[f64], out: &mut [f64]) {
+    let d = c.dim;
+    let cd = if d == 2 { 8.0 } else { 15.0 };
+    let wf = c.weight;
+    out.par_iter_mut()
+        .with_min_len(CHUNK)
+        .enumerate()
+        .for_each(|(i, wi)| {
+            let mi = c.m[i];
+            if mi <= 0.0 {
+                *wi = 0.0;
+                return;
+            }
+            let th = theta[i];
+            let mut s = 0.0;
+            bonds.for_each(i, |b| {
+                if !b.intact {
+                    return;
+                }
+                let (mut num, mut yy, mut ee) = (0.0, 0.0, 0.0);
+                for k in 0..d {
+                    let a = c.positions[b.j * d + k] - c.positions[i * d + k];
+                    let e = u[b.j * d + k] - u[i * d + k];
+                    num += a * e;
+                    ee += e * e;
+                    yy += (a + e) * (a + e);
+                }
+                let e = (2.0 * num + ee) / (yy.sqrt() + b.r0);
+                let ed = e - th * b.r0 / d as f64;
+                s += c.volumes[b.j] * wf.wr0(b.r0) / b.r0 * ed * ed;
+            });
+            let mat = &c.materials[c.block[i] as usize];
+            *wi = 0.5 * mat.kappa * th * th + 0.5 * cd * mat.mu * s / mi;
+        });
+}
