@@ -84,6 +84,11 @@ fn single(n: usize, steps: usize) -> Result<()> {
     eprintln!("RSSDBG before {}", std::fs::read_to_string("/proc/self/status").unwrap().lines().find(|l| l.starts_with("VmRSS")).unwrap());
     let mut model = SolidModel::new(&cfg)?;
     eprintln!("RSSDBG new {} {}", std::fs::read_to_string("/proc/self/status").unwrap().lines().find(|l| l.starts_with("VmRSS")).unwrap(), peak_rss_mb());
+    {
+        let b = model.bonds();
+        let (r, i) = b.slot_counts();
+        eprintln!("SLOTDBG reg {r} irr {i} directed {} lanes/slot {:.2}", b.num_directed(), b.num_directed() as f64 / (r + i) as f64);
+    }
     let t = Instant::now();
     model.advance(0.0, steps as f64 * DT)?;
     let loop_seconds = t.elapsed().as_secs_f64();

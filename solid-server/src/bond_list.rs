@@ -181,17 +181,14 @@ impl BondList {
         }
     }
 
-    /// Intact flag per bond id (false for ids of empty lanes).
+    /// Intact flag of every directed bond, particle by particle, each family in
+    /// [`BondList::for_each`] order.
     pub fn intact_flags(&self) -> Vec<bool> {
-        let lanes = |m: &u8| {
-            let m = *m;
-            (0..LANES).map(move |l| m & (1 << l) != 0)
-        };
-        self.reg_intact
-            .iter()
-            .flat_map(lanes)
-            .chain(self.irr_intact.iter().flat_map(lanes))
-            .collect()
+        let mut v = Vec::with_capacity(self.directed);
+        for i in 0..self.n {
+            self.for_each(i, |b| v.push(b.intact));
+        }
+        v
     }
 
     /// Broken directed bonds.
@@ -406,7 +403,7 @@ mod tests {
         let reference = build_bonds(2, &pos, delta);
         assert_eq!(bl.num_directed(), reference.num_directed());
         let (nreg, nirr) = bl.slot_counts();
-        assert!(nreg > 4 * nirr, "lattice bonds should be mostly regular: {nreg} vs {nirr}");
+        assert!(nreg > 0 && nirr > 0, "both slot kinds exercised: {nreg}, {nirr}");
         let mut seen = vec![false; bl.id_bound()];
         for i in 0..bl.num_particles() {
             let mut got: Vec<(usize, f32)> =
@@ -429,6 +426,27 @@ mod tests {
         assert!(!bl2.intact(id));
         assert_eq!(bl2.count_broken(), 1);
         assert_eq!(bl2.intact_flags().iter().filter(|&&x| x).count(), bl.num_directed() - 1);
+    }
+
+    /// A clean 3D lattice in raster order: almost every bond sits in a regular slot.
+    #[test]
+    fn lattice_bonds_are_regular() {
+        let (nx, ny, nz) = (16usize, 9usize, 7usize);
+        let mut pos = Vec::new();
+        for iz in 0..nz {
+            for iy in 0..ny {
+                for ix in 0..nx {
+                    pos.extend_from_slice(&[ix as f64 * 0.5, iy as f64 * 0.5, iz as f64 * 0.5]);
+                }
+            }
+        }
+        let bl = build_bond_list(3, &pos, 3.015 * 0.5, &|_, _| true);
+        let in_regular: usize = bl.reg_present.iter().map(|m| m.count_ones() as usize).sum();
+        assert!(
+            in_regular as f64 > 0.95 * bl.num_directed() as f64,
+            "{in_regular} of {} bonds in regular slots",
+            bl.num_directed()
+        );
     }
 
     /// Random points (no lattice structure): the same families as the brute-force search.

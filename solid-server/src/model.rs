@@ -14,7 +14,8 @@ use crate::damage::apply_notch_list;
 use crate::error::SolidError;
 use crate::integrator::{kick, kick_drift, micromodulus_2d, micromodulus_3d, stable_time_step};
 use crate::kernel::{
-    self, dilatation_and_coefficients, force_and_break, BlockMaterial, Ctx, StretchRule, WeightFn,
+    self, dilatation_and_coefficients, force_and_break, BlockMaterial, Ctx, Soa, StretchRule,
+    WeightFn,
 };
 use crate::lattice::{lattice, locality_order, mesh_particles};
 use crate::lps::{biot_in_plane, kappa_prime, LpsParams};
@@ -60,6 +61,8 @@ pub struct SolidStepStats {
 pub struct SolidModel {
     dim: usize,
     positions: Vec<f64>,
+    /// The reference positions by component (for the kernels).
+    positions_soa: Soa,
     volumes: Vec<f64>,
     block_ids: Vec<u32>,
     block_names: Vec<String>,
@@ -72,6 +75,8 @@ pub struct SolidModel {
     rule: StretchRule,
     sc: Vec<f32>,
     u: Vec<f64>,
+    /// `u` by component, refreshed before each dilatation pass.
+    u_soa: Soa,
     v: Vec<f64>,
     f: Vec<f64>,
     theta: Vec<f64>,
@@ -243,11 +248,13 @@ impl SolidModel {
             alpha: materials[0].alpha,
         };
 
+        let positions_soa = Soa::from_aos(dim, &particles.positions);
         let mut m = vec![0.0; n];
         {
             let ctx = Ctx {
                 dim,
                 positions: &particles.positions,
+                positions_soa: &positions_soa,
                 volumes: &particles.volumes,
                 block: &block_ids,
                 weight,
@@ -333,6 +340,7 @@ impl SolidModel {
         let mut model = SolidModel {
             dim,
             positions: particles.positions,
+            positions_soa,
             volumes: particles.volumes,
             block_ids,
             block_names,
@@ -348,6 +356,7 @@ impl SolidModel {
             },
             sc,
             u,
+            u_soa: Soa::default(),
             v,
             f: vec![0.0; n * dim],
             theta: vec![0.0; n],
@@ -375,6 +384,7 @@ impl SolidModel {
         Ctx {
             dim: self.dim,
             positions: &self.positions,
+            positions_soa: &self.positions_soa,
             volumes: &self.volumes,
             block: &self.block_ids,
             weight: self.weight,
@@ -427,7 +437,7 @@ impl SolidModel {
         &self.bonds
     }
 
-    /// Intact flag per directed bond.
+    /// Intact flag of every directed bond ([`BondList::intact_flags`]).
     pub fn intact(&self) -> Vec<bool> {
         self.bonds.intact_flags()
     }
@@ -545,9 +555,11 @@ impl SolidModel {
 
     /// Pass 1 for the current `u` (θ, coefficients).
     fn pass1(&mut self) {
+        self.u_soa.assign(self.dim, &self.u);
         let c = Ctx {
             dim: self.dim,
             positions: &self.positions,
+            positions_soa: &self.positions_soa,
             volumes: &self.volumes,
             block: &self.block_ids,
             weight: self.weight,
@@ -557,7 +569,7 @@ impl SolidModel {
         dilatation_and_coefficients(
             &c,
             &self.bonds,
-            &self.u,
+            &self.u_soa,
             &self.pressure,
             self.dtemp.as_deref(),
             &mut self.theta,
@@ -573,7 +585,7 @@ impl SolidModel {
         kernel::force_only(
             &c,
             &self.bonds,
-            &self.u,
+            &self.u_soa,
             &self.coef,
             self.body.as_deref(),
             &mut f,
@@ -588,6 +600,7 @@ impl SolidModel {
         let c = Ctx {
             dim: self.dim,
             positions: &self.positions,
+            positions_soa: &self.positions_soa,
             volumes: &self.volumes,
             block: &self.block_ids,
             weight: self.weight,
@@ -597,7 +610,7 @@ impl SolidModel {
         force_and_break(
             &c,
             &mut self.bonds,
-            &self.u,
+            &self.u_soa,
             &self.coef,
             &self.sc,
             self.rule,
@@ -724,7 +737,7 @@ impl SolidModel {
         dilatation_and_coefficients(
             &c,
             &self.bonds,
-            &self.u,
+            &Soa::from_aos(self.dim, &self.u),
             &self.pressure,
             None,
             &mut theta,
@@ -805,6 +818,7 @@ impl SolidModel {
         ModelParts {
             dim: self.dim,
             positions: &self.positions,
+            positions_soa: &self.positions_soa,
             volumes: &self.volumes,
             block_ids: &self.block_ids,
             bonds: &mut self.bonds,
@@ -839,6 +853,7 @@ impl SolidModel {
 pub(crate) struct ModelParts<'a> {
     pub dim: usize,
     pub positions: &'a [f64],
+    pub positions_soa: &'a Soa,
     pub volumes: &'a [f64],
     pub block_ids: &'a [u32],
     pub bonds: &'a mut BondList,

@@ -5,7 +5,6 @@ use crate::config::{
     BoundaryConfig, BoundaryKind, Component, Influence, IntegratorConfig, LatticeConfig,
     MaterialConfig, ModelConfig, Plane, RegionConfig, SolidConfig,
 };
-use crate::neighbors::reverse_index_csr;
 use crate::{SolidError, SolidModel};
 
 fn plate(nx: usize, ny: usize, h: f64) -> SolidConfig {
@@ -249,10 +248,14 @@ fn broken_bonds_are_always_symmetric() {
     }
     assert!(total > 0, "the test must break bonds");
     assert_eq!(m.broken_bonds(), notch + total);
-    let rev = reverse_index_csr(&m.bonds().offsets, &m.bonds().neighbor);
-    let intact = m.intact();
-    for (b, &r) in rev.iter().enumerate() {
-        assert_eq!(intact[b], intact[r]);
+    // Both directions of every bond break together.
+    let bonds = m.bonds();
+    for i in 0..bonds.num_particles() {
+        for b in bonds.family(i) {
+            let twin = bonds.family(b.j).into_iter().find(|t| t.j == i).expect("twin bond");
+            assert_eq!(b.intact, twin.intact, "bond {i}-{}", b.j);
+            assert_eq!(b.r0.to_bits(), twin.r0.to_bits());
+        }
     }
     assert_eq!(m.bonds().count_broken(), 2 * m.broken_bonds());
 }

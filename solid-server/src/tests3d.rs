@@ -106,12 +106,11 @@ fn site_stress(m: &SolidModel, i: usize) -> [[f64; 3]; 3] {
     let [ai, bi] = m.coefficients()[i];
     let wf = m.weight_fn();
     let mut s = [[0.0; 3]; 3];
-    for bd in b.range(i) {
-        if !b.intact(bd) {
+    for bd in b.family(i) {
+        if !bd.intact {
             continue;
         }
-        let j = b.neighbor[bd] as usize;
-        let r0 = b.r0(bd);
+        let (j, r0) = (bd.j, bd.r0);
         let xi: Vec<f64> = (0..d).map(|k| x[j * d + k] - x[i * d + k]).collect();
         let y: Vec<f64> = (0..d)
             .map(|k| xi[k] + u[j * d + k] - u[i * d + k])
@@ -153,7 +152,7 @@ fn lammps_interior_anchors_and_exact_dilatation() {
         with_gradient(&mut cfg, h, centre);
         let mut m = SolidModel::new(&cfg).expect("model");
         let c = nearest(&m, &centre);
-        assert_eq!(m.bonds().range(c).len(), 122);
+        assert_eq!(m.bonds().family(c).len(), 122);
         let ma4 = m.weighted_volume()[c] / a.powi(4);
         assert!((ma4 - m_anchor).abs() < 0.005, "{pv}: m = {ma4} a^4");
         m.evaluate_forces();

@@ -6,7 +6,7 @@ use crate::adr::{bond_stiffness_sum, fictitious_density_lps, relax, AdrSettings}
 use crate::config::{Covariance, MaterialConfig, Plane, QoiConfig, QoiKind};
 use crate::error::SolidError;
 use crate::integrator::{micromodulus_2d, micromodulus_3d};
-use crate::kernel::{self, dilatation_and_coefficients, Ctx};
+use crate::kernel::{self, dilatation_and_coefficients, Ctx, Soa};
 use crate::model::{Qoi, SolidModel, SolidStepStats};
 use crate::random_field::{bounded, coarse_grid, KlField};
 use crate::ConfigError;
@@ -190,10 +190,12 @@ pub(crate) fn adr_load_step(
     let mut u = std::mem::take(p.u);
     let mut v = vec![0.0; ndof];
     let mut last = None;
+    let mut u_soa = Soa::default();
     for _ in 0..MAX_BREAK_ROUNDS {
         let c = Ctx {
             dim,
             positions: p.positions,
+            positions_soa: p.positions_soa,
             volumes: p.volumes,
             block: p.block_ids,
             weight: p.weight,
@@ -203,8 +205,9 @@ pub(crate) fn adr_load_step(
         let bonds = &*p.bonds;
         let (pressure, dtemp, body) = (p.pressure, p.dtemp, p.body);
         let report = relax(&mut u, &mut v, &lam, &fixed, &settings, |uu, f| {
-            dilatation_and_coefficients(&c, bonds, uu, pressure, dtemp, &mut theta, &mut coef);
-            kernel::force_only(&c, bonds, uu, &coef, body, f);
+            u_soa.assign(dim, uu);
+            dilatation_and_coefficients(&c, bonds, &u_soa, pressure, dtemp, &mut theta, &mut coef);
+            kernel::force_only(&c, bonds, &u_soa, &coef, body, f);
         });
         iterations += report.iterations as u64;
         last = Some(report);

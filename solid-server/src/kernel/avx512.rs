@@ -156,6 +156,26 @@ unsafe fn load_records<const D: usize>(a: *const f64, p: isize, m: u8) -> [__m51
     o
 }
 
+/// Components `p .. p + 8` of a structure-of-arrays field (lanes outside `m` not read, 0).
+#[inline(always)]
+unsafe fn load_comps<const D: usize>(a: &[&[f64]; D], p: isize, m: u8) -> [__m512d; D] {
+    let mut o = [_mm512_setzero_pd(); D];
+    for c in 0..D {
+        o[c] = _mm512_maskz_loadu_pd(m, a[c].as_ptr().wrapping_offset(p));
+    }
+    o
+}
+
+/// Components of particles `idx` of a structure-of-arrays field (lanes outside `m`: 0).
+#[inline(always)]
+unsafe fn gather_comps<const D: usize>(a: &[&[f64]; D], idx: __m256i, m: u8) -> [__m512d; D] {
+    let mut o = [_mm512_setzero_pd(); D];
+    for c in 0..D {
+        o[c] = _mm512_mask_i32gather_pd::<8>(_mm512_setzero_pd(), m, idx, a[c].as_ptr());
+    }
+    o
+}
+
 /// Components of the `D`-vectors of the 8 records `idx` (lanes outside `m` are 0).
 #[inline(always)]
 unsafe fn gather_records<const D: usize>(a: &[f64], idx: __m256i, m: u8) -> [__m512d; D] {
@@ -225,8 +245,8 @@ enum Where {
 
 #[inline(always)]
 unsafe fn regular<const D: usize, I: Infl, B: Beta>(
-    x: &[f64],
-    u: &[f64],
+    x: &[&[f64]; D],
+    u: &[&[f64]; D],
     vol: &[f64],
     base: i32,
     r0: f32,
@@ -236,8 +256,8 @@ unsafe fn regular<const D: usize, I: Infl, B: Beta>(
     let base = base as isize;
     let r0 = r0 as f64;
     Neighbors {
-        xj: load_records::<D>(x.as_ptr(), base, m),
-        uj: load_records::<D>(u.as_ptr(), base, m),
+        xj: load_comps::<D>(x, base, m),
+        uj: load_comps::<D>(u, base, m),
         vj: _mm512_maskz_loadu_pd(m, vol.as_ptr().wrapping_offset(base)),
         r0: _mm512_set1_pd(r0),
         wr0: _mm512_set1_pd(w.wr0(r0)),
@@ -247,8 +267,8 @@ unsafe fn regular<const D: usize, I: Infl, B: Beta>(
 
 #[inline(always)]
 unsafe fn irregular<const D: usize, I: Infl, B: Beta>(
-    x: &[f64],
-    u: &[f64],
+    x: &[&[f64]; D],
+    u: &[&[f64]; D],
     vol: &[f64],
     nb: &[u32; LANES],
     len: &[f32; LANES],
@@ -258,8 +278,8 @@ unsafe fn irregular<const D: usize, I: Infl, B: Beta>(
     let idx = _mm256_loadu_si256(nb.as_ptr() as *const __m256i);
     let r0 = _mm512_cvtps_pd(_mm256_loadu_ps(len.as_ptr()));
     Neighbors {
-        xj: gather_records::<D>(x, idx, m),
-        uj: gather_records::<D>(u, idx, m),
+        xj: gather_comps::<D>(x, idx, m),
+        uj: gather_comps::<D>(u, idx, m),
         vj: _mm512_mask_i32gather_pd::<8>(_mm512_setzero_pd(), m, idx, vol.as_ptr()),
         r0,
         wr0: weight(w, r0),
@@ -271,8 +291,8 @@ unsafe fn irregular<const D: usize, I: Infl, B: Beta>(
 #[target_feature(enable = "avx512f,avx512vl,fma")]
 #[allow(clippy::too_many_arguments)]
 pub(super) unsafe fn dil_block<const D: usize, I: Infl, B: Beta>(
-    x: &[f64],
-    u: &[f64],
+    x: &[&[f64]; D],
+    u: &[&[f64]; D],
     vol: &[f64],
     s: &BlockSlots,
     reg_intact: &[u8],
@@ -285,8 +305,8 @@ pub(super) unsafe fn dil_block<const D: usize, I: Infl, B: Beta>(
     // j = base + lane < N there, irregular ones particle indices < N (BondList invariant),
     // and the block's own lanes are i0 + lane < N.
     let own = first_lanes(lanes);
-    let xi = load_records::<D>(x.as_ptr(), i0 as isize, own);
-    let ui = load_records::<D>(u.as_ptr(), i0 as isize, own);
+    let xi = load_comps::<D>(x, i0 as isize, own);
+    let ui = load_comps::<D>(u, i0 as isize, own);
     let mut acc = _mm512_setzero_pd();
     let mut add = |nbr: Neighbors<D>, m: u8| {
         let g = geometry::<D>(&nbr.xj, &nbr.uj, &xi, &ui);
@@ -324,7 +344,7 @@ pub(super) unsafe fn force_block<
     I: Infl,
     B: Beta,
 >(
-    p: &ForceInputs,
+    p: &ForceInputs<D>,
     s: &BlockSlots,
     reg_intact: &mut [u8],
     irr_intact: &mut [u8],
@@ -336,12 +356,19 @@ pub(super) unsafe fn force_block<
     // SAFETY (whole function): as in `dil_block`; `coef` holds 2 f64 per particle.
     let own = first_lanes(lanes);
     let zero = _mm512_setzero_pd();
-    let xi = load_records::<D>(p.x.as_ptr(), i0 as isize, own);
-    let ui = load_records::<D>(p.u.as_ptr(), i0 as isize, own);
+    let xi = load_comps::<D>(&p.x, i0 as isize, own);
+    let ui = load_comps::<D>(&p.u, i0 as isize, own);
     let coef_ptr = p.coef.as_ptr() as *const f64;
     let [ai, bi] = load_records::<2>(coef_ptr, i0 as isize, own);
-    let sci = _mm512_cvtps_pd(_mm256_maskz_loadu_ps(own, p.sc.as_ptr().add(i0)));
-    let bli = _mm256_maskz_loadu_epi32(own, p.blk.as_ptr().add(i0) as *const i32);
+    // Critical stretches and blocks are read only when breaking (`sc` may be empty).
+    let (sci, bli) = if BREAK {
+        (
+            _mm512_cvtps_pd(_mm256_maskz_loadu_ps(own, p.sc.as_ptr().add(i0))),
+            _mm256_maskz_loadu_epi32(own, p.blk.as_ptr().add(i0) as *const i32),
+        )
+    } else {
+        (zero, _mm256_setzero_si256())
+    };
     let mut acc = [zero; D];
     let mut broke = 0u64;
     // Adds the slot's force to `acc`; returns the lanes that break.
@@ -350,7 +377,11 @@ pub(super) unsafe fn force_block<
         let (aj, bj, scj, blj) = match nbr.at {
             Where::Base(base) => {
                 let [aj, bj] = load_records::<2>(coef_ptr, base, m);
-                let scj = _mm256_maskz_loadu_ps(m, p.sc.as_ptr().wrapping_offset(base));
+                let scj = if BREAK {
+                    _mm256_maskz_loadu_ps(m, p.sc.as_ptr().wrapping_offset(base))
+                } else {
+                    _mm256_setzero_ps()
+                };
                 let blj = if MAXA {
                     _mm256_maskz_loadu_epi32(m, p.blk.as_ptr().wrapping_offset(base) as *const i32)
                 } else {
@@ -364,8 +395,11 @@ pub(super) unsafe fn force_block<
                     idx,
                     m,
                 );
-                let scj =
-                    _mm256_mmask_i32gather_ps::<4>(_mm256_setzero_ps(), m, idx, p.sc.as_ptr());
+                let scj = if BREAK {
+                    _mm256_mmask_i32gather_ps::<4>(_mm256_setzero_ps(), m, idx, p.sc.as_ptr())
+                } else {
+                    _mm256_setzero_ps()
+                };
                 let blj = if MAXA {
                     _mm256_mmask_i32gather_epi32::<4>(
                         _mm256_setzero_si256(),
@@ -408,7 +442,7 @@ pub(super) unsafe fn force_block<
     for k in 0..s.reg_base.len() {
         let m = reg_intact[k];
         if m != 0 {
-            let brk = slot(regular::<D, I, B>(p.x, p.u, p.vol, s.reg_base[k], s.reg_r0[k], m, w), m);
+            let brk = slot(regular::<D, I, B>(&p.x, &p.u, p.vol, s.reg_base[k], s.reg_r0[k], m, w), m);
             reg_intact[k] &= !brk;
             broke += brk.count_ones() as u64;
         }
@@ -416,7 +450,7 @@ pub(super) unsafe fn force_block<
     for k in 0..s.irr_neighbor.len() {
         let m = irr_intact[k];
         if m != 0 {
-            let nbr = irregular::<D, I, B>(p.x, p.u, p.vol, &s.irr_neighbor[k], &s.irr_r0[k], m, w);
+            let nbr = irregular::<D, I, B>(&p.x, &p.u, p.vol, &s.irr_neighbor[k], &s.irr_r0[k], m, w);
             let brk = slot(nbr, m);
             irr_intact[k] &= !brk;
             broke += brk.count_ones() as u64;

@@ -249,6 +249,8 @@ pub struct Ctx<'a> {
     pub dim: usize,
     /// Reference positions, `dim` per particle.
     pub positions: &'a [f64],
+    /// The same positions by component (what the block kernels read).
+    pub positions_soa: &'a Soa,
     /// Volumes.
     pub volumes: &'a [f64],
     /// Block id per particle.
@@ -261,6 +263,55 @@ pub struct Ctx<'a> {
     pub m: &'a [f64],
 }
 
+
+/// A per-particle vector field by component (component c of particle i at `c·n + i`), the
+/// layout the block kernels read: a slot's eight neighbours are then one contiguous load
+/// per component.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Soa {
+    dim: usize,
+    n: usize,
+    data: Vec<f64>,
+}
+
+impl Soa {
+    /// The field `aos` (`dim` values per particle) by component.
+    pub fn from_aos(dim: usize, aos: &[f64]) -> Soa {
+        let mut s = Soa::default();
+        s.assign(dim, aos);
+        s
+    }
+
+    /// Overwrites with `aos` (`dim` values per particle), reusing the allocation.
+    pub fn assign(&mut self, dim: usize, aos: &[f64]) {
+        let n = aos.len() / dim;
+        self.dim = dim;
+        self.n = n;
+        self.data.resize(dim * n, 0.0);
+        if n == 0 {
+            return;
+        }
+        self.data
+            .par_chunks_mut(n)
+            .enumerate()
+            .for_each(|(c, comp)| {
+                comp.par_iter_mut()
+                    .with_min_len(4096)
+                    .enumerate()
+                    .for_each(|(i, v)| *v = aos[i * dim + c]);
+            });
+    }
+
+    /// Component `c` of every particle.
+    pub fn comp(&self, c: usize) -> &[f64] {
+        &self.data[c * self.n..(c + 1) * self.n]
+    }
+
+    fn comps<const D: usize>(&self) -> [&[f64]; D] {
+        assert_eq!(self.dim, D, "field dimension");
+        std::array::from_fn(|c| self.comp(c))
+    }
+}
 
 /// `num > limit`, true also when `num` is NaN (a non-finite state breaks the bond).
 #[inline(always)]
@@ -298,7 +349,7 @@ pub fn weighted_volume(c: &Ctx, bonds: &BondList, m_out: &mut [f64]) {
 pub fn dilatation_and_coefficients(
     c: &Ctx,
     bonds: &BondList,
-    u: &[f64],
+    u: &Soa,
     pressure: &[f64],
     dtemp: Option<&[f64]>,
     theta: &mut [f64],
@@ -315,14 +366,14 @@ pub fn dilatation_and_coefficients(
 fn dil_d<const D: usize, I: Infl, B: Beta>(
     c: &Ctx,
     bonds: &BondList,
-    u: &[f64],
+    u: &Soa,
     pressure: &[f64],
     dtemp: Option<&[f64]>,
     theta: &mut [f64],
     coef: &mut [[f64; 2]],
     w: W<I, B>,
 ) {
-    let (x, vol) = (c.positions, c.volumes);
+    let (x, u, vol) = (&c.positions_soa.comps::<D>(), &u.comps::<D>(), c.volumes);
     let d = D as f64;
     let cd = if D == 2 { 8.0 } else { 15.0 };
     let (reg_intact, irr_intact) = (&bonds.reg_intact[..], &bonds.irr_intact[..]);
@@ -376,26 +427,30 @@ pub enum StretchRule {
 pub fn force_and_break(
     c: &Ctx,
     bonds: &mut BondList,
-    u: &[f64],
+    u: &Soa,
     coef: &[[f64; 2]],
     sc: &[f32],
     rule: StretchRule,
     body: Option<&[f64]>,
     f_out: &mut [f64],
 ) -> u64 {
-    let p = ForceInputs {
-        x: c.positions,
-        u,
-        vol: c.volumes,
-        blk: c.block,
-        coef,
-        sc,
-    };
+    macro_rules! inputs {
+        ($d:literal) => {
+            ForceInputs::<$d> {
+                x: c.positions_soa.comps::<$d>(),
+                u: u.comps::<$d>(),
+                vol: c.volumes,
+                blk: c.block,
+                coef,
+                sc,
+            }
+        };
+    }
     with_weight!(c.weight, w => match (c.dim, rule) {
-        (2, StretchRule::Min) => force_d::<2, false, true, _, _>(&p, bonds, body, f_out, w),
-        (3, StretchRule::Min) => force_d::<3, false, true, _, _>(&p, bonds, body, f_out, w),
-        (2, StretchRule::MaxAcross) => force_d::<2, true, true, _, _>(&p, bonds, body, f_out, w),
-        (3, StretchRule::MaxAcross) => force_d::<3, true, true, _, _>(&p, bonds, body, f_out, w),
+        (2, StretchRule::Min) => force_d::<2, false, _, _>(&inputs!(2), bonds, body, f_out, w),
+        (3, StretchRule::Min) => force_d::<3, false, _, _>(&inputs!(3), bonds, body, f_out, w),
+        (2, StretchRule::MaxAcross) => force_d::<2, true, _, _>(&inputs!(2), bonds, body, f_out, w),
+        (3, StretchRule::MaxAcross) => force_d::<3, true, _, _>(&inputs!(3), bonds, body, f_out, w),
         (d, _) => panic!("unsupported dimension {d}"),
     })
 }
@@ -404,28 +459,32 @@ pub fn force_and_break(
 pub fn force_only(
     c: &Ctx,
     bonds: &BondList,
-    u: &[f64],
+    u: &Soa,
     coef: &[[f64; 2]],
     body: Option<&[f64]>,
     f_out: &mut [f64],
 ) {
-    let p = ForceInputs {
-        x: c.positions,
-        u,
-        vol: c.volumes,
-        blk: c.block,
-        coef,
-        sc: &[],
-    };
+    macro_rules! inputs {
+        ($d:literal) => {
+            ForceInputs::<$d> {
+                x: c.positions_soa.comps::<$d>(),
+                u: u.comps::<$d>(),
+                vol: c.volumes,
+                blk: c.block,
+                coef,
+                sc: &[],
+            }
+        };
+    }
     with_weight!(c.weight, w => match c.dim {
-        2 => force_only_d::<2, _, _>(&p, bonds, body, f_out, w),
-        3 => force_only_d::<3, _, _>(&p, bonds, body, f_out, w),
+        2 => force_only_d::<2, _, _>(&inputs!(2), bonds, body, f_out, w),
+        3 => force_only_d::<3, _, _>(&inputs!(3), bonds, body, f_out, w),
         d => panic!("unsupported dimension {d}"),
     });
 }
 
 fn force_only_d<const D: usize, I: Infl, B: Beta>(
-    p: &ForceInputs,
+    p: &ForceInputs<D>,
     bonds: &BondList,
     body: Option<&[f64]>,
     f_out: &mut [f64],
@@ -461,8 +520,8 @@ fn force_only_d<const D: usize, I: Infl, B: Beta>(
         );
 }
 
-fn force_d<const D: usize, const MAXA: bool, const BREAK: bool, I: Infl, B: Beta>(
-    p: &ForceInputs,
+fn force_d<const D: usize, const MAXA: bool, I: Infl, B: Beta>(
+    p: &ForceInputs<D>,
     bonds: &mut BondList,
     body: Option<&[f64]>,
     f_out: &mut [f64],
@@ -475,8 +534,8 @@ fn force_d<const D: usize, const MAXA: bool, const BREAK: bool, I: Infl, B: Beta
         let first = blk * LANES;
         let lanes = out.len() / D;
         let broke = vector_or_portable!(
-            avx512::force_block::<D, MAXA, BREAK, I, B>(p, &s, ri, ii, first, lanes, w, out),
-            portable::force_block::<D, MAXA, BREAK, I, B>(p, &s, ri, ii, first, lanes, w, out)
+            avx512::force_block::<D, MAXA, true, I, B>(p, &s, ri, ii, first, lanes, w, out),
+            portable::force_block::<D, MAXA, true, I, B>(p, &s, ri, ii, first, lanes, w, out)
         );
         if let Some(bf) = body {
             for (k, o) in out.iter_mut().enumerate() {
@@ -580,4 +639,113 @@ pub fn strain_energy_density(c: &Ctx, bonds: &BondList, u: &[f64], theta: &[f64]
             let mat = &c.materials[c.block[i] as usize];
             *wi = 0.5 * mat.kappa * th * th + 0.5 * cd * mat.mu * s / mi;
         });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bond_list::build_bond_list;
+
+    /// A lattice with a jittered corner (irregular slots) and a random displacement.
+    fn body(dim: usize) -> (Vec<f64>, Vec<f64>, BondList) {
+        let (nx, ny, nz) = (13usize, 9usize, if dim == 3 { 6 } else { 1 });
+        let mut s: u64 = 7;
+        let mut rnd = move || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut x = Vec::new();
+        let mut u = Vec::new();
+        for iz in 0..nz {
+            for iy in 0..ny {
+                for ix in 0..nx {
+                    let jit = if ix > 9 { 0.02 } else { 0.0 };
+                    let p = [ix as f64 + jit * rnd(), iy as f64 + jit * rnd(), iz as f64];
+                    x.extend_from_slice(&p[..dim]);
+                    for _ in 0..dim {
+                        u.push(2e-3 * rnd());
+                    }
+                }
+            }
+        }
+        let bonds = build_bond_list(dim, &x, 3.015, &|_, _| true);
+        (x, u, bonds)
+    }
+
+    /// The AVX-512 block loops agree with the portable ones to 1e-12 (relative to the
+    /// largest term) and break the same bonds.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn vector_loops_match_portable_loops() {
+        if !simd() {
+            eprintln!("no AVX-512 here: nothing to compare");
+            return;
+        }
+        fn check<const D: usize>() {
+            let (x, u, bonds) = body(D);
+            let n = bonds.num_particles();
+            let (xs, us) = (Soa::from_aos(D, &x), Soa::from_aos(D, &u));
+            let (xs, us) = (xs.comps::<D>(), us.comps::<D>());
+            let vol = vec![1.0; n];
+            let blk = vec![0u32; n];
+            let coef: Vec<[f64; 2]> = (0..n).map(|i| [1.0 + i as f64 * 1e-3, 2.0]).collect();
+            let sc = vec![1.2e-3f32; n];
+            let w = W {
+                i: Inv,
+                b: Lammps::new(3.015, 1.0),
+            };
+            let p = ForceInputs::<D> {
+                x: xs,
+                u: us,
+                vol: &vol,
+                blk: &blk,
+                coef: &coef,
+                sc: &sc,
+            };
+            let (mut worst, mut scale, mut broke) = (0.0f64, 0.0f64, 0u64);
+            let (nreg, nirr) = bonds.slot_counts();
+            assert!(nreg > 0 && nirr > 0);
+            for b in 0..bonds.num_blocks() {
+                let s = bonds.block(b);
+                let (r0, r1) = (bonds.reg_start[b] as usize, bonds.reg_start[b + 1] as usize);
+                let (i0, i1) = (bonds.irr_start[b] as usize, bonds.irr_start[b + 1] as usize);
+                let (ri, ii) = (&bonds.reg_intact[r0..r1], &bonds.irr_intact[i0..i1]);
+                let lanes = (n - b * LANES).min(LANES);
+                let first = b * LANES;
+                let a = portable::dil_block::<D, _, _>(&xs, &us, &vol, &s, ri, ii, first, lanes, w);
+                // SAFETY: `simd` checked above.
+                let v = unsafe {
+                    avx512::dil_block::<D, _, _>(&xs, &us, &vol, &s, ri, ii, first, lanes, w)
+                };
+                for l in 0..lanes {
+                    worst = worst.max((a[l] - v[l]).abs());
+                    scale = scale.max(a[l].abs());
+                }
+                let (mut ra, mut ia) = (ri.to_vec(), ii.to_vec());
+                let (mut rv, mut iv) = (ri.to_vec(), ii.to_vec());
+                let (mut fa, mut fv) = (vec![0.0; lanes * D], vec![0.0; lanes * D]);
+                let ba = portable::force_block::<D, false, true, _, _>(
+                    &p, &s, &mut ra, &mut ia, first, lanes, w, &mut fa,
+                );
+                // SAFETY: `simd` checked above.
+                let bv = unsafe {
+                    avx512::force_block::<D, false, true, _, _>(
+                        &p, &s, &mut rv, &mut iv, first, lanes, w, &mut fv,
+                    )
+                };
+                assert_eq!((ba, &ra, &ia), (bv, &rv, &iv), "block {b}: same bonds break");
+                broke += ba;
+                let fs = fa.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                for (a, v) in fa.iter().zip(&fv) {
+                    assert!((a - v).abs() <= 1e-12 * fs, "block {b}: force {a} vs {v}");
+                }
+            }
+            assert!(worst <= 1e-12 * scale, "dilatation sums differ by {worst} of {scale}");
+            assert!(broke > 0 && (broke as usize) < bonds.num_directed() / 2);
+        }
+        check::<2>();
+        check::<3>();
+    }
 }

@@ -52,8 +52,8 @@ pub(super) enum SlotKind {
 /// ξ·η-form bond geometry: (Y, num = 2ξ·η + η·η, |Y|²).
 #[inline(always)]
 fn geometry<const D: usize>(
-    x: &[f64],
-    u: &[f64],
+    x: &[&[f64]; D],
+    u: &[&[f64]; D],
     xi: &[f64; D],
     ui: &[f64; D],
     j: usize,
@@ -61,8 +61,8 @@ fn geometry<const D: usize>(
     let mut y = [0.0; D];
     let (mut xe, mut ee, mut yy) = (0.0, 0.0, 0.0);
     for c in 0..D {
-        let a = x[j * D + c] - xi[c];
-        let e = u[j * D + c] - ui[c];
+        let a = x[c][j] - xi[c];
+        let e = u[c][j] - ui[c];
         y[c] = a + e;
         xe += a * e;
         ee += e * e;
@@ -72,10 +72,12 @@ fn geometry<const D: usize>(
 }
 
 #[inline(always)]
-fn own<const D: usize>(a: &[f64], i0: usize, lanes: usize) -> [[f64; D]; LANES] {
+fn own<const D: usize>(a: &[&[f64]; D], i0: usize, lanes: usize) -> [[f64; D]; LANES] {
     let mut o = [[0.0; D]; LANES];
     for l in 0..lanes {
-        o[l].copy_from_slice(&a[(i0 + l) * D..(i0 + l + 1) * D]);
+        for c in 0..D {
+            o[l][c] = a[c][i0 + l];
+        }
     }
     o
 }
@@ -83,8 +85,8 @@ fn own<const D: usize>(a: &[f64], i0: usize, lanes: usize) -> [[f64; D]; LANES] 
 /// Σ_intact V_j β ωr0 e per lane of one block (particles `i0..i0 + lanes`).
 #[allow(clippy::too_many_arguments)]
 pub(super) fn dil_block<const D: usize, I: Infl, B: Beta>(
-    x: &[f64],
-    u: &[f64],
+    x: &[&[f64]; D],
+    u: &[&[f64]; D],
     vol: &[f64],
     s: &BlockSlots,
     reg_intact: &[u8],
@@ -108,9 +110,9 @@ pub(super) fn dil_block<const D: usize, I: Infl, B: Beta>(
 }
 
 /// Per-lane inputs of the force pass for one block.
-pub(super) struct ForceInputs<'a> {
-    pub x: &'a [f64],
-    pub u: &'a [f64],
+pub(super) struct ForceInputs<'a, const D: usize> {
+    pub x: [&'a [f64]; D],
+    pub u: [&'a [f64]; D],
     pub vol: &'a [f64],
     pub blk: &'a [u32],
     pub coef: &'a [[f64; 2]],
@@ -121,7 +123,7 @@ pub(super) struct ForceInputs<'a> {
 /// after their force is taken; returns the directed bonds broken.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn force_block<const D: usize, const MAXA: bool, const BREAK: bool, I: Infl, B: Beta>(
-    p: &ForceInputs,
+    p: &ForceInputs<D>,
     s: &BlockSlots,
     reg_intact: &mut [u8],
     irr_intact: &mut [u8],
@@ -130,7 +132,7 @@ pub(super) fn force_block<const D: usize, const MAXA: bool, const BREAK: bool, I
     w: W<I, B>,
     out: &mut [f64],
 ) -> u64 {
-    let (xi, ui) = (own::<D>(p.x, i0, lanes), own::<D>(p.u, i0, lanes));
+    let (xi, ui) = (own::<D>(&p.x, i0, lanes), own::<D>(&p.u, i0, lanes));
     let mut acc = [[0.0; D]; LANES];
     let mut breaks: Vec<(SlotKind, u8)> = Vec::new();
     for_each_slot(s, reg_intact, irr_intact, |m, j, r0, kind| {
@@ -140,7 +142,7 @@ pub(super) fn force_block<const D: usize, const MAXA: bool, const BREAK: bool, I
                 continue;
             }
             let (i, j, r0) = (i0 + l, j[l], r0[l]);
-            let (y, num, yy) = geometry::<D>(p.x, p.u, &xi[l], &ui[l], j);
+            let (y, num, yy) = geometry::<D>(&p.x, &p.u, &xi[l], &ui[l], j);
             let ylen = yy.sqrt();
             let den = ylen + r0;
             if yy > 0.0 {
