@@ -52,6 +52,17 @@ struct Run {
     damaged_over_0_3: usize,
     crack_tip_sites: f64,
     peak_rss_mb: f64,
+    /// Our bond layout (absent for LAMMPS).
+    #[serde(default)]
+    layout: Option<Layout>,
+}
+
+/// How the solid-server stored the bonds ([`solid_server::BondList`]).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+struct Layout {
+    regular_share: f64,
+    bonds_per_slot: f64,
+    bond_store_bytes_per_particle: f64,
 }
 
 impl Run {
@@ -81,14 +92,16 @@ fn single(n: usize, steps: usize) -> Result<()> {
     let cfg: SolidConfig =
         toml::from_str(&solid_server::anchor::lammps_plate(n, NZ)).context("plate config")?;
     cfg.validate().map_err(|e| anyhow::anyhow!("{e}"))?;
-    eprintln!("RSSDBG before {}", std::fs::read_to_string("/proc/self/status").unwrap().lines().find(|l| l.starts_with("VmRSS")).unwrap());
     let mut model = SolidModel::new(&cfg)?;
-    eprintln!("RSSDBG new {} {}", std::fs::read_to_string("/proc/self/status").unwrap().lines().find(|l| l.starts_with("VmRSS")).unwrap(), peak_rss_mb());
-    {
+    let layout = {
         let b = model.bonds();
-        let (r, i) = b.slot_counts();
-        eprintln!("SLOTDBG reg {r} irr {i} directed {} lanes/slot {:.2}", b.num_directed(), b.num_directed() as f64 / (r + i) as f64);
-    }
+        let (reg, irr) = b.slot_counts();
+        Layout {
+            regular_share: b.bonds_in_regular_slots() as f64 / b.num_directed() as f64,
+            bonds_per_slot: b.num_directed() as f64 / (reg + irr) as f64,
+            bond_store_bytes_per_particle: b.heap_bytes() as f64 / b.num_particles() as f64,
+        }
+    };
     let t = Instant::now();
     model.advance(0.0, steps as f64 * DT)?;
     let loop_seconds = t.elapsed().as_secs_f64();
@@ -110,6 +123,7 @@ fn single(n: usize, steps: usize) -> Result<()> {
         damaged_over_0_3: damage.iter().filter(|d| **d > 0.3).count(),
         crack_tip_sites: tip,
         peak_rss_mb: peak_rss_mb(),
+        layout: Some(layout),
     };
     println!("{}", serde_json::to_string(&run)?);
     Ok(())
@@ -182,6 +196,7 @@ fn lammps(script: &str, n: usize, steps: usize, ranks: usize) -> Result<Run> {
         damaged_over_0_3: num(final_line, "n_damage_gt_0.3")? as usize,
         crack_tip_sites: num(final_line, "crack_tip_x_sites")?,
         peak_rss_mb: num(&text, "peak_rss_kB")? / 1024.0,
+        layout: None,
     })
 }
 
@@ -197,6 +212,7 @@ fn main() -> Result<()> {
         "|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
     )?;
     let mut ratios = Vec::new();
+    let mut layouts = Vec::new();
     for case in &args.cases {
         let (n, steps) = case
             .split_once(':')
@@ -222,6 +238,9 @@ fn main() -> Result<()> {
                 .find(|(c, th, _)| c == code && *th == t)
                 .map(|(_, th, r)| r.bond_updates_per_second() / *th as f64)
         };
+        if let Some(l) = rows.iter().find_map(|(_, _, r)| r.layout) {
+            layouts.push((n, l));
+        }
         if let (Some(o), Some(l)) = (per_core("continua", 1), per_core("LAMMPS", 1)) {
             ratios.push((n, o / l));
         }
@@ -252,6 +271,14 @@ fn main() -> Result<()> {
         }
     }
     println!("{table}");
+    for (n, l) in layouts {
+        println!(
+            "n={n}: {:.1} % of our bonds in regular slots, {:.2} bonds per slot, bond store {:.0} B/particle",
+            100.0 * l.regular_share,
+            l.bonds_per_slot,
+            l.bond_store_bytes_per_particle
+        );
+    }
     for (n, r) in ratios {
         println!("n={n}: continua / LAMMPS bond-updates per second per core (1 thread vs 1 rank) = {r:.2}x");
     }

@@ -103,6 +103,11 @@ impl BondList {
         (self.reg_base.len(), self.irr_neighbor.len())
     }
 
+    /// Directed bonds held in regular slots.
+    pub fn bonds_in_regular_slots(&self) -> usize {
+        self.reg_present.iter().map(|m| m.count_ones() as usize).sum()
+    }
+
     /// Heap bytes held.
     pub fn heap_bytes(&self) -> usize {
         let (r, i) = self.slot_counts();
@@ -441,7 +446,7 @@ mod tests {
             }
         }
         let bl = build_bond_list(3, &pos, 3.015 * 0.5, &|_, _| true);
-        let in_regular: usize = bl.reg_present.iter().map(|m| m.count_ones() as usize).sum();
+        let in_regular = bl.bonds_in_regular_slots();
         assert!(
             in_regular as f64 > 0.95 * bl.num_directed() as f64,
             "{in_regular} of {} bonds in regular slots",

@@ -619,11 +619,15 @@ impl SolidModel {
         )
     }
 
+    /// The first particle with a non-finite value in `a` (`dim` values per particle).
+    /// Chunked so that the common all-finite case is a vectorised scan.
     fn first_bad(&self, a: &[f64]) -> Option<usize> {
-        let dim = self.dim;
-        a.par_iter()
-            .position_first(|x| !x.is_finite())
-            .map(|k| k / dim)
+        const SCAN: usize = 8192;
+        let chunk = a
+            .par_chunks(SCAN)
+            .position_first(|c| !c.iter().fold(true, |ok, x| ok & x.is_finite()))?;
+        let inner = a[chunk * SCAN..].iter().position(|x| !x.is_finite())?;
+        Some((chunk * SCAN + inner) / self.dim)
     }
 
     /// Advances from `t_start` to `t_end` (s).
