@@ -10,6 +10,11 @@
 //! pre-strain ε0 = 4e-4 about the lattice centre, grips (3 rows at each end) held,
 //! velocity Verlet with Δt = 5e-8 s. Each of our runs is a child process of its
 //! own (`--single`) so its peak RSS is its own.
+//!
+//! LAMMPS's pair time also holds its short-range contact forces, which we do not
+//! compute. The `LAMMPS no contact` row separates them: the same input with
+//! `neigh_modify exclude type 1 1` before the timed run, which empties the contact
+//! neighbour list while the bond families (built by the earlier `run 0`) stay.
 
 use std::fmt::Write as _;
 use std::process::Command;
@@ -151,6 +156,29 @@ fn field<'a>(text: &'a str, key: &str) -> Option<&'a str> {
     text[at..].split_whitespace().next()
 }
 
+/// [`lammps`] on a copy of the runner's directory whose input excludes every pair from the
+/// neighbour list before the timed run: no contact forces, the same bonds.
+fn lammps_without_contact(script: &str, n: usize, steps: usize) -> Result<Run> {
+    let src = std::path::Path::new(script)
+        .parent()
+        .context("LAMMPS runner has no directory")?;
+    let dir = std::env::temp_dir().join(format!("continua-lammps-nocontact-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    let input = std::fs::read_to_string(src.join("in.lps_plate"))
+        .with_context(|| format!("cannot read {}", src.join("in.lps_plate").display()))?;
+    let timed = "run             ${nsteps}";
+    if !input.contains(timed) {
+        bail!("in.lps_plate has no `{timed}` line to put the exclusion before");
+    }
+    let patched = input.replacen(timed, &format!("neigh_modify    exclude type 1 1\n{timed}"), 1);
+    std::fs::write(dir.join("in.lps_plate"), patched)?;
+    let runner = dir.join("run.sh");
+    std::fs::copy(script, &runner).with_context(|| format!("cannot copy {script}"))?;
+    let run = lammps(&runner.to_string_lossy(), n, steps, 1);
+    std::fs::remove_dir_all(&dir).ok();
+    run
+}
+
 fn lammps(script: &str, n: usize, steps: usize, ranks: usize) -> Result<Run> {
     let out = Command::new("bash")
         .arg(script)
@@ -232,6 +260,12 @@ fn main() -> Result<()> {
                     lammps(&args.lammps, n, steps, ranks)?,
                 ));
             }
+            eprintln!("LAMMPS without contact forces n={n} steps={steps} ranks=1 ...");
+            rows.push((
+                "LAMMPS no contact".into(),
+                1,
+                lammps_without_contact(&args.lammps, n, steps)?,
+            ));
         }
         let per_core = |code: &str, t: usize| {
             rows.iter()
@@ -241,8 +275,12 @@ fn main() -> Result<()> {
         if let Some(l) = rows.iter().find_map(|(_, _, r)| r.layout) {
             layouts.push((n, l));
         }
-        if let (Some(o), Some(l)) = (per_core("continua", 1), per_core("LAMMPS", 1)) {
-            ratios.push((n, o / l));
+        if let (Some(o), Some(l), Some(lc)) = (
+            per_core("continua", 1),
+            per_core("LAMMPS", 1),
+            per_core("LAMMPS no contact", 1),
+        ) {
+            ratios.push((n, o / l, o / lc));
         }
         for (code, t, r) in &rows {
             let speedup = if *t == 2 {
@@ -279,8 +317,8 @@ fn main() -> Result<()> {
             l.bond_store_bytes_per_particle
         );
     }
-    for (n, r) in ratios {
-        println!("n={n}: continua / LAMMPS bond-updates per second per core (1 thread vs 1 rank) = {r:.2}x");
+    for (n, r, rc) in ratios {
+        println!("n={n}: continua / LAMMPS bond-updates per second per core (1 thread vs 1 rank) = {r:.2}x ({rc:.2}x against LAMMPS without its contact forces)");
     }
     Ok(())
 }

@@ -54,4 +54,7 @@ pub use neighbors::Bonds;
 mod tests;
 
 #[cfg(test)]
+mod tests_features;
+
+#[cfg(test)]
 mod tests3d;
