@@ -162,7 +162,8 @@ fn lammps_without_contact(script: &str, n: usize, steps: usize) -> Result<Run> {
     let src = std::path::Path::new(script)
         .parent()
         .context("LAMMPS runner has no directory")?;
-    let dir = std::env::temp_dir().join(format!("continua-lammps-nocontact-{}", std::process::id()));
+    let dir =
+        std::env::temp_dir().join(format!("continua-lammps-nocontact-{}", std::process::id()));
     std::fs::create_dir_all(&dir)?;
     let input = std::fs::read_to_string(src.join("in.lps_plate"))
         .with_context(|| format!("cannot read {}", src.join("in.lps_plate").display()))?;
@@ -170,7 +171,11 @@ fn lammps_without_contact(script: &str, n: usize, steps: usize) -> Result<Run> {
     if !input.contains(timed) {
         bail!("in.lps_plate has no `{timed}` line to put the exclusion before");
     }
-    let patched = input.replacen(timed, &format!("neigh_modify    exclude type 1 1\n{timed}"), 1);
+    let patched = input.replacen(
+        timed,
+        &format!("neigh_modify    exclude type 1 1\n{timed}"),
+        1,
+    );
     std::fs::write(dir.join("in.lps_plate"), patched)?;
     let runner = dir.join("run.sh");
     std::fs::copy(script, &runner).with_context(|| format!("cannot copy {script}"))?;

@@ -105,7 +105,10 @@ impl BondList {
 
     /// Directed bonds held in regular slots.
     pub fn bonds_in_regular_slots(&self) -> usize {
-        self.reg_present.iter().map(|m| m.count_ones() as usize).sum()
+        self.reg_present
+            .iter()
+            .map(|m| m.count_ones() as usize)
+            .sum()
     }
 
     /// Heap bytes held.
@@ -219,7 +222,16 @@ impl BondList {
         let mut irr_intact = std::mem::take(&mut self.irr_intact);
         let total = {
             let this = &*self;
-            split_blocks(this, 0, nb, &mut reg_intact, &mut irr_intact, out, stride, f)
+            split_blocks(
+                this,
+                0,
+                nb,
+                &mut reg_intact,
+                &mut irr_intact,
+                out,
+                stride,
+                f,
+            )
         };
         self.reg_intact = reg_intact;
         self.irr_intact = irr_intact;
@@ -249,8 +261,14 @@ where
         let mut total = 0;
         let mut out = out;
         for b in lo..hi {
-            let (r0, r1) = (bl.reg_start[b] as usize - r_base, bl.reg_start[b + 1] as usize - r_base);
-            let (i0, i1) = (bl.irr_start[b] as usize - i_base, bl.irr_start[b + 1] as usize - i_base);
+            let (r0, r1) = (
+                bl.reg_start[b] as usize - r_base,
+                bl.reg_start[b + 1] as usize - r_base,
+            );
+            let (i0, i1) = (
+                bl.irr_start[b] as usize - i_base,
+                bl.irr_start[b + 1] as usize - i_base,
+            );
             let lanes = (bl.n - b * LANES).min(LANES);
             let (mine, rest) = std::mem::take(&mut out).split_at_mut(lanes * stride);
             out = rest;
@@ -345,7 +363,10 @@ pub fn build_bond_list(
 
     let nreg: usize = blocks.iter().map(|b| b.reg.len()).sum();
     let nirr: usize = blocks.iter().map(|b| b.irr.len()).sum();
-    assert!(nreg + nirr < u32::MAX as usize / LANES, "too many bond slots");
+    assert!(
+        nreg + nirr < u32::MAX as usize / LANES,
+        "too many bond slots"
+    );
     let mut bl = BondList {
         n,
         directed: 0,
@@ -399,7 +420,11 @@ mod tests {
                 if (8..11).contains(&ix) && (5..9).contains(&iy) {
                     continue; // hole
                 }
-                let jit = if ix > 17 { 0.013 * ((ix * 7 + iy * 3) % 5) as f64 } else { 0.0 };
+                let jit = if ix > 17 {
+                    0.013 * ((ix * 7 + iy * 3) % 5) as f64
+                } else {
+                    0.0
+                };
                 pos.extend_from_slice(&[ix as f64 * h + jit, iy as f64 * h - jit]);
             }
         }
@@ -408,7 +433,10 @@ mod tests {
         let reference = build_bonds(2, &pos, delta);
         assert_eq!(bl.num_directed(), reference.num_directed());
         let (nreg, nirr) = bl.slot_counts();
-        assert!(nreg > 0 && nirr > 0, "both slot kinds exercised: {nreg}, {nirr}");
+        assert!(
+            nreg > 0 && nirr > 0,
+            "both slot kinds exercised: {nreg}, {nirr}"
+        );
         let mut seen = vec![false; bl.id_bound()];
         for i in 0..bl.num_particles() {
             let mut got: Vec<(usize, f32)> =
@@ -430,7 +458,10 @@ mod tests {
         bl2.break_bond(id);
         assert!(!bl2.intact(id));
         assert_eq!(bl2.count_broken(), 1);
-        assert_eq!(bl2.intact_flags().iter().filter(|&&x| x).count(), bl.num_directed() - 1);
+        assert_eq!(
+            bl2.intact_flags().iter().filter(|&&x| x).count(),
+            bl.num_directed() - 1
+        );
     }
 
     /// A clean 3D lattice in raster order: almost every bond sits in a regular slot.

@@ -383,9 +383,6 @@ mod tests {
         let len = crack_length(&from, 0.3, &damage, &pos, 2, &graph);
         let exact = 26.0 * h;
         assert!((len - exact).abs() <= h, "crack length {len} vs {exact}");
-        assert_eq!(
-            crack_length(&from, 0.95, &damage, &pos, 2, &graph),
-            0.0
-        );
+        assert_eq!(crack_length(&from, 0.95, &damage, &pos, 2, &graph), 0.0);
     }
 }

@@ -1,6 +1,7 @@
 //! Particle generation: regular lattices (square 2D, simple cubic 3D; particles at cell
-//! centres, `remove` boxes deleted) and particles at the cell centroids of a mesh; and the
-//! locality (cell / Morton) order the model sorts particles into before building bonds.
+//! centres, `remove` boxes deleted, raster order) and particles at the cell centroids of
+//! a mesh; and the locality (cell / Morton) order the model sorts mesh particles into
+//! before building bonds (a lattice keeps its raster order, see `bond_list`).
 
 use crate::config::{cell_count, LatticeConfig, RegionConfig};
 

@@ -9,17 +9,18 @@
 //! print or log, or depend on `iceoryx2`, `clap` or `tracing`: the `solid-server` binary
 //! (`src/main.rs`) owns all of that and drives a [`SolidModel`] through its public API.
 //!
-//! Layout: data are flat `f64` slices with `dim` values per particle (2 now, 3 later) and
-//! bonds in CSR order ([`neighbors::Bonds`]); the kernels in [`lps`] and [`damage`] are free
-//! functions on those slices. Every kernel gathers per particle (no scatter) in a fixed
+//! Layout: data are flat `f64` slices with `dim` values per particle; the model's bonds
+//! live in the blocked [`BondList`] ([`bond_list`]: blocks of 8 particles, one bond per
+//! particle in each slot, regular slots sharing a neighbour base and a length), and the
+//! reference kernels in [`lps`] and [`damage`] work on plain CSR families
+//! ([`neighbors::Bonds`]). Every kernel gathers per particle (no scatter) in a fixed
 //! order, so results are bit-identical for any rayon thread count.
 //!
 //! Modules: [`config`] (the `[solid]` table), [`lattice`] (lattice / mesh particles,
-//! locality order), [`neighbors`] (cell list, CSR; the compact [`BondList`] the model runs
-//! on: u32 neighbour + f32 length whose sign bit marks a broken bond, 8 B per directed
-//! bond), [`kernel`] (the model's two-pass 2D/3D LPS kernels: dilatation + per-particle
-//! coefficients, then force + breaking; lane-blocked, compiled for AVX-512 when the CPU has it,
-//! bit-identical results either way and for any thread count), [`lps`] and [`damage`]
+//! locality order for mesh particles), [`neighbors`] (cell-list search, CSR families),
+//! [`bond_list`] (the model's bond store), [`kernel`] (the model's two-pass 2D/3D LPS
+//! kernels: dilatation + per-particle coefficients, then force + breaking; portable loops
+//! and AVX-512 loops chosen at run time, agreeing to a few ulp), [`lps`] and [`damage`]
 //! (reference kernels on f64 bonds, notches), [`integrator`] (velocity Verlet, stable
 //! step), [`boundary`], [`model`], and the self-contained [`random_field`], [`fragments`],
 //! [`adr`], [`fracture`] modules, wired in by the private `wiring` module.
@@ -42,12 +43,12 @@ pub mod neighbors;
 pub mod random_field;
 mod wiring;
 
+pub use bond_list::BondList;
 pub use config::{ConfigError, SolidConfig};
 pub use damage::break_bonds;
 pub use error::SolidError;
 pub use lps::{dilatation, force_density, force_density_and_break, LpsParams, Reference};
 pub use model::{Qoi, SolidModel, SolidStepStats};
-pub use bond_list::BondList;
 pub use neighbors::Bonds;
 
 #[cfg(test)]

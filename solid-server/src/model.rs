@@ -6,6 +6,7 @@
 //! All per-particle outputs are in the sorted order, which [`SolidModel::positions`]
 //! reports.
 
+use crate::bond_list::{build_bond_list, BondList};
 use crate::boundary::{build_constraints, Constraints};
 use crate::config::{
     IntegratorKind, Interface, MaterialConfig, PartialVolume, Plane, QoiConfig, SolidConfig,
@@ -19,7 +20,6 @@ use crate::kernel::{
 };
 use crate::lattice::{lattice, locality_order, mesh_particles};
 use crate::lps::{biot_in_plane, kappa_prime, LpsParams};
-use crate::bond_list::{build_bond_list, BondList};
 use crate::ConfigError;
 use rayon::prelude::*;
 

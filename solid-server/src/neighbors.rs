@@ -1,4 +1,6 @@
-//! Families (bonds) in CSR order, built by a cell-list search in O(N).
+//! The cell-list neighbour search (O(N)) and families (bonds) in plain CSR order, the
+//! layout of the reference kernels in `lps` and `damage` (the model itself stores its
+//! bonds in `bond_list`).
 //!
 //! The family of particle i is every j ≠ i with |X_j − X_i| ≤ δ·(1 + [`HORIZON_REL_TOL`]);
 //! the tiny tolerance keeps lattice sites lying exactly on the horizon (δ = 3h, say) from

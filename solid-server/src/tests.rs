@@ -252,7 +252,11 @@ fn broken_bonds_are_always_symmetric() {
     let bonds = m.bonds();
     for i in 0..bonds.num_particles() {
         for b in bonds.family(i) {
-            let twin = bonds.family(b.j).into_iter().find(|t| t.j == i).expect("twin bond");
+            let twin = bonds
+                .family(b.j)
+                .into_iter()
+                .find(|t| t.j == i)
+                .expect("twin bond");
             assert_eq!(b.intact, twin.intact, "bond {i}-{}", b.j);
             assert_eq!(b.r0.to_bits(), twin.r0.to_bits());
         }

@@ -82,7 +82,6 @@ unsafe fn recip(x: __m512d) -> __m512d {
     r
 }
 
-
 /// Bit k of a lane mask spread to the `d` element bits `d·k .. d·k + d` (AoS layout).
 const fn spread_table(d: usize) -> [u32; 256] {
     let mut t = [0u32; 256];
@@ -318,7 +317,10 @@ pub(super) unsafe fn dil_block<const D: usize, I: Infl, B: Beta>(
     for k in 0..s.reg_base.len() {
         let m = reg_intact[k];
         if m != 0 {
-            add(regular::<D, I, B>(x, u, vol, s.reg_base[k], s.reg_r0[k], m, w), m);
+            add(
+                regular::<D, I, B>(x, u, vol, s.reg_base[k], s.reg_r0[k], m, w),
+                m,
+            );
         }
     }
     for k in 0..s.irr_neighbor.len() {
@@ -442,7 +444,10 @@ pub(super) unsafe fn force_block<
     for k in 0..s.reg_base.len() {
         let m = reg_intact[k];
         if m != 0 {
-            let brk = slot(regular::<D, I, B>(&p.x, &p.u, p.vol, s.reg_base[k], s.reg_r0[k], m, w), m);
+            let brk = slot(
+                regular::<D, I, B>(&p.x, &p.u, p.vol, s.reg_base[k], s.reg_r0[k], m, w),
+                m,
+            );
             reg_intact[k] &= !brk;
             broke += brk.count_ones() as u64;
         }
@@ -450,7 +455,8 @@ pub(super) unsafe fn force_block<
     for k in 0..s.irr_neighbor.len() {
         let m = irr_intact[k];
         if m != 0 {
-            let nbr = irregular::<D, I, B>(&p.x, &p.u, p.vol, &s.irr_neighbor[k], &s.irr_r0[k], m, w);
+            let nbr =
+                irregular::<D, I, B>(&p.x, &p.u, p.vol, &s.irr_neighbor[k], &s.irr_r0[k], m, w);
             let brk = slot(nbr, m);
             irr_intact[k] &= !brk;
             broke += brk.count_ones() as u64;

@@ -1,8 +1,9 @@
-//! The model's hot kernels on the compact [`BondList`]: 2D and 3D LPS, any influence
+//! The model's hot kernels on the blocked [`BondList`]: 2D and 3D LPS, any influence
 //! function, optional LAMMPS partial volume, per-particle materials.
 //!
 //! Per step there are two passes over the bonds, both gathers (particle i writes only its
-//! own outputs, sums in CSR order), so results are bit-identical for any thread count:
+//! own outputs and sums its bonds in slot order), so results are bit-identical for any
+//! thread count:
 //!
 //! 1. [`dilatation_and_coefficients`]: θ_i = (d/m_i) Σ_intact V_j β ωr0 e, then the
 //!    per-particle force coefficients (computed once per step) A_i = (d ψ_i − c_d μ θ_i/d)/m_i,
@@ -12,13 +13,19 @@
 //!    force), then the bond breaks if its stretch e/r0 of this same state exceeds
 //!    s_c = min(s_i, s_j) (or max across blocks with `interface = "stronger"`).
 //!
-//! With e = num/(|Y| + r0), num = 2ξ·η + η·η, each pass costs one sqrt and one division
-//! per bond: the force term is V β (ω r0) [(A_i+A_j) r0 (|Y|+r0) + (B_i+B_j) num] /
-//! (r0 (|Y|+r0) |Y|) and the break test is num > s_c r0 (|Y|+r0). ω and β are recomputed
-//! from the stored f32 r0 (no per-bond weight array).
+//! The extension is e = num/(|Y| + r0) with num = 2ξ·η + η·η from the exact f64 ξ and η,
+//! so it is exact to the f32 rounding of r0 in the denominator and vanishes exactly at
+//! η = 0; the force term is V β (ω r0) [(A_i+A_j) + (B_i+B_j) e/r0] Y/|Y| and the break
+//! test num > s_c r0 (|Y| + r0) needs no division. ω and β come from the stored f32 r0.
+//!
+//! Both passes work on a block of [`LANES`] particles at a time, one slot (one bond per
+//! particle) per step of the loop: [`portable`] in plain Rust with IEEE `sqrt` and
+//! division, [`avx512`] (chosen at run time when the CPU has AVX-512) with contiguous
+//! neighbour loads for regular slots and Newton-refined `rsqrt`/`rcp` estimates. The two
+//! agree to a few ulp (tested); a given machine always takes the same path.
 
-use crate::config::Influence;
 use crate::bond_list::{BondList, LANES};
+use crate::config::Influence;
 use portable::ForceInputs;
 use rayon::prelude::*;
 
@@ -263,7 +270,6 @@ pub struct Ctx<'a> {
     pub m: &'a [f64],
 }
 
-
 /// A per-particle vector field by component (component c of particle i at `c·n + i`), the
 /// layout the block kernels read: a slot's eight neighbours are then one contiguous load
 /// per component.
@@ -384,8 +390,14 @@ fn dil_d<const D: usize, I: Infl, B: Beta>(
         .enumerate()
         .for_each(|(blk, (th_c, co_c))| {
             let s = bonds.block(blk);
-            let (r0, r1) = (bonds.reg_start[blk] as usize, bonds.reg_start[blk + 1] as usize);
-            let (i0, i1) = (bonds.irr_start[blk] as usize, bonds.irr_start[blk + 1] as usize);
+            let (r0, r1) = (
+                bonds.reg_start[blk] as usize,
+                bonds.reg_start[blk + 1] as usize,
+            );
+            let (i0, i1) = (
+                bonds.irr_start[blk] as usize,
+                bonds.irr_start[blk + 1] as usize,
+            );
             let (ri, ii) = (&reg_intact[r0..r1], &irr_intact[i0..i1]);
             let first = blk * LANES;
             let lanes = th_c.len();
@@ -498,8 +510,14 @@ fn force_only_d<const D: usize, I: Infl, B: Beta>(
             || (Vec::new(), Vec::new()),
             |(ri, ii): &mut (Vec<u8>, Vec<u8>), (blk, out)| {
                 let s = bonds.block(blk);
-                let (r0, r1) = (bonds.reg_start[blk] as usize, bonds.reg_start[blk + 1] as usize);
-                let (i0, i1) = (bonds.irr_start[blk] as usize, bonds.irr_start[blk + 1] as usize);
+                let (r0, r1) = (
+                    bonds.reg_start[blk] as usize,
+                    bonds.reg_start[blk + 1] as usize,
+                );
+                let (i0, i1) = (
+                    bonds.irr_start[blk] as usize,
+                    bonds.irr_start[blk + 1] as usize,
+                );
                 // Working copies of the masks (never changed without breaking).
                 ri.clear();
                 ri.extend_from_slice(&bonds.reg_intact[r0..r1]);
@@ -508,8 +526,12 @@ fn force_only_d<const D: usize, I: Infl, B: Beta>(
                 let first = blk * LANES;
                 let lanes = out.len() / D;
                 vector_or_portable!(
-                    avx512::force_block::<D, false, false, I, B>(p, &s, ri, ii, first, lanes, w, out),
-                    portable::force_block::<D, false, false, I, B>(p, &s, ri, ii, first, lanes, w, out)
+                    avx512::force_block::<D, false, false, I, B>(
+                        p, &s, ri, ii, first, lanes, w, out
+                    ),
+                    portable::force_block::<D, false, false, I, B>(
+                        p, &s, ri, ii, first, lanes, w, out
+                    )
                 );
                 if let Some(bf) = body {
                     for (k, o) in out.iter_mut().enumerate() {
@@ -675,7 +697,8 @@ mod tests {
     }
 
     /// The AVX-512 block loops agree with the portable ones to 1e-12 (relative to the
-    /// largest term) and break the same bonds.
+    /// largest term) and break the same bonds: 2D and 3D, regular and irregular slots,
+    /// each influence function with and without the partial volume, both stretch rules.
     #[cfg(target_arch = "x86_64")]
     #[test]
     fn vector_loops_match_portable_loops() {
@@ -683,19 +706,19 @@ mod tests {
             eprintln!("no AVX-512 here: nothing to compare");
             return;
         }
-        fn check<const D: usize>() {
+        fn check<const D: usize, const MAXA: bool, I: Infl, B: Beta>(w: W<I, B>) {
             let (x, u, bonds) = body(D);
             let n = bonds.num_particles();
             let (xs, us) = (Soa::from_aos(D, &x), Soa::from_aos(D, &u));
             let (xs, us) = (xs.comps::<D>(), us.comps::<D>());
-            let vol = vec![1.0; n];
-            let blk = vec![0u32; n];
+            let vol: Vec<f64> = (0..n).map(|i| 1.0 + 0.1 * (i % 3) as f64).collect();
+            // Two interleaved blocks with their own critical stretch.
+            let blk: Vec<u32> = (0..n).map(|i| (i % 5 == 0) as u32).collect();
             let coef: Vec<[f64; 2]> = (0..n).map(|i| [1.0 + i as f64 * 1e-3, 2.0]).collect();
-            let sc = vec![1.2e-3f32; n];
-            let w = W {
-                i: Inv,
-                b: Lammps::new(3.015, 1.0),
-            };
+            let sc: Vec<f32> = blk
+                .iter()
+                .map(|&b| if b == 1 { 2.0e-3 } else { 1.2e-3 })
+                .collect();
             let p = ForceInputs::<D> {
                 x: xs,
                 u: us,
@@ -726,26 +749,45 @@ mod tests {
                 let (mut ra, mut ia) = (ri.to_vec(), ii.to_vec());
                 let (mut rv, mut iv) = (ri.to_vec(), ii.to_vec());
                 let (mut fa, mut fv) = (vec![0.0; lanes * D], vec![0.0; lanes * D]);
-                let ba = portable::force_block::<D, false, true, _, _>(
+                let ba = portable::force_block::<D, MAXA, true, _, _>(
                     &p, &s, &mut ra, &mut ia, first, lanes, w, &mut fa,
                 );
                 // SAFETY: `simd` checked above.
                 let bv = unsafe {
-                    avx512::force_block::<D, false, true, _, _>(
+                    avx512::force_block::<D, MAXA, true, _, _>(
                         &p, &s, &mut rv, &mut iv, first, lanes, w, &mut fv,
                     )
                 };
-                assert_eq!((ba, &ra, &ia), (bv, &rv, &iv), "block {b}: same bonds break");
+                assert_eq!(
+                    (ba, &ra, &ia),
+                    (bv, &rv, &iv),
+                    "block {b}: same bonds break"
+                );
                 broke += ba;
                 let fs = fa.iter().fold(0.0f64, |m, v| m.max(v.abs()));
                 for (a, v) in fa.iter().zip(&fv) {
                     assert!((a - v).abs() <= 1e-12 * fs, "block {b}: force {a} vs {v}");
                 }
             }
-            assert!(worst <= 1e-12 * scale, "dilatation sums differ by {worst} of {scale}");
+            assert!(
+                worst <= 1e-12 * scale,
+                "dilatation sums differ by {worst} of {scale}"
+            );
             assert!(broke > 0 && (broke as usize) < bonds.num_directed() / 2);
         }
-        check::<2>();
-        check::<3>();
+        let (beta, gauss) = (
+            Lammps::new(3.015, 1.0),
+            Gauss {
+                inv_d2: 1.0 / (3.015f64 * 3.015),
+            },
+        );
+        check::<2, false, _, _>(W { i: Inv, b: beta });
+        check::<3, false, _, _>(W { i: Inv, b: beta });
+        check::<3, true, _, _>(W { i: One, b: NoBeta });
+        check::<2, true, _, _>(W { i: gauss, b: beta });
+        check::<3, false, _, _>(W {
+            i: gauss,
+            b: NoBeta,
+        });
     }
 }
