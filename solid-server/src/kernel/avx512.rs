@@ -18,6 +18,8 @@
 // FMA, which the caller checks (`super::simd`). The helpers are inlined into the two
 // `target_feature` entry points.
 #![allow(unsafe_op_in_unsafe_fn)]
+// Slots are parallel arrays (base, length, masks) walked by index.
+#![allow(clippy::needless_range_loop)]
 
 use super::portable::ForceInputs;
 use super::{Beta, Infl, W};

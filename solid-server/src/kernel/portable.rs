@@ -2,6 +2,9 @@
 //! IEEE `sqrt` and division. The reference for the [`super::avx512`] loops, which follow
 //! the same slot order and formulas.
 
+// Slots are parallel arrays (base, length, masks) walked by index.
+#![allow(clippy::needless_range_loop)]
+
 use super::{exceeds, Beta, Infl, W};
 use crate::bond_list::{BlockSlots, LANES};
 
