@@ -407,7 +407,22 @@ pub fn build_bond_list(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::neighbors::build_bonds;
+    use crate::neighbors::{build_bonds, Bonds};
+
+    /// Every family of `bl` equals the reference CSR family as a set (lengths in f32).
+    fn assert_same_families(bl: &BondList, reference: &Bonds) {
+        assert_eq!(bl.num_directed(), reference.num_directed());
+        for i in 0..bl.num_particles() {
+            let mut got: Vec<(usize, f32)> =
+                bl.family(i).iter().map(|b| (b.j, b.r0 as f32)).collect();
+            got.sort_by_key(|p| p.0);
+            let want: Vec<(usize, f32)> = reference
+                .range(i)
+                .map(|b| (reference.neighbor[b] as usize, reference.length[b] as f32))
+                .collect();
+            assert_eq!(got, want, "family of {i}");
+        }
+    }
 
     /// A 2D lattice with a hole and a jitter region: every family equals the reference
     /// CSR family as a set, regular slots really are j = base + lane, and ids round-trip.
@@ -431,22 +446,14 @@ mod tests {
         let delta = 3.015 * h;
         let bl = build_bond_list(2, &pos, delta, &|_, _| true);
         let reference = build_bonds(2, &pos, delta);
-        assert_eq!(bl.num_directed(), reference.num_directed());
         let (nreg, nirr) = bl.slot_counts();
         assert!(
             nreg > 0 && nirr > 0,
             "both slot kinds exercised: {nreg}, {nirr}"
         );
+        assert_same_families(&bl, &reference);
         let mut seen = vec![false; bl.id_bound()];
         for i in 0..bl.num_particles() {
-            let mut got: Vec<(usize, f32)> =
-                bl.family(i).iter().map(|b| (b.j, b.r0 as f32)).collect();
-            got.sort_by_key(|p| p.0);
-            let want: Vec<(usize, f32)> = reference
-                .range(i)
-                .map(|b| (reference.neighbor[b] as usize, reference.length[b] as f32))
-                .collect();
-            assert_eq!(got, want, "family of {i}");
             for b in bl.family(i) {
                 assert!(!seen[b.id], "id {} handed out twice", b.id);
                 seen[b.id] = true;
@@ -488,28 +495,12 @@ mod tests {
     /// Random points (no lattice structure): the same families as the brute-force search.
     #[test]
     fn random_points_match_the_brute_force_search() {
-        let mut s: u64 = 99;
-        let mut rnd = || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rnd = crate::test_support::lcg(99);
         for dim in [2usize, 3] {
             let x: Vec<f64> = (0..400 * dim).map(|_| rnd()).collect();
             let a = crate::neighbors::build_bonds_brute_force(dim, &x, 0.21);
             let b = build_bond_list(dim, &x, 0.21, &|_, _| true);
-            assert_eq!(a.num_directed(), b.num_directed());
-            for i in 0..400 {
-                let mut got: Vec<(usize, f32)> =
-                    b.family(i).iter().map(|b| (b.j, b.r0 as f32)).collect();
-                got.sort_by_key(|p| p.0);
-                let want: Vec<(usize, f32)> = a
-                    .range(i)
-                    .map(|k| (a.neighbor[k] as usize, a.length[k] as f32))
-                    .collect();
-                assert_eq!(got, want, "dim {dim}, family of {i}");
-            }
+            assert_same_families(&b, &a);
         }
     }
 

@@ -52,6 +52,9 @@ pub use model::{Qoi, SolidModel, SolidStepStats};
 pub use neighbors::Bonds;
 
 #[cfg(test)]
+mod test_support;
+
+#[cfg(test)]
 mod tests;
 
 #[cfg(test)]

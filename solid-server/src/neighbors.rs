@@ -390,13 +390,7 @@ mod tests {
     #[test]
     fn cell_list_matches_brute_force_on_scattered_points() {
         // Deterministic pseudo-random points (LCG), 2D and 3D.
-        let mut s: u64 = 12345;
-        let mut rnd = || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rnd = crate::test_support::lcg(12345);
         for dim in [2usize, 3] {
             let x: Vec<f64> = (0..300 * dim).map(|_| rnd()).collect();
             for delta in [0.05, 0.17, 0.6] {

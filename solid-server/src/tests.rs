@@ -70,15 +70,8 @@ fn bc(
 
 /// Deterministic pseudo-random numbers in [-0.5, 0.5).
 fn noise(n: usize, seed: u64) -> Vec<f64> {
-    let mut s = seed;
-    (0..n)
-        .map(|_| {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        })
-        .collect()
+    let mut uniform = crate::test_support::lcg(seed);
+    (0..n).map(|_| uniform() - 0.5).collect()
 }
 
 #[test]

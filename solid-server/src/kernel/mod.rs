@@ -671,13 +671,8 @@ mod tests {
     /// A lattice with a jittered corner (irregular slots) and a random displacement.
     fn body(dim: usize) -> (Vec<f64>, Vec<f64>, BondList) {
         let (nx, ny, nz) = (13usize, 9usize, if dim == 3 { 6 } else { 1 });
-        let mut s: u64 = 7;
-        let mut rnd = move || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut uniform = crate::test_support::lcg(7);
+        let mut rnd = move || uniform() - 0.5;
         let mut x = Vec::new();
         let mut u = Vec::new();
         for iz in 0..nz {
