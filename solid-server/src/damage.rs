@@ -255,7 +255,7 @@ mod tests {
         let (i, j) = (7 * 8 + 3, 7 * 8 + 4);
         assert!(intact[find(i, j).expect("bond")]);
         let vol = vec![1.0; 64];
-        let w = bond_weights(&bonds, &vol, Influence::One);
+        let w = bond_weights(&bonds, &vol, Influence::One, 3.015);
         let mut d = vec![0.0; 64];
         damage(&bonds, &w, &intact, &mut d);
         assert!(d[3] > 0.0 && d[7 * 8 + 3] == 0.0);
@@ -268,7 +268,7 @@ mod tests {
         let x = vec![0.0, 0.0, 1.0e-3, 0.0];
         let bonds = build_bonds(2, &x, 1.5e-3);
         assert_eq!(bonds.num_directed(), 2);
-        let w = bond_weights(&bonds, &[1e-6, 1e-6], Influence::One);
+        let w = bond_weights(&bonds, &[1e-6, 1e-6], Influence::One, 1.5e-3);
         let r = Reference {
             dim: 2,
             positions: &x,

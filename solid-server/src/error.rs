@@ -65,4 +65,11 @@ pub enum SolidError {
         /// Relative residual reached.
         residual: f64,
     },
+    /// An ADR load step still broke bonds after its last relax-and-break round, so the
+    /// state is not in equilibrium with its bonds (use smaller load steps).
+    #[error("ADR load step: bonds still breaking after {rounds} relax-and-break rounds; use smaller load steps")]
+    BreakingDidNotSettle {
+        /// Rounds done.
+        rounds: usize,
+    },
 }

@@ -99,10 +99,14 @@ pub struct Reference<'a> {
     pub weight: &'a [f64],
 }
 
-/// Per-bond weights w_b = ω(|ξ_b|)·V_j (reference kernels; a Gaussian ω takes δ = the
-/// longest bond).
-pub fn bond_weights(bonds: &Bonds, volumes: &[f64], influence: Influence) -> Vec<f64> {
-    let horizon = bonds.length.iter().copied().fold(0.0, f64::max);
+/// Per-bond weights w_b = ω(|ξ_b|)·V_j (reference kernels) for horizon δ (the Gaussian's
+/// length scale).
+pub fn bond_weights(
+    bonds: &Bonds,
+    volumes: &[f64],
+    influence: Influence,
+    horizon: f64,
+) -> Vec<f64> {
     bonds
         .neighbor
         .par_iter()
@@ -429,7 +433,7 @@ mod tests {
         }
         let bonds = build_bonds(2, &x, delta);
         let vol = vec![h * h; nx * ny];
-        let w = bond_weights(&bonds, &vol, influence);
+        let w = bond_weights(&bonds, &vol, influence, delta);
         let mut m = vec![0.0; nx * ny];
         weighted_volume(&bonds, &w, &mut m);
         let intact = vec![true; bonds.num_directed()];

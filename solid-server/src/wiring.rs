@@ -191,6 +191,7 @@ pub(crate) fn adr_load_step(
     let mut v = vec![0.0; ndof];
     let mut last = None;
     let mut u_soa = Soa::default();
+    let mut settled = false;
     for _ in 0..MAX_BREAK_ROUNDS {
         let c = Ctx {
             dim,
@@ -214,6 +215,7 @@ pub(crate) fn adr_load_step(
         let broke = kernel::break_only(&c, p.bonds, &u, p.sc, p.rule);
         directed += broke;
         if broke == 0 {
+            settled = true;
             break;
         }
     }
@@ -227,6 +229,11 @@ pub(crate) fn adr_load_step(
         return Err(SolidError::NotConverged {
             iterations,
             residual: report.residual,
+        });
+    }
+    if !settled {
+        return Err(SolidError::BreakingDidNotSettle {
+            rounds: MAX_BREAK_ROUNDS,
         });
     }
     Ok(SolidStepStats {
