@@ -99,6 +99,24 @@ pub struct SolidModel {
     pub(crate) dt_stable: f64,
 }
 
+/// The kernels' [`Ctx`] of a model, borrowing only the fields it names (so a caller can
+/// hold `&mut` to the bonds or the outputs at the same time).
+macro_rules! model_ctx {
+    ($m:expr) => {
+        Ctx {
+            dim: $m.dim,
+            positions: &$m.positions,
+            positions_soa: &$m.positions_soa,
+            volumes: &$m.volumes,
+            block: &$m.block_ids,
+            weight: $m.weight,
+            materials: &$m.materials,
+            m: &$m.m,
+        }
+    };
+}
+use model_ctx;
+
 fn check_field(field: &'static str, values: &[f64], expected: usize) -> Result<(), SolidError> {
     if values.len() != expected {
         return Err(SolidError::FieldLength {
@@ -381,16 +399,7 @@ impl SolidModel {
     }
 
     fn ctx(&self) -> Ctx<'_> {
-        Ctx {
-            dim: self.dim,
-            positions: &self.positions,
-            positions_soa: &self.positions_soa,
-            volumes: &self.volumes,
-            block: &self.block_ids,
-            weight: self.weight,
-            materials: &self.materials,
-            m: &self.m,
-        }
+        model_ctx!(self)
     }
 
     fn update_damage(&mut self) {
@@ -556,16 +565,7 @@ impl SolidModel {
     /// Pass 1 for the current `u` (θ, coefficients).
     fn pass1(&mut self) {
         self.u_soa.assign(self.dim, &self.u);
-        let c = Ctx {
-            dim: self.dim,
-            positions: &self.positions,
-            positions_soa: &self.positions_soa,
-            volumes: &self.volumes,
-            block: &self.block_ids,
-            weight: self.weight,
-            materials: &self.materials,
-            m: &self.m,
-        };
+        let c = model_ctx!(self);
         dilatation_and_coefficients(
             &c,
             &self.bonds,
@@ -597,16 +597,7 @@ impl SolidModel {
     /// Pass 1 + fused force/break pass; returns directed bonds broken.
     fn step_forces(&mut self) -> u64 {
         self.pass1();
-        let c = Ctx {
-            dim: self.dim,
-            positions: &self.positions,
-            positions_soa: &self.positions_soa,
-            volumes: &self.volumes,
-            block: &self.block_ids,
-            weight: self.weight,
-            materials: &self.materials,
-            m: &self.m,
-        };
+        let c = model_ctx!(self);
         force_and_break(
             &c,
             &mut self.bonds,
