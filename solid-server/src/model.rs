@@ -115,7 +115,6 @@ macro_rules! model_ctx {
         }
     };
 }
-use model_ctx;
 
 fn check_field(field: &'static str, values: &[f64], expected: usize) -> Result<(), SolidError> {
     if values.len() != expected {
