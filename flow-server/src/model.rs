@@ -917,28 +917,19 @@ pub(crate) mod tests {
         }
     }
 
-    pub(crate) fn config(
-        cell: CellKind,
-        nx: usize,
-        ny: usize,
-        boundary: Vec<BoundaryConfig>,
-    ) -> FlowConfig {
+    /// A Darcy-only config on `mesh` with unit fluid and rock properties (μ = 1 Pa s,
+    /// k0 = 1 m², kf = 10 m², S_s = 1e-9 1/Pa), no thermal or reaction part.
+    pub(crate) fn base(mesh: MeshConfig, boundary: Vec<BoundaryConfig>) -> FlowConfig {
         FlowConfig {
-            mesh: MeshConfig::Rectangle {
-                cell,
-                x: [0.0, L],
-                y: [0.0, H],
-                nx,
-                ny,
-            },
+            mesh,
             fluid: FluidConfig {
-                viscosity: MU,
+                viscosity: 1.0,
                 density: 0.0,
                 gravity: vec![],
             },
             rock: RockConfig {
-                permeability: K0,
-                fractured_permeability: KF,
+                permeability: 1.0,
+                fractured_permeability: 10.0,
                 specific_storage: 1e-9,
                 permeability_model: Default::default(),
                 source: 0.0,
@@ -952,6 +943,27 @@ pub(crate) mod tests {
             boundary,
             qoi: vec![],
         }
+    }
+
+    /// [`base`] on the L × H rectangle with μ = [`MU`], k0 = [`K0`], kf = [`KF`].
+    pub(crate) fn config(
+        cell: CellKind,
+        nx: usize,
+        ny: usize,
+        boundary: Vec<BoundaryConfig>,
+    ) -> FlowConfig {
+        let mesh = MeshConfig::Rectangle {
+            cell,
+            x: [0.0, L],
+            y: [0.0, H],
+            nx,
+            ny,
+        };
+        let mut c = base(mesh, boundary);
+        c.fluid.viscosity = MU;
+        c.rock.permeability = K0;
+        c.rock.fractured_permeability = KF;
+        c
     }
 
     fn left_right(cell: CellKind) -> FlowConfig {

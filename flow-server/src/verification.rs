@@ -5,36 +5,10 @@
 use crate::bc::Value;
 use crate::chemistry::GAS_CONSTANT;
 use crate::config::*;
-use crate::model::tests::bc;
+use crate::model::tests::{base, bc};
 use crate::newton::Field;
 use crate::FlowModel;
 use mesh::{shape, CellKind, MAX_DIM, MAX_NODES_PER_CELL};
-
-fn base(mesh: MeshConfig, boundary: Vec<BoundaryConfig>) -> FlowConfig {
-    FlowConfig {
-        mesh,
-        fluid: FluidConfig {
-            viscosity: 1.0,
-            density: 0.0,
-            gravity: vec![],
-        },
-        rock: RockConfig {
-            permeability: 1.0,
-            fractured_permeability: 10.0,
-            specific_storage: 1e-9,
-            permeability_model: PermeabilityModel::Damage,
-            source: 0.0,
-            biot_coefficient: 0.0,
-        },
-        regions: Default::default(),
-        thermal: None,
-        reaction: None,
-        time: TimeConfig::default(),
-        initial: InitialConfig::default(),
-        boundary,
-        qoi: vec![],
-    }
-}
 
 fn rect(cell: CellKind, x: [f64; 2], y: [f64; 2], nx: usize, ny: usize) -> MeshConfig {
     MeshConfig::Rectangle { cell, x, y, nx, ny }
