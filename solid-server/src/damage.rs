@@ -62,8 +62,23 @@ pub fn break_bonds(r: &Reference, u: &[f64], intact: &mut [bool], critical_stret
 }
 
 fn break_bonds_d<const D: usize>(r: &Reference, u: &[f64], intact: &mut [bool], sc: f64) -> u64 {
-    let bonds = r.bonds;
-    let x = r.positions;
+    let (bonds, x) = (r.bonds, r.positions);
+    break_where(bonds, intact, &|i, b| {
+        let j = bonds.neighbor[b] as usize;
+        let r0 = bonds.length[b];
+        let (_, _, e) = kinematics::<D>(x, u, i, j, r0);
+        // A NaN stretch also breaks (the model reports non-finite states first).
+        let stretch = e / r0;
+        stretch > sc || stretch.is_nan()
+    })
+}
+
+/// Breaks every intact directed bond b (of particle i) with `cut(i, b)`, in parallel over
+/// families; returns the number newly broken.
+fn break_where<F>(bonds: &Bonds, intact: &mut [bool], cut: &F) -> u64
+where
+    F: Fn(usize, usize) -> bool + Sync,
+{
     let n = bonds.num_particles();
     if n == 0 {
         return 0;
@@ -79,17 +94,9 @@ fn break_bonds_d<const D: usize>(r: &Reference, u: &[f64], intact: &mut [bool], 
             let start = bonds.offsets[i];
             let mut broke = 0;
             for (k, ok) in fam.iter_mut().enumerate() {
-                if *ok {
-                    let b = start + k;
-                    let j = bonds.neighbor[b] as usize;
-                    let r0 = bonds.length[b];
-                    let (_, _, e) = kinematics::<D>(x, u, i, j, r0);
-                    // A NaN stretch also breaks (the model reports non-finite states first).
-                    let stretch = e / r0;
-                    if stretch > sc || stretch.is_nan() {
-                        *ok = false;
-                        broke += 1;
-                    }
+                if *ok && cut(i, start + k) {
+                    *ok = false;
+                    broke += 1;
                 }
             }
             broke
@@ -160,32 +167,12 @@ pub fn apply_notch(
     to: [f64; 2],
     intact: &mut [bool],
 ) -> u64 {
-    let n = bonds.num_particles();
-    if n == 0 {
-        return 0;
-    }
     let pt = |i: usize| [positions[2 * i], positions[2 * i + 1]];
-    par_for_each_family(
-        &bonds.offsets,
-        0,
-        n,
-        &mut [],
-        0,
-        intact,
-        &|i, _, fam: &mut [bool]| {
-            let start = bonds.offsets[i];
-            let mut broke = 0;
-            for (k, ok) in fam.iter_mut().enumerate() {
-                let j = bonds.neighbor[start + k] as usize;
-                let (lo, hi) = if i < j { (i, j) } else { (j, i) };
-                if *ok && segments_intersect(pt(lo), pt(hi), from, to) {
-                    *ok = false;
-                    broke += 1;
-                }
-            }
-            broke
-        },
-    )
+    break_where(bonds, intact, &|i, b| {
+        let j = bonds.neighbor[b] as usize;
+        let (lo, hi) = if i < j { (i, j) } else { (j, i) };
+        segments_intersect(pt(lo), pt(hi), from, to)
+    })
 }
 
 /// [`apply_notch`] on the compact [`crate::bond_list::BondList`] (setup only; 2D).
