@@ -392,35 +392,3 @@ fn pore_pressure_expands_free_lattice() {
     }
 }
 
-/// Measurement, not a check: `cargo test -p solid-server --lib --release -- --ignored
-/// --nocapture perf`.
-#[test]
-#[ignore]
-fn perf_example_config() {
-    for threads in [1, 2] {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .expect("pool");
-        pool.install(|| {
-            let t = std::time::Instant::now();
-            let mut m = SolidModel::new(&example()).expect("model");
-            let setup = t.elapsed();
-            let dt = m.stable_time_step();
-            let steps = 2000;
-            let t = std::time::Instant::now();
-            let s = m.advance(0.0, steps as f64 * dt).expect("advance");
-            let el = t.elapsed().as_secs_f64();
-            let bonds = m.bonds().num_directed() as f64;
-            eprintln!(
-                "threads {threads}: N {} directed bonds {bonds} dt_stable {dt:e} s, setup {setup:?}, \
-                 {} substeps {:.1} us/step, {:.3e} bond-updates/s, broken {}",
-                m.num_particles(),
-                s.substeps,
-                el / s.substeps as f64 * 1e6,
-                bonds * s.substeps as f64 / el,
-                m.broken_bonds()
-            );
-        });
-    }
-}

@@ -1,61 +1,9 @@
-//! 3D and LAMMPS-anchor tests of the model (compact kernels), plus the benchmark timing.
+//! 3D and LAMMPS-anchor tests of the model (timings are `solid-bench`'s job).
 
 use crate::config::SolidConfig;
 use crate::SolidModel;
 
 use crate::anchor::lammps_plate;
-
-fn peak_rss_kb() -> f64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("VmHWM:"))
-                .and_then(|l| l.split_whitespace().nth(1).and_then(|v| v.parse().ok()))
-        })
-        .unwrap_or(f64::NAN)
-}
-
-/// Measurement, not a check: `cargo test -p solid-server --lib --release -- --ignored
-/// --nocapture perf_lammps_plate`; plate size and steps from `SOLID_PERF_N` (40) and
-/// `SOLID_PERF_STEPS` (40), thread counts from `SOLID_PERF_THREADS` ("1,2,1,2").
-#[test]
-#[ignore]
-fn perf_lammps_plate() {
-    let env = |k: &str, d: &str| std::env::var(k).unwrap_or_else(|_| d.to_string());
-    let n: usize = env("SOLID_PERF_N", "40").parse().expect("n");
-    let steps: usize = env("SOLID_PERF_STEPS", "40").parse().expect("steps");
-    let threads: Vec<usize> = env("SOLID_PERF_THREADS", "1,2,1,2")
-        .split(',')
-        .map(|t| t.parse().expect("threads"))
-        .collect();
-    let cfg = SolidConfig::from_toml_str(&lammps_plate(n, 12)).expect("plate");
-    for threads in threads {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .expect("pool");
-        pool.install(|| {
-            let t = std::time::Instant::now();
-            let mut m = SolidModel::new(&cfg).expect("model");
-            let setup = t.elapsed();
-            let t = std::time::Instant::now();
-            m.advance(0.0, steps as f64 * 5.0e-8).expect("advance");
-            let el = t.elapsed().as_secs_f64();
-            let bonds = m.num_directed_bonds() as f64;
-            let rate = bonds * steps as f64 / el;
-            eprintln!(
-                "threads {threads}: N {} directed {bonds} setup {setup:?} {:.2} ms/step, \
-                 {rate:.3e} bond-updates/s ({:.3e} per core), broken {}, peak RSS {:.0} B/particle (process)",
-                m.num_particles(),
-                el / steps as f64 * 1e3,
-                rate / threads as f64,
-                m.broken_bonds(),
-                peak_rss_kb() * 1024.0 / m.num_particles() as f64
-            );
-        });
-    }
-}
 
 fn cube(n: usize, influence: &str, pv: &str, extra: &str) -> SolidConfig {
     let a = 1.0e-3;
