@@ -14,6 +14,7 @@ use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
 use clap::Parser;
+use continua_bench::peak_rss_mb;
 use flow_server::{FlowConfig, FlowModel};
 use serde::{Deserialize, Serialize};
 
@@ -97,20 +98,6 @@ fn config_toml(dim: usize, nodes: usize) -> String {
          [[boundary]]\ntag = \"{}\"\nkind = \"dirichlet\"\nvalue = 1.0e6\n\n[[boundary]]\ntag = \"{}\"\nkind = \"dirichlet\"\nvalue = 0.0\n",
         boundaries.0, boundaries.1
     )
-}
-
-fn peak_rss_mb() -> f64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| {
-                l.split_whitespace()
-                    .nth(1)
-                    .and_then(|v| v.parse::<f64>().ok())
-            })
-        })
-        .map(|kb| kb / 1024.0)
-        .unwrap_or(f64::NAN)
 }
 
 /// A damage field that changes every step, so the matrix must be refactorised.

@@ -22,6 +22,7 @@ use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
 use clap::Parser;
+use continua_bench::peak_rss_mb;
 use serde::{Deserialize, Serialize};
 use solid_server::{SolidConfig, SolidModel};
 
@@ -77,20 +78,6 @@ impl Run {
     fn bytes_per_particle(&self) -> f64 {
         self.peak_rss_mb * 1024.0 * 1024.0 / self.particles as f64
     }
-}
-
-fn peak_rss_mb() -> f64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| {
-                l.split_whitespace()
-                    .nth(1)
-                    .and_then(|v| v.parse::<f64>().ok())
-            })
-        })
-        .map(|kb| kb / 1024.0)
-        .unwrap_or(f64::NAN)
 }
 
 fn single(n: usize, steps: usize) -> Result<()> {

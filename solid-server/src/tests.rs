@@ -391,4 +391,3 @@ fn pore_pressure_expands_free_lattice() {
         assert!(m.kinetic_energy() < 1e-12 * m.strain_energy());
     }
 }
-
