@@ -56,7 +56,8 @@ struct Run {
     broken_bonds: f64,
     damage_sum: f64,
     damaged_over_0_3: usize,
-    crack_tip_sites: f64,
+    /// Largest x (in sites) of a site with damage > 0.3; none before any damage.
+    crack_tip_sites: Option<f64>,
     peak_rss_mb: f64,
     /// Our bond layout (absent for LAMMPS).
     #[serde(default)]
@@ -104,7 +105,7 @@ fn single(n: usize, steps: usize) -> Result<()> {
         .enumerate()
         .filter(|(_, d)| **d > 0.3)
         .map(|(i, _)| positions[3 * i] / A)
-        .fold(f64::NAN, f64::max);
+        .reduce(f64::max);
     let run = Run {
         particles: model.num_particles(),
         directed_bonds: model.num_directed_bonds(),
@@ -206,6 +207,7 @@ fn lammps(script: &str, n: usize, steps: usize, ranks: usize) -> Result<Run> {
         .rev()
         .find(|l| l.starts_with("Loop time of"))
         .context("no loop time")?;
+    let damaged = num(final_line, "n_damage_gt_0.3")? as usize;
     Ok(Run {
         particles: num(final_line, "natoms")? as usize,
         directed_bonds: num(final_line, "bonds_directed")? as u64,
@@ -213,8 +215,9 @@ fn lammps(script: &str, n: usize, steps: usize, ranks: usize) -> Result<Run> {
         loop_seconds: num(loop_line, "Loop time of")?,
         broken_bonds: num(final_line, "broken_bonds")?,
         damage_sum: num(final_line, "damage_sum")?,
-        damaged_over_0_3: num(final_line, "n_damage_gt_0.3")? as usize,
-        crack_tip_sites: num(final_line, "crack_tip_x_sites")?,
+        damaged_over_0_3: damaged,
+        crack_tip_sites: Some(num(final_line, "crack_tip_x_sites")?)
+            .filter(|_| damaged > 0),
         peak_rss_mb: num(&text, "peak_rss_kB")? / 1024.0,
         layout: None,
     })
@@ -285,7 +288,7 @@ fn main() -> Result<()> {
             };
             writeln!(
                 table,
-                "| {n} | {} | {} | {} | {code} | {t} | {:.3} | {:.3e} | {:.3e} | {speedup} | {:.0} | {:.0} | {:.2} | {} | {:.1} |",
+                "| {n} | {} | {} | {} | {code} | {t} | {:.3} | {:.3e} | {:.3e} | {speedup} | {:.0} | {:.0} | {:.2} | {} | {} |",
                 r.particles,
                 r.directed_bonds,
                 r.steps,
@@ -296,7 +299,7 @@ fn main() -> Result<()> {
                 r.broken_bonds,
                 r.damage_sum,
                 r.damaged_over_0_3,
-                r.crack_tip_sites
+                r.crack_tip_sites.map_or("-".to_string(), |x| format!("{x:.1}"))
             )?;
         }
     }
