@@ -620,6 +620,23 @@ impl SolidModel {
         Some((chunk * SCAN + inner) / self.dim)
     }
 
+    /// [`SolidError::Unstable`] (and forces marked stale) if the displacement, or with
+    /// `velocity` the velocity, holds a non-finite value at time `t`.
+    fn ensure_finite(&mut self, velocity: bool, t: f64, dt: f64) -> Result<(), SolidError> {
+        let bad = self.first_bad(if velocity { &self.v } else { &self.u });
+        match bad {
+            None => Ok(()),
+            Some(particle) => {
+                self.forces_current = false;
+                Err(SolidError::Unstable {
+                    particle,
+                    time: t,
+                    dt,
+                })
+            }
+        }
+    }
+
     /// Advances from `t_start` to `t_end` (s).
     ///
     /// Verlet: n = ceil(window / Δt) equal sub-steps (Δt the fixed `time_step` or the
@@ -678,14 +695,7 @@ impl SolidModel {
                 &mut self.v,
             );
             self.constraints.apply(t, &mut self.u, &mut self.v);
-            if let Some(particle) = self.first_bad(&self.u) {
-                self.forces_current = false;
-                return Err(SolidError::Unstable {
-                    particle,
-                    time: t,
-                    dt,
-                });
-            }
+            self.ensure_finite(false, t, dt)?;
             directed_broken += self.step_forces();
             kick(
                 dt,
@@ -697,14 +707,7 @@ impl SolidModel {
                 &mut self.v,
             );
             self.constraints.apply_velocity(t, &mut self.v);
-            if let Some(particle) = self.first_bad(&self.v) {
-                self.forces_current = false;
-                return Err(SolidError::Unstable {
-                    particle,
-                    time: t,
-                    dt,
-                });
-            }
+            self.ensure_finite(true, t, dt)?;
         }
         self.forces_current = true;
         // Both copies of a bond break in the same pass, so the directed count is even.
