@@ -84,15 +84,15 @@ unsafe fn recip(x: __m512d) -> __m512d {
     r
 }
 
-/// Bit k of a lane mask spread to the `d` element bits `d·k .. d·k + d` (AoS layout).
-const fn spread_table(d: usize) -> [u32; 256] {
-    let mut t = [0u32; 256];
+/// Bit k of a lane mask spread to the element bits 2k, 2k + 1 of pair records.
+const fn spread_to_pairs() -> [u16; 256] {
+    let mut t = [0u16; 256];
     let mut m = 0;
     while m < 256 {
         let mut l = 0;
         while l < 8 {
             if m & (1 << l) != 0 {
-                t[m] |= ((1u32 << d) - 1) << (d * l);
+                t[m] |= 0b11 << (2 * l);
             }
             l += 1;
         }
@@ -100,8 +100,7 @@ const fn spread_table(d: usize) -> [u32; 256] {
     }
     t
 }
-const SPREAD2: [u32; 256] = spread_table(2);
-const SPREAD3: [u32; 256] = spread_table(3);
+const PAIR_MASK: [u16; 256] = spread_to_pairs();
 
 /// Lane mask of the first `lanes` lanes.
 #[inline(always)]
@@ -113,48 +112,20 @@ fn first_lanes(lanes: usize) -> u8 {
     }
 }
 
-/// Index vectors that pick component `c` of 8 AoS records of `D` values out of the `D`
-/// registers holding them: `(first, second)` for `permutex2var(r0, first, r1)` and, in 3D,
-/// `permutex2var(that, second, r2)`.
+/// Both halves of the pair records `p .. p + 8` at `a` (e.g. `[A, B]` coefficients;
+/// lanes outside `m` are not read and come out 0).
 #[inline(always)]
-unsafe fn pick<const D: usize>(c: usize) -> (__m512i, __m512i) {
-    let (mut a, mut b) = ([0i64; 8], [0i64; 8]);
-    for l in 0..8 {
-        let e = (D * l + c) as i64;
-        a[l] = e.min(15);
-        b[l] = if e < 16 { l as i64 } else { 8 + e - 16 };
-    }
-    (
-        _mm512_loadu_si512(a.as_ptr() as *const _),
-        _mm512_loadu_si512(b.as_ptr() as *const _),
-    )
-}
-
-/// Components of the `D`-vectors of records `p .. p + 8` of the AoS array at `a` (lanes
-/// outside `m` are not read and come out 0).
-#[inline(always)]
-unsafe fn load_records<const D: usize>(a: *const f64, p: isize, m: u8) -> [__m512d; D] {
-    let spread = match D {
-        2 => SPREAD2[m as usize],
-        3 => SPREAD3[m as usize],
-        _ => unreachable!("2 or 3 values per record"),
-    };
-    let ptr = a.wrapping_offset(p * D as isize);
-    let mut r = [_mm512_setzero_pd(); D];
-    for (k, rk) in r.iter_mut().enumerate() {
-        *rk = _mm512_maskz_loadu_pd((spread >> (8 * k)) as u8, ptr.wrapping_add(8 * k));
-    }
-    let mut o = [_mm512_setzero_pd(); D];
-    for (c, oc) in o.iter_mut().enumerate() {
-        let (first, second) = pick::<D>(c);
-        let t = _mm512_permutex2var_pd(r[0], first, r[1]);
-        *oc = if D == 3 {
-            _mm512_permutex2var_pd(t, second, r[2])
-        } else {
-            t
-        };
-    }
-    o
+unsafe fn load_pairs(a: *const [f64; 2], p: isize, m: u8) -> [__m512d; 2] {
+    let ptr = (a as *const f64).wrapping_offset(2 * p);
+    let spread = PAIR_MASK[m as usize];
+    let lo = _mm512_maskz_loadu_pd(spread as u8, ptr);
+    let hi = _mm512_maskz_loadu_pd((spread >> 8) as u8, ptr.wrapping_add(8));
+    let even = _mm512_set_epi64(14, 12, 10, 8, 6, 4, 2, 0);
+    let odd = _mm512_set_epi64(15, 13, 11, 9, 7, 5, 3, 1);
+    [
+        _mm512_permutex2var_pd(lo, even, hi),
+        _mm512_permutex2var_pd(lo, odd, hi),
+    ]
 }
 
 /// Components `p .. p + 8` of a structure-of-arrays field (lanes outside `m` not read, 0).
@@ -177,16 +148,17 @@ unsafe fn gather_comps<const D: usize>(a: &[&[f64]; D], idx: __m256i, m: u8) -> 
     o
 }
 
-/// Components of the `D`-vectors of the 8 records `idx` (lanes outside `m` are 0).
+/// Both halves of the pair records `idx` of `a` (lanes outside `m` are 0).
 #[inline(always)]
-unsafe fn gather_records<const D: usize>(a: &[f64], idx: __m256i, m: u8) -> [__m512d; D] {
-    let base = _mm256_mullo_epi32(idx, _mm256_set1_epi32(D as i32));
-    let mut o = [_mm512_setzero_pd(); D];
-    for (c, oc) in o.iter_mut().enumerate() {
-        let ic = _mm256_add_epi32(base, _mm256_set1_epi32(c as i32));
-        *oc = _mm512_mask_i32gather_pd::<8>(_mm512_setzero_pd(), m, ic, a.as_ptr());
-    }
-    o
+unsafe fn gather_pairs(a: &[[f64; 2]], idx: __m256i, m: u8) -> [__m512d; 2] {
+    let first = _mm256_slli_epi32::<1>(idx);
+    let second = _mm256_add_epi32(first, _mm256_set1_epi32(1));
+    let base = a.as_ptr() as *const f64;
+    let zero = _mm512_setzero_pd();
+    [
+        _mm512_mask_i32gather_pd::<8>(zero, m, first, base),
+        _mm512_mask_i32gather_pd::<8>(zero, m, second, base),
+    ]
 }
 
 /// Bond geometry of eight bonds from the neighbour records: per component Y = ξ + η, and
@@ -362,8 +334,7 @@ pub(super) unsafe fn force_block<
     let zero = _mm512_setzero_pd();
     let xi = load_comps::<D>(&p.x, i0 as isize, own);
     let ui = load_comps::<D>(&p.u, i0 as isize, own);
-    let coef_ptr = p.coef.as_ptr() as *const f64;
-    let [ai, bi] = load_records::<2>(coef_ptr, i0 as isize, own);
+    let [ai, bi] = load_pairs(p.coef.as_ptr(), i0 as isize, own);
     // Critical stretches and blocks are read only when breaking (`sc` may be empty).
     let (sci, bli) = if BREAK {
         (
@@ -380,7 +351,7 @@ pub(super) unsafe fn force_block<
         let g = geometry::<D>(&nbr.xj, &nbr.uj, &xi, &ui);
         let (aj, bj, scj, blj) = match nbr.at {
             Where::Base(base) => {
-                let [aj, bj] = load_records::<2>(coef_ptr, base, m);
+                let [aj, bj] = load_pairs(p.coef.as_ptr(), base, m);
                 let scj = if BREAK {
                     _mm256_maskz_loadu_ps(m, p.sc.as_ptr().wrapping_offset(base))
                 } else {
@@ -394,11 +365,7 @@ pub(super) unsafe fn force_block<
                 (aj, bj, scj, blj)
             }
             Where::Index(idx) => {
-                let [aj, bj] = gather_records::<2>(
-                    std::slice::from_raw_parts(coef_ptr, 2 * p.coef.len()),
-                    idx,
-                    m,
-                );
+                let [aj, bj] = gather_pairs(p.coef, idx, m);
                 let scj = if BREAK {
                     _mm256_mmask_i32gather_ps::<4>(_mm256_setzero_ps(), m, idx, p.sc.as_ptr())
                 } else {
