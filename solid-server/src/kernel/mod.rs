@@ -573,8 +573,8 @@ fn force_d<const D: usize, const MAXA: bool, I: Infl, B: Beta>(
 pub fn break_only(c: &Ctx, bonds: &mut BondList, u: &[f64], sc: &[f32], rule: StretchRule) -> u64 {
     let d = c.dim;
     let (x, blk) = (c.positions, c.block);
-    let mut broken = Vec::new();
-    for i in 0..bonds.num_particles() {
+    let over_stretched = |i: usize| {
+        let mut ids = Vec::new();
         bonds.for_each(i, |b| {
             if !b.intact {
                 return;
@@ -596,10 +596,16 @@ pub fn break_only(c: &Ctx, bonds: &mut BondList, u: &[f64], sc: &[f32], rule: St
                 si.min(sj)
             };
             if exceeds(num, s * (b.r0 * den)) {
-                broken.push(b.id);
+                ids.push(b.id);
             }
         });
-    }
+        ids
+    };
+    let broken: Vec<usize> = (0..bonds.num_particles())
+        .into_par_iter()
+        .with_min_len(CHUNK)
+        .flat_map_iter(over_stretched)
+        .collect();
     for &id in &broken {
         bonds.break_bond(id);
     }
