@@ -216,8 +216,7 @@ fn lammps(script: &str, n: usize, steps: usize, ranks: usize) -> Result<Run> {
         broken_bonds: num(final_line, "broken_bonds")?,
         damage_sum: num(final_line, "damage_sum")?,
         damaged_over_0_3: damaged,
-        crack_tip_sites: Some(num(final_line, "crack_tip_x_sites")?)
-            .filter(|_| damaged > 0),
+        crack_tip_sites: Some(num(final_line, "crack_tip_x_sites")?).filter(|_| damaged > 0),
         peak_rss_mb: num(&text, "peak_rss_kB")? / 1024.0,
         layout: None,
     })

@@ -552,11 +552,7 @@ mod tests {
         assert_eq!(a, b);
         assert!(a.iter().zip(&c).any(|(x, y)| x != y));
         // Thread-count independence.
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(1)
-            .build()
-            .unwrap();
-        let d = pool.install(|| f.sample(7, &pts));
+        let d = crate::test_support::on_threads(1, || f.sample(7, &pts));
         assert_eq!(a, d);
         // Sample variance over seeds at x = 0.1 vs Σ λ φ².
         let x = [0.1];

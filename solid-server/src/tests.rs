@@ -5,6 +5,7 @@ use crate::config::{
     BoundaryConfig, BoundaryKind, Component, Influence, IntegratorConfig, LatticeConfig,
     MaterialConfig, ModelConfig, Plane, RegionConfig, SolidConfig,
 };
+use crate::test_support::on_threads;
 use crate::{SolidError, SolidModel};
 
 fn plate(nx: usize, ny: usize, h: f64) -> SolidConfig {
@@ -294,14 +295,8 @@ fn loaded_run() -> (Vec<u64>, Vec<u64>, u64) {
 
 #[test]
 fn bit_identical_for_one_and_two_threads() {
-    let pool = |n| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build()
-            .expect("pool")
-    };
-    let a = pool(1).install(loaded_run);
-    let b = pool(2).install(loaded_run);
+    let a = on_threads(1, loaded_run);
+    let b = on_threads(2, loaded_run);
     assert!(a.2 > 0, "the run should break bonds");
     assert!(a == b, "results differ between 1 and 2 threads");
 }

@@ -1,6 +1,7 @@
 //! 3D and LAMMPS-anchor tests of the model (timings are `solid-bench`'s job).
 
 use crate::config::SolidConfig;
+use crate::test_support::on_threads;
 use crate::SolidModel;
 
 use crate::anchor::lammps_plate;
@@ -366,14 +367,8 @@ fn plate_run() -> (Vec<u64>, u64) {
 
 #[test]
 fn bit_identical_for_one_and_two_threads_3d() {
-    let pool = |n| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build()
-            .expect("pool")
-    };
-    let a = pool(1).install(plate_run);
-    let b = pool(2).install(plate_run);
+    let a = on_threads(1, plate_run);
+    let b = on_threads(2, plate_run);
     assert!(a.1 > 100, "the run should break bonds: {}", a.1);
     assert!(a == b, "results differ between 1 and 2 threads");
 }
