@@ -157,50 +157,37 @@ impl<I: Infl, B: Beta> W<I, B> {
     }
 }
 
-/// Expands `$body` with `$w` bound to the concrete weight type of `$wf` (6 variants).
+/// Expands `$body` with `$w` bound to the concrete weight type of `$wf` (3 influence
+/// functions × with or without the partial volume).
 macro_rules! with_weight {
     ($wf:expr, $w:ident => $body:expr) => {{
         let wf: WeightFn = $wf;
-        let gauss = Gauss {
-            inv_d2: 1.0 / (wf.horizon * wf.horizon),
-        };
-        match (wf.influence, wf.beta_spacing) {
-            (Influence::One, None) => {
-                let $w = W { i: One, b: NoBeta };
-                $body
-            }
-            (Influence::InverseDistance, None) => {
-                let $w = W { i: Inv, b: NoBeta };
-                $body
-            }
-            (Influence::Gaussian, None) => {
-                let $w = W {
-                    i: gauss,
-                    b: NoBeta,
-                };
-                $body
-            }
-            (Influence::One, Some(a)) => {
-                let $w = W {
-                    i: One,
-                    b: Lammps::new(wf.horizon, a),
-                };
-                $body
-            }
-            (Influence::InverseDistance, Some(a)) => {
-                let $w = W {
-                    i: Inv,
-                    b: Lammps::new(wf.horizon, a),
-                };
-                $body
-            }
-            (Influence::Gaussian, Some(a)) => {
-                let $w = W {
-                    i: gauss,
-                    b: Lammps::new(wf.horizon, a),
-                };
-                $body
-            }
+        macro_rules! with_beta {
+            ($infl:expr) => {
+                match wf.beta_spacing {
+                    None => {
+                        let $w = W {
+                            i: $infl,
+                            b: NoBeta,
+                        };
+                        $body
+                    }
+                    Some(a) => {
+                        let $w = W {
+                            i: $infl,
+                            b: Lammps::new(wf.horizon, a),
+                        };
+                        $body
+                    }
+                }
+            };
+        }
+        match wf.influence {
+            Influence::One => with_beta!(One),
+            Influence::InverseDistance => with_beta!(Inv),
+            Influence::Gaussian => with_beta!(Gauss {
+                inv_d2: 1.0 / (wf.horizon * wf.horizon),
+            }),
         }
     }};
 }
