@@ -1,7 +1,7 @@
 //! Prints a summary of a Gmsh MSH 4.1 file as imported: `cargo run -p mesh --example msh_info -- FILE`.
 fn main() {
     for arg in std::env::args().skip(1) {
-        match mesh::gmsh::read(std::path::Path::new(&arg)) {
+        match mesh::io::read_gmsh(std::path::Path::new(&arg)) {
             Ok(m) => {
                 println!(
                     "{arg}: dim {} kind {} nodes {} cells {} volume {}",

@@ -27,27 +27,11 @@
 //! taken to have tag `min + k` (Gmsh writes nodes in tag order).
 
 use std::collections::{BTreeMap, BTreeSet, HashMap};
-use std::path::Path;
 
 use mshio::error::MshParserErrorKind;
 use mshio::ElementType;
 
 use crate::{facet_key, Boundary, CellKind, Mesh, MeshError};
-
-/// Reads and converts a Gmsh MSH 4.1 file (ASCII or binary). Errors are wrapped in
-/// [`MeshError::File`] naming the path.
-pub fn read(path: &Path) -> Result<Mesh, MeshError> {
-    let wrap = |e| MeshError::File {
-        path: path.display().to_string(),
-        source: Box::new(e),
-    };
-    let bytes = std::fs::read(path).map_err(|e| {
-        wrap(MeshError::Io {
-            message: e.to_string(),
-        })
-    })?;
-    parse(&bytes).map_err(wrap)
-}
 
 fn format_err<T>(reason: impl Into<String>) -> Result<T, MeshError> {
     Err(MeshError::GmshFormat {

@@ -187,8 +187,9 @@ fn cell3(c: CellKind) -> Result<(), Invalid> {
 }
 
 impl MeshSpec {
-    /// Builds the mesh (reads the file for `gmsh`, path used as given).
-    pub fn build(&self) -> Result<Mesh, MeshError> {
+    /// Generates the mesh of a generator spec. A `gmsh` spec names a file, which this
+    /// function does not read (it is an error here): use [`crate::io::load`].
+    pub fn generate(&self) -> Result<Mesh, MeshError> {
         match self {
             MeshSpec::Rectangle { cell, x, y, nx, ny } => {
                 generate::rectangle(*x, *y, *nx, *ny, *cell)
@@ -232,7 +233,12 @@ impl MeshSpec {
                 n_axial,
                 top_gap,
             } => generate::cylinder(*radius, *height, *n_radial, *n_axial, *top_gap),
-            MeshSpec::Gmsh { file } => crate::gmsh::read(Path::new(file)),
+            MeshSpec::Gmsh { file } => Err(MeshError::File {
+                path: file.clone(),
+                source: Box::new(MeshError::Io {
+                    message: "a Gmsh mesh is read by `mesh::io::load`, not generated".into(),
+                }),
+            }),
         }
     }
 
@@ -458,7 +464,7 @@ ny = 20
             spec.validate().unwrap();
             let back = parse(&toml::to_string(&spec).unwrap()).unwrap();
             assert_eq!(back, spec);
-            let mesh = spec.build().unwrap_or_else(|e| panic!("{generator}: {e}"));
+            let mesh = spec.generate().unwrap_or_else(|e| panic!("{generator}: {e}"));
             assert_eq!(Some(mesh.dim), dim);
             if let Some(tags) = spec.tags() {
                 assert_eq!(mesh.boundary_names(), tags.to_vec(), "{generator}");

@@ -14,7 +14,7 @@ fn data(name: &str) -> PathBuf {
 }
 
 fn load(name: &str) -> Mesh {
-    gmsh::read(&data(name)).unwrap_or_else(|e| panic!("{e}"))
+    mesh::io::read_gmsh(&data(name)).unwrap_or_else(|e| panic!("{e}"))
 }
 
 fn assert_same(a: &Mesh, b: &Mesh) {
@@ -95,7 +95,7 @@ fn tet_box_loads_with_regions_and_outward_faces() {
 
 #[test]
 fn errors_name_the_file() {
-    let e = gmsh::read(&data("missing.msh")).unwrap_err();
+    let e = mesh::io::read_gmsh(&data("missing.msh")).unwrap_err();
     assert!(
         matches!(&e, MeshError::File { source, .. } if matches!(**source, MeshError::Io { .. }))
     );

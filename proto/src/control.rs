@@ -1,15 +1,16 @@
 //! Control messages: handshake, setup, step command, step result, error.
 //! Encoded with bincode 2 by [`crate::codec`].
 
+#[cfg(feature = "ipc")]
 use iceoryx2::prelude::ZeroCopySend;
 use serde::{Deserialize, Serialize};
 
-use crate::FieldId;
+use crate::{CellKind, FieldId};
 
 /// Header of every control sample. Its layout and type name never change, so a
 /// peer of another protocol version is still understood well enough to be refused.
-#[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("continua.ControlHeader")]
+#[derive(Debug, Default, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend), type_name("continua.ControlHeader"))]
 #[repr(C)]
 pub struct ControlHeader {
     pub protocol_version: u32,
@@ -85,14 +86,6 @@ pub struct FieldSpec {
 pub enum Geometry {
     Mesh(MeshGeometry),
     Particles(ParticleGeometry),
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum CellKind {
-    Tri3,
-    Quad4,
-    Tet4,
-    Hex8,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -1,5 +1,6 @@
 //! Field channels: zero-copy `[f64]` slices behind a small `repr(C)` header.
 
+#[cfg(feature = "ipc")]
 use iceoryx2::prelude::ZeroCopySend;
 
 /// The fields that cross process boundaries. Values are stable wire ids.
@@ -42,8 +43,8 @@ impl FieldId {
 
 /// Header of every field sample. Time on the wire is integer: the window index
 /// and the tick at the window's end; `time` is informative only.
-#[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("continua.FieldHeader.v1")]
+#[derive(Debug, Default, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend), type_name("continua.FieldHeader.v1"))]
 #[repr(C)]
 pub struct FieldHeader {
     pub protocol_version: u32,

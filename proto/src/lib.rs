@@ -3,19 +3,25 @@
 //! Everything that crosses a process boundary is defined here and nowhere else:
 //! the protocol version, the run-id-prefixed service names, the zero-copy field
 //! header, the control messages (serde types encoded with bincode 2, in [`codec`]),
-//! and the thin iceoryx2 plumbing both sides use ([`channel`]).
+//! and, behind the default `ipc` feature, the thin iceoryx2 plumbing both sides use
+//! (`channel`) and the server message loop (`server`). Without `ipc` it is the wire types
+//! only, which the physics libraries share (cell kinds, QoI values) without linking any IPC.
 //!
 //! What it must not do: physics, configuration parsing, or file I/O. A server
 //! built from another revision can be swapped in as long as it speaks the same
 //! [`PROTOCOL_VERSION`]; the orchestrator refuses any other version at the handshake.
 
+pub mod cell;
+#[cfg(feature = "ipc")]
 pub mod channel;
 pub mod codec;
 pub mod control;
 pub mod field;
 pub mod names;
+#[cfg(feature = "ipc")]
 pub mod server;
 
+pub use cell::{CellKind, FacetKind};
 pub use control::*;
 pub use field::{FieldHeader, FieldId};
 pub use names::{Role, ServiceNames};
@@ -55,6 +61,7 @@ pub enum ProtoError {
     },
 }
 
+#[cfg(feature = "ipc")]
 pub(crate) fn ipc_err(
     operation: &'static str,
     service: &str,
