@@ -79,7 +79,7 @@ pub use mesh::MeshSpec as MeshConfig;
 /// Checks the mesh table, naming keys `mesh.<key>`.
 fn validate_mesh(m: &MeshConfig) -> Result<(), ConfigError> {
     m.validate()
-        .map_err(|(key, reason)| ConfigError::new(format!("mesh.{key}"), reason))
+        .map_err(|e| e.within("mesh"))
 }
 
 /// Fluid properties.

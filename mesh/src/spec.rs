@@ -104,7 +104,7 @@ pub enum MeshSpec {
         top_gap: Option<f64>,
     },
     /// Gmsh `.msh` file; physical groups give boundary tags and regions. The path is used
-    /// as given by [`MeshSpec::build`]; [`MeshSpec::resolve_file`] resolves a relative one.
+    /// is read by [`crate::io::load`], relative to the directory of the config file.
     Gmsh {
         /// Path of the `.msh` file.
         file: String,
@@ -112,13 +112,13 @@ pub enum MeshSpec {
 }
 
 /// A validation failure: the key relative to the mesh table (e.g. `nx`) and the reason.
-type Invalid = (String, String);
+type Invalid = config_check::ConfigError;
 
 fn positive(key: &str, v: f64) -> Result<(), Invalid> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
-        Err((key.into(), format!("must be positive and finite, got {v}")))
+        Err(Invalid::new(key, format!("must be positive and finite, got {v}")))
     }
 }
 
@@ -126,7 +126,7 @@ fn finite(key: &str, v: f64) -> Result<(), Invalid> {
     if v.is_finite() {
         Ok(())
     } else {
-        Err((key.into(), format!("must be finite, got {v}")))
+        Err(Invalid::new(key, format!("must be finite, got {v}")))
     }
 }
 
@@ -134,8 +134,8 @@ fn range(key: &str, r: &[f64; 2]) -> Result<(), Invalid> {
     finite(key, r[0])?;
     finite(key, r[1])?;
     if !(r[1] > r[0]) {
-        return Err((
-            key.into(),
+        return Err(Invalid::new(
+            key,
             format!("upper bound {} must exceed lower bound {}", r[1], r[0]),
         ));
     }
@@ -144,7 +144,7 @@ fn range(key: &str, r: &[f64; 2]) -> Result<(), Invalid> {
 
 fn count(key: &str, n: usize) -> Result<(), Invalid> {
     if n == 0 {
-        Err((key.into(), "must be at least 1".into()))
+        Err(Invalid::new(key, "must be at least 1"))
     } else {
         Ok(())
     }
@@ -152,13 +152,13 @@ fn count(key: &str, n: usize) -> Result<(), Invalid> {
 
 fn layers(ls: &[Layer]) -> Result<(), Invalid> {
     if ls.is_empty() {
-        return Err(("layers".into(), "needs at least one layer".into()));
+        return Err(Invalid::new("layers", "needs at least one layer"));
     }
     for (i, l) in ls.iter().enumerate() {
         positive(&format!("layers[{i}].thickness"), l.thickness)?;
         count(&format!("layers[{i}].cells"), l.cells)?;
         if l.name.is_empty() {
-            return Err((format!("layers[{i}].name"), "must not be empty".into()));
+            return Err(Invalid::new(format!("layers[{i}].name"), "must not be empty"));
         }
     }
     Ok(())
@@ -168,8 +168,8 @@ fn cell2(c: CellKind) -> Result<(), Invalid> {
     if c.dim() == 2 {
         Ok(())
     } else {
-        Err((
-            "cell".into(),
+        Err(Invalid::new(
+            "cell",
             format!("`{}` is not a 2D cell (use tri3 or quad4)", c.name()),
         ))
     }
@@ -179,8 +179,8 @@ fn cell3(c: CellKind) -> Result<(), Invalid> {
     if c.dim() == 3 {
         Ok(())
     } else {
-        Err((
-            "cell".into(),
+        Err(Invalid::new(
+            "cell",
             format!("`{}` is not a 3D cell (use tet4 or hex8)", c.name()),
         ))
     }
@@ -282,9 +282,9 @@ impl MeshSpec {
         }
     }
 
-    /// Checks ranges, counts and cell kinds without building the mesh. The error is
-    /// `(key, reason)` with `key` relative to the mesh table (`x`, `layers[0].cells`).
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    /// Checks ranges, counts and cell kinds without building the mesh. The error's
+    /// key is relative to the mesh table (`x`, `layers[0].cells`).
+    pub fn validate(&self) -> Result<(), Invalid> {
         match self {
             MeshSpec::Rectangle { cell, x, y, nx, ny } => {
                 cell2(*cell)?;
@@ -296,7 +296,7 @@ impl MeshSpec {
                     .checked_mul(ny + 1)
                     .is_none_or(|n| n > u32::MAX as usize)
                 {
-                    return Err(("nx".into(), "too many nodes for u32 indices".into()));
+                    return Err(Invalid::new("nx", "too many nodes for u32 indices"));
                 }
             }
             MeshSpec::LayeredRectangle {
@@ -373,8 +373,8 @@ impl MeshSpec {
                 if let Some(g) = top_gap {
                     positive("top_gap", *g)?;
                     if !(*g < *height) {
-                        return Err((
-                            "top_gap".into(),
+                        return Err(Invalid::new(
+                            "top_gap",
                             format!("must be less than the height {height}, got {g}"),
                         ));
                     }
@@ -382,7 +382,7 @@ impl MeshSpec {
             }
             MeshSpec::Gmsh { file } => {
                 if file.is_empty() {
-                    return Err(("file".into(), "must not be empty".into()));
+                    return Err(Invalid::new("file", "must not be empty"));
                 }
             }
         }
@@ -497,6 +497,11 @@ ny = 20
     }
 
     fn with(f: impl FnOnce(&mut MeshSpec)) -> (String, String) {
+        let e = with_err(f);
+        (e.key, e.reason)
+    }
+
+    fn with_err(f: impl FnOnce(&mut MeshSpec)) -> Invalid {
         let mut spec = parse(RECTANGLE).unwrap();
         f(&mut spec);
         spec.validate().unwrap_err()
@@ -550,26 +555,26 @@ ny = 20
             ny: 1,
             layers: ls,
         };
-        assert_eq!(layered(vec![]).validate().unwrap_err().0, "layers");
+        assert_eq!(layered(vec![]).validate().unwrap_err().key, "layers");
         assert_eq!(
             layered(vec![Layer::new("a", 1.0, 1), Layer::new("b", -1.0, 1)])
                 .validate()
                 .unwrap_err()
-                .0,
+                .key,
             "layers[1].thickness"
         );
         assert_eq!(
             layered(vec![Layer::new("a", 1.0, 0)])
                 .validate()
                 .unwrap_err()
-                .0,
+                .key,
             "layers[0].cells"
         );
         assert_eq!(
             layered(vec![Layer::new("", 1.0, 1)])
                 .validate()
                 .unwrap_err()
-                .0,
+                .key,
             "layers[0].name"
         );
         let cyl = MeshSpec::Cylinder {
@@ -579,7 +584,7 @@ ny = 20
             n_axial: 1,
             top_gap: Some(1.0),
         };
-        assert_eq!(cyl.validate().unwrap_err().0, "top_gap");
+        assert_eq!(cyl.validate().unwrap_err().key, "top_gap");
         let annulus = MeshSpec::QuarterAnnulus {
             cell: CellKind::Quad4,
             r_inner: 1.0,
@@ -587,13 +592,13 @@ ny = 20
             n_radial: 1,
             n_angular: 1,
         };
-        assert_eq!(annulus.validate().unwrap_err().0, "r_outer");
+        assert_eq!(annulus.validate().unwrap_err().key, "r_outer");
         assert_eq!(
             MeshSpec::Gmsh {
                 file: String::new()
             }
             .validate(),
-            Err(("file".to_string(), "must not be empty".to_string()))
+            Err(Invalid::new("file".to_string(), "must not be empty".to_string()))
         );
     }
 

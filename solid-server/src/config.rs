@@ -719,7 +719,7 @@ impl SolidConfig {
                     ));
                 }
                 m.validate()
-                    .map_err(|(key, reason)| ConfigError::new(format!("mesh.{key}"), reason))?;
+                    .map_err(|e| e.within("mesh"))?;
                 m.dim().unwrap_or(0)
             }
         };
