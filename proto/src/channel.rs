@@ -11,12 +11,16 @@ use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use iceoryx2::sample::Sample;
 use serde::Serialize;
 
 use crate::names::run_id_hash;
-use crate::{codec, ipc_err, ControlHeader, FieldHeader, FieldId, ProtoError, Role, ServiceNames};
+use crate::{
+    codec, ipc_err, ControlHeader, FieldHeader, FieldId, Geometry, GeometryHeader, ProtoError,
+    Role, ServiceNames,
+};
 
 /// The iceoryx2 service flavour of every continua channel (inter-process, single-threaded ports).
 pub type Svc = ipc::Service;
@@ -28,8 +32,11 @@ pub type FieldSample = Sample<Svc, [f64], FieldHeader>;
 const CONTROL_INITIAL_BYTES: usize = 64 * 1024;
 /// Control messages a receiver may hold unread.
 const CONTROL_BUFFER: usize = 4;
-/// Field subscribers per field: the consumer and one recorder.
-const FIELD_MAX_SUBSCRIBERS: usize = 2;
+/// Field subscribers per field: the consumer, a recorder and one more (a monitor or a
+/// late test probe). Each one costs a slice of shared memory per field.
+const FIELD_MAX_SUBSCRIBERS: usize = 3;
+/// Geometry subscribers per server: the orchestrator, a recorder, and two more.
+const GEOMETRY_MAX_SUBSCRIBERS: usize = 4;
 
 /// Creates the process's iceoryx2 node. Creating a node also removes the stale
 /// resources of dead nodes (a killed earlier run), so they never block a new run.
@@ -346,6 +353,7 @@ impl FieldChannel {
         Ok(FieldReader {
             subscriber,
             id: self.id,
+            run_id_hash: self.run_id_hash,
             service: self.service.clone(),
         })
     }
@@ -410,17 +418,120 @@ impl FieldWriter {
     pub fn publish(&self, stamp: Stamp, values: &[f64]) -> Result<(), ProtoError> {
         self.publish_from_fn(stamp, values.len(), |i| values[i])
     }
+
+    /// Publishes `values` behind a header the caller made, unchecked: for fault-injection
+    /// tests of the readers' checks only.
+    #[doc(hidden)]
+    pub fn publish_with_header(
+        &self,
+        header: FieldHeader,
+        values: &[f64],
+    ) -> Result<(), ProtoError> {
+        let sample = self
+            .publisher
+            .loan_slice_uninit(values.len())
+            .map_err(|e| ipc_err("loan", &self.service, e))?;
+        let mut sample = sample.write_from_slice(values);
+        *sample.user_header_mut() = header;
+        sample
+            .send()
+            .map_err(|e| ipc_err("send", &self.service, e))?;
+        Ok(())
+    }
+
+    /// The header [`Self::publish`] would write for `stamp` and `len` values.
+    pub fn header(&self, stamp: Stamp, len: usize) -> FieldHeader {
+        FieldHeader {
+            protocol_version: crate::PROTOCOL_VERSION,
+            field_id: self.id as u32,
+            run_id_hash: self.run_id_hash,
+            window: stamp.window,
+            iteration: stamp.iteration,
+            components: self.components,
+            tick: stamp.tick,
+            time: stamp.time,
+            len: len as u64,
+        }
+    }
 }
 
 pub struct FieldReader {
     subscriber: Subscriber<Svc, [f64], FieldHeader>,
     id: FieldId,
+    run_id_hash: u64,
     service: String,
+}
+
+/// What a reader expects of the sample it reads.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Expect {
+    pub window: u64,
+    pub iteration: u32,
+    /// Number of f64 values (`None`: any; the consumer checks).
+    pub len: Option<usize>,
 }
 
 impl FieldReader {
     pub fn id(&self) -> FieldId {
         self.id
+    }
+
+    /// The newest sample, checked against this run, this field and `expect`: a sample of
+    /// another run (run id hash), another field (field id), another protocol version,
+    /// another window or iteration, or another length is refused with
+    /// [`ProtoError::FieldMismatch`] naming what differs; no sample is
+    /// [`ProtoError::FieldMissing`].
+    pub fn read(&self, expect: Expect) -> Result<FieldSample, ProtoError> {
+        let sample = self.latest()?.ok_or_else(|| ProtoError::FieldMissing {
+            field: self.id.key().to_string(),
+            window: expect.window,
+        })?;
+        let h = *sample.user_header();
+        let mismatch = |what: &'static str, got: String, expected: String| {
+            Err(ProtoError::FieldMismatch {
+                field: self.id.key().to_string(),
+                what,
+                got,
+                expected,
+            })
+        };
+        if h.protocol_version != crate::PROTOCOL_VERSION {
+            return mismatch(
+                "protocol version",
+                h.protocol_version.to_string(),
+                crate::PROTOCOL_VERSION.to_string(),
+            );
+        }
+        if h.run_id_hash != self.run_id_hash {
+            return mismatch(
+                "run id hash",
+                format!("{:#018x}", h.run_id_hash),
+                format!("{:#018x}", self.run_id_hash),
+            );
+        }
+        if h.field_id != self.id as u32 {
+            let name = |v: u32| match FieldId::from_wire(v) {
+                Some(f) => format!("{v} ({})", f.key()),
+                None => format!("{v} (unknown)"),
+            };
+            return mismatch("field id", name(h.field_id), name(self.id as u32));
+        }
+        if (h.window, h.iteration) != (expect.window, expect.iteration) {
+            return mismatch(
+                "window",
+                format!("{} iteration {}", h.window, h.iteration),
+                format!("{} iteration {}", expect.window, expect.iteration),
+            );
+        }
+        let len = sample.payload().len();
+        if expect.len.is_some_and(|n| n != len) || h.len != len as u64 {
+            return mismatch(
+                "length",
+                format!("{len} values (header says {})", h.len),
+                expect.len.unwrap_or(h.len as usize).to_string(),
+            );
+        }
+        Ok(sample)
     }
 
     /// The newest sample, dropping any older one still queued.
@@ -434,5 +545,288 @@ impl FieldReader {
             newest = Some(s);
         }
         Ok(newest)
+    }
+}
+
+/// The geometry service of one server: published once at setup, kept as history (one
+/// sample) so that a subscriber that opens it later still receives it.
+pub struct GeometryChannel {
+    factory: iceoryx2::service::port_factory::publish_subscribe::PortFactory<
+        Svc,
+        [u8],
+        GeometryHeader,
+    >,
+    role: Role,
+    run_id_hash: u64,
+    service: String,
+}
+
+impl GeometryChannel {
+    fn build(
+        node: &Node<Svc>,
+        names: &ServiceNames,
+        role: Role,
+        create: bool,
+    ) -> Result<Self, ProtoError> {
+        let name = names.geometry(role);
+        let builder = node
+            .service_builder(&service_name(&name)?)
+            .publish_subscribe::<[u8]>()
+            .user_header::<GeometryHeader>()
+            .max_publishers(1)
+            .max_subscribers(GEOMETRY_MAX_SUBSCRIBERS)
+            .subscriber_max_buffer_size(1)
+            .subscriber_max_borrowed_samples(1)
+            .history_size(1);
+        let factory = if create {
+            builder.create().map_err(|e| ipc_err("create", &name, e))?
+        } else {
+            builder.open().map_err(|e| ipc_err("open", &name, e))?
+        };
+        Ok(Self {
+            factory,
+            role,
+            run_id_hash: run_id_hash(names.run_id()),
+            service: name,
+        })
+    }
+
+    /// Creates the service (orchestrator only).
+    pub fn create(node: &Node<Svc>, names: &ServiceNames, role: Role) -> Result<Self, ProtoError> {
+        Self::build(node, names, role, true)
+    }
+
+    /// Opens the service (the server, a recorder, a late probe).
+    pub fn open(node: &Node<Svc>, names: &ServiceNames, role: Role) -> Result<Self, ProtoError> {
+        Self::build(node, names, role, false)
+    }
+
+    /// Publishes `geometry` once and returns the publisher, which must stay alive (and be
+    /// [`GeometryPublisher::serve`]d) for late subscribers to receive the history.
+    pub fn publish(&self, geometry: &Geometry) -> Result<GeometryPublisher, ProtoError> {
+        let bytes = codec::encode(geometry)?;
+        let publisher = self
+            .factory
+            .publisher_builder()
+            .initial_max_slice_len(bytes.len().max(1))
+            .allocation_strategy(AllocationStrategy::Static)
+            .max_loaned_samples(1)
+            .create()
+            .map_err(|e| ipc_err("publisher creation", &self.service, e))?;
+        let sample = publisher
+            .loan_slice_uninit(bytes.len())
+            .map_err(|e| ipc_err("loan", &self.service, e))?;
+        let mut sample = sample.write_from_slice(&bytes);
+        *sample.user_header_mut() = GeometryHeader {
+            protocol_version: crate::PROTOCOL_VERSION,
+            role: self.role.wire(),
+            run_id_hash: self.run_id_hash,
+            len: bytes.len() as u64,
+        };
+        sample
+            .send()
+            .map_err(|e| ipc_err("send", &self.service, e))?;
+        Ok(GeometryPublisher {
+            publisher,
+            service: self.service.clone(),
+        })
+    }
+
+    pub fn subscriber(&self) -> Result<GeometryReader, ProtoError> {
+        let subscriber = self
+            .factory
+            .subscriber_builder()
+            .create()
+            .map_err(|e| ipc_err("subscriber creation", &self.service, e))?;
+        Ok(GeometryReader {
+            subscriber,
+            role: self.role,
+            run_id_hash: self.run_id_hash,
+            service: self.service.clone(),
+        })
+    }
+}
+
+/// Keeps a published geometry available to subscribers that connect later.
+pub struct GeometryPublisher {
+    publisher: Publisher<Svc, [u8], GeometryHeader>,
+    service: String,
+}
+
+impl GeometryPublisher {
+    /// Connects new subscribers and hands them the history (iceoryx2 delivers history
+    /// from the publisher's side): call it whenever the server waits.
+    pub fn serve(&self) -> Result<(), ProtoError> {
+        self.publisher
+            .update_connections()
+            .map_err(|e| ipc_err("update connections", &self.service, e))
+    }
+}
+
+pub struct GeometryReader {
+    subscriber: Subscriber<Svc, [u8], GeometryHeader>,
+    role: Role,
+    run_id_hash: u64,
+    service: String,
+}
+
+impl GeometryReader {
+    /// The geometry, if it has arrived; checked against this run and server.
+    pub fn try_receive(&self) -> Result<Option<Geometry>, ProtoError> {
+        let Some(sample) = self
+            .subscriber
+            .receive()
+            .map_err(|e| ipc_err("receive", &self.service, e))?
+        else {
+            return Ok(None);
+        };
+        let h = *sample.user_header();
+        let bad = |detail: String| {
+            Err(ProtoError::Geometry {
+                role: self.role.to_string(),
+                detail,
+            })
+        };
+        if h.protocol_version != crate::PROTOCOL_VERSION {
+            return bad(format!(
+                "protocol version {}, expected {}",
+                h.protocol_version,
+                crate::PROTOCOL_VERSION
+            ));
+        }
+        if h.run_id_hash != self.run_id_hash || h.role != self.role.wire() {
+            return bad("it belongs to another run or server".into());
+        }
+        if h.len != sample.payload().len() as u64 {
+            return bad(format!(
+                "{} bytes, the header says {}",
+                sample.payload().len(),
+                h.len
+            ));
+        }
+        codec::decode(sample.payload(), h.protocol_version).map(Some)
+    }
+
+    /// Waits up to `timeout` for the geometry (polling: history arrives when the
+    /// publisher next serves its connections).
+    pub fn receive(&self, timeout: Duration) -> Result<Option<Geometry>, ProtoError> {
+        let start = std::time::Instant::now();
+        loop {
+            if let Some(g) = self.try_receive()? {
+                return Ok(Some(g));
+            }
+            if start.elapsed() >= timeout {
+                return Ok(None);
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{CellBlock, CellKind, MeshGeometry};
+
+    fn names(test: &str) -> ServiceNames {
+        ServiceNames::new(&format!("proto-{test}-{}", std::process::id())).unwrap()
+    }
+
+    #[test]
+    fn a_field_of_another_run_field_or_window_is_refused_by_name() {
+        let names = names("field-checks");
+        let node = create_node("proto-test").unwrap();
+        let ch = FieldChannel::create(&node, &names, FieldId::Damage).unwrap();
+        let writer = ch.writer(4, 1).unwrap();
+        let reader = ch.reader().unwrap();
+        let stamp = Stamp {
+            window: 3,
+            iteration: 0,
+            tick: 30,
+            time: 3.0,
+        };
+        let expect = Expect {
+            window: 3,
+            iteration: 0,
+            len: Some(4),
+        };
+        let values = [0.0, 0.25, 0.5, 1.0];
+        let good = writer.header(stamp, 4);
+        writer.publish(stamp, &values).unwrap();
+        assert_eq!(reader.read(expect).unwrap().payload(), &values);
+
+        let refused = |header: FieldHeader, expect: Expect| -> String {
+            writer.publish_with_header(header, &values).unwrap();
+            match reader.read(expect) {
+                Ok(_) => panic!("a bad sample was accepted: {header:?}"),
+                Err(e) => e.to_string(),
+            }
+        };
+        let e = refused(
+            FieldHeader {
+                run_id_hash: good.run_id_hash ^ 1,
+                ..good
+            },
+            expect,
+        );
+        assert!(e.contains("`damage` field refused: run id hash"), "{e}");
+        let e = refused(
+            FieldHeader {
+                field_id: FieldId::Pressure as u32,
+                ..good
+            },
+            expect,
+        );
+        assert!(
+            e.contains("field id is 1 (pressure), expected 2 (damage)"),
+            "{e}"
+        );
+        let e = refused(FieldHeader { window: 2, ..good }, expect);
+        assert!(
+            e.contains("window is 2 iteration 0, expected 3 iteration 0"),
+            "{e}"
+        );
+        let e = refused(good, Expect { iteration: 1, ..expect });
+        assert!(e.contains("window is 3 iteration 0, expected 3 iteration 1"), "{e}");
+        let e = refused(good, Expect { len: Some(5), ..expect });
+        assert!(e.contains("length is 4 values"), "{e}");
+        let e = refused(
+            FieldHeader {
+                protocol_version: crate::PROTOCOL_VERSION + 1,
+                ..good
+            },
+            expect,
+        );
+        assert!(e.contains("protocol version"), "{e}");
+        // nothing newer arrived: the reader says so, naming field and window
+        let e = reader.read(expect).unwrap_err().to_string();
+        assert_eq!(e, "no `damage` field arrived for window 3");
+    }
+
+    #[test]
+    fn a_late_geometry_subscriber_receives_the_history() {
+        let names = names("geometry-history");
+        let node = create_node("proto-test").unwrap();
+        let created = GeometryChannel::create(&node, &names, Role::Flow).unwrap();
+        let geometry = Geometry::Mesh(MeshGeometry {
+            dim: 2,
+            points: vec![0.0, 0.0, 1.0, 0.0, 0.0, 1.0],
+            blocks: vec![CellBlock {
+                kind: CellKind::Tri3,
+                cells: vec![0, 1, 2],
+                regions: vec![0],
+            }],
+            region_names: vec!["all".into()],
+            boundaries: vec![],
+        });
+        let publisher = GeometryChannel::open(&node, &names, Role::Flow)
+            .unwrap()
+            .publish(&geometry)
+            .unwrap();
+        // opened after the sample was sent
+        let late = created.subscriber().unwrap();
+        publisher.serve().unwrap();
+        let got = late.receive(Duration::from_secs(5)).unwrap();
+        assert_eq!(got, Some(geometry));
     }
 }

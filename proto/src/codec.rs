@@ -57,23 +57,48 @@ mod tests {
                 counters: vec![("substeps".into(), 3)],
             }),
             ToOrchestrator::Ready(Ready {
-                geometry: Geometry::Mesh(MeshGeometry {
-                    dim: 2,
-                    kind: CellKind::Quad4,
-                    points: vec![0.0, 0.0, 1.0, 0.0, 1.0, 1.0, 0.0, 1.0],
-                    cells: vec![0, 1, 2, 3],
-                }),
                 outputs: vec![FieldSpec {
                     id: FieldId::Pressure,
                     entities: 4,
                     components: 1,
                 }],
             }),
+            ToOrchestrator::Snapshot(Checkpoint {
+                server: "solid-server".into(),
+                build_id: "b".into(),
+                window: 3,
+                end_tick: 300,
+                state: vec![1, 2, 3],
+            }),
         ];
         for m in msgs {
             let bytes = encode(&m).unwrap();
             let back: ToOrchestrator = decode(&bytes, PROTOCOL_VERSION).unwrap();
             assert_eq!(back, m);
+        }
+        let geometry = Geometry::Mesh(MeshGeometry {
+            dim: 2,
+            points: vec![0.0, 0.0, 1.0, 0.0, 1.0, 1.0, 0.0, 1.0],
+            blocks: vec![CellBlock {
+                kind: CellKind::Quad4,
+                cells: vec![0, 1, 2, 3],
+                regions: vec![0],
+            }],
+            region_names: vec!["rock".into()],
+            boundaries: vec![BoundaryFacets {
+                tag: "bottom".into(),
+                facets: vec![0, 1],
+            }],
+        });
+        let back: Geometry = decode(&encode(&geometry).unwrap(), PROTOCOL_VERSION).unwrap();
+        assert_eq!(back, geometry);
+        for cmd in [
+            ToServer::Commit,
+            ToServer::Snapshot,
+            ToServer::Restore(RestoreFrom::Committed),
+        ] {
+            let back: ToServer = decode(&encode(&cmd).unwrap(), PROTOCOL_VERSION).unwrap();
+            assert_eq!(back, cmd);
         }
     }
 

@@ -19,12 +19,48 @@ pub struct ControlHeader {
     pub sequence: u64,
 }
 
+/// Capability a server announces in [`Hello::capabilities`] when it answers
+/// [`ToServer::Commit`], [`ToServer::Snapshot`] and [`ToServer::Restore`].
+pub const CAPABILITY_CHECKPOINT: &str = "checkpoint";
+
 /// Orchestrator → server.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum ToServer {
     Setup(Setup),
     Step(StepCommand),
+    /// Keep the current state in server memory as the iteration checkpoint (the state a
+    /// repeated window starts from). Answered by [`ToOrchestrator::Committed`].
+    Commit,
+    /// Send the current state (a restart checkpoint). Answered by [`ToOrchestrator::Snapshot`].
+    Snapshot,
+    /// Put a state back and republish the output fields stamped with its window.
+    /// Answered by [`ToOrchestrator::Restored`].
+    Restore(RestoreFrom),
     Shutdown,
+}
+
+/// Where a [`ToServer::Restore`] takes its state from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum RestoreFrom {
+    /// The last [`ToServer::Commit`]ted state, held in server memory.
+    Committed,
+    /// A checkpoint an earlier [`ToServer::Snapshot`] sent (restart).
+    Checkpoint(Checkpoint),
+}
+
+/// A server's evolving state as bytes, with the window it belongs to. The bytes are the
+/// server's own (bincode of its state type): only the same server build reads them back.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Checkpoint {
+    /// Process name of the server that wrote it.
+    pub server: String,
+    /// Build id of the server that wrote it.
+    pub build_id: String,
+    /// The state is the state at the end of this window (0: initial state)...
+    pub window: u64,
+    /// ...which ends at this tick.
+    pub end_tick: u64,
+    pub state: Vec<u8>,
 }
 
 /// Server → orchestrator.
@@ -33,6 +69,15 @@ pub enum ToOrchestrator {
     Hello(Hello),
     Ready(Ready),
     StepDone(StepResult),
+    /// The state of the end of `window` is now the in-memory checkpoint.
+    Committed {
+        window: u64,
+    },
+    Snapshot(Checkpoint),
+    /// The state of the end of `window` is back and its fields are republished.
+    Restored {
+        window: u64,
+    },
     Error(ServerError),
     Bye,
 }
@@ -60,18 +105,36 @@ pub struct Hello {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Setup {
     pub run_id: String,
-    /// The server's table of the run configuration, as TOML text.
+    /// The server's table of the run configuration, as TOML text. The server parses and
+    /// checks it itself (the orchestrator does not know its keys).
     pub config_toml: String,
+    /// The config file the table comes from (for error messages).
+    pub config_file: String,
+    /// The directory relative file names in the table (meshes) are relative to.
+    pub base_dir: String,
     /// Length of one tick, s. Wire times are integer ticks.
     pub tick_seconds: f64,
 }
 
-/// Reply to [`Setup`]: the server built its discretization.
+/// Reply to [`Setup`]: the server built its discretization and published its
+/// [`Geometry`] on its geometry service (which keeps it for late subscribers).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Ready {
-    pub geometry: Geometry,
     /// Entities (nodes, cells or particles) and components of every field it publishes.
     pub outputs: Vec<FieldSpec>,
+}
+
+/// What `SERVER check CONFIG` prints on its standard output (as TOML) when the
+/// server's table of CONFIG is valid.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CheckReport {
+    pub server: String,
+    pub build_id: String,
+    pub protocol_version: u32,
+    /// Spatial dimension of the discretization the table describes.
+    pub dim: u32,
+    /// Entities of the discretization (FE nodes or particles).
+    pub entities: u64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -81,21 +144,51 @@ pub struct FieldSpec {
     pub components: u32,
 }
 
-/// A server's discretization, sent once at setup.
+/// A server's discretization, published once at setup on the server's geometry service
+/// (bincode, behind a [`crate::GeometryHeader`]); the service keeps it for late subscribers.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum Geometry {
     Mesh(MeshGeometry),
     Particles(ParticleGeometry),
 }
 
+impl Geometry {
+    pub fn dim(&self) -> u32 {
+        match self {
+            Geometry::Mesh(m) => m.dim,
+            Geometry::Particles(p) => p.dim,
+        }
+    }
+}
+
+/// Cells of one kind.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CellBlock {
+    pub kind: CellKind,
+    /// Node indices, nodes-per-cell per cell.
+    pub cells: Vec<u32>,
+    /// Region index (into [`MeshGeometry::region_names`]) per cell.
+    pub regions: Vec<u32>,
+}
+
+/// A tagged boundary: facets given by node indices.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BoundaryFacets {
+    pub tag: String,
+    /// Node indices, `kind.nodes_per_facet()` per facet of the owning block's kind,
+    /// oriented outward.
+    pub facets: Vec<u32>,
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MeshGeometry {
     pub dim: u32,
-    pub kind: CellKind,
     /// `dim` coordinates per node, m.
     pub points: Vec<f64>,
-    /// Node indices, nodes-per-cell per cell.
-    pub cells: Vec<u32>,
+    /// The cells, by kind; cell fields are ordered block by block.
+    pub blocks: Vec<CellBlock>,
+    pub region_names: Vec<String>,
+    pub boundaries: Vec<BoundaryFacets>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -105,7 +198,9 @@ pub struct ParticleGeometry {
     pub positions: Vec<f64>,
     /// Particle volumes, m^dim (per unit thickness in 2D).
     pub volumes: Vec<f64>,
+    /// Material block index (into `block_names`) per particle.
     pub block_ids: Vec<u32>,
+    pub block_names: Vec<String>,
 }
 
 /// Advance over one coupling window `[start_tick, end_tick]`. Windows count from 1;

@@ -39,6 +39,37 @@ impl FieldId {
     pub fn from_wire(v: u32) -> Option<FieldId> {
         FieldId::ALL.into_iter().find(|f| *f as u32 == v)
     }
+    /// The entities the field's values belong to.
+    pub fn location(self) -> Location {
+        match self {
+            FieldId::Pressure => Location::Nodes,
+            FieldId::DamageOnCells => Location::Cells,
+            FieldId::Damage | FieldId::Displacement | FieldId::PressureOnParticles => {
+                Location::Particles
+            }
+        }
+    }
+}
+
+/// Where a field lives: on the FE nodes, the FE cells, or the particles.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+pub enum Location {
+    Nodes,
+    Cells,
+    Particles,
+}
+
+/// Header of a geometry sample (payload: the bincode of a [`crate::Geometry`]).
+#[derive(Debug, Default, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend), type_name("continua.GeometryHeader.v1"))]
+#[repr(C)]
+pub struct GeometryHeader {
+    pub protocol_version: u32,
+    /// 0: flow-server, 1: solid-server.
+    pub role: u32,
+    pub run_id_hash: u64,
+    /// Bytes of the payload.
+    pub len: u64,
 }
 
 /// Header of every field sample. Time on the wire is integer: the window index

@@ -23,12 +23,12 @@ pub mod server;
 
 pub use cell::{CellKind, FacetKind};
 pub use control::*;
-pub use field::{FieldHeader, FieldId};
+pub use field::{FieldHeader, FieldId, GeometryHeader, Location};
 pub use names::{Role, ServiceNames};
 
 /// Version of the wire protocol (control messages and field layout). Bump it on
 /// any change to a type in this crate.
-pub const PROTOCOL_VERSION: u32 = 2;
+pub const PROTOCOL_VERSION: u32 = 3;
 
 /// A build id for the handshake: crate name, crate version and git revision.
 pub fn build_id(crate_name: &str, crate_version: &str) -> String {
@@ -53,6 +53,17 @@ pub enum ProtoError {
     Encode(String),
     #[error("could not decode a control message (protocol version {version}): {detail}")]
     Decode { version: u32, detail: String },
+    #[error("`{field}` field refused: {what} is {got}, expected {expected}")]
+    FieldMismatch {
+        field: String,
+        what: &'static str,
+        got: String,
+        expected: String,
+    },
+    #[error("no `{field}` field arrived for window {window}")]
+    FieldMissing { field: String, window: u64 },
+    #[error("the {role} geometry is not valid: {detail}")]
+    Geometry { role: String, detail: String },
     #[error("field `{field}` has {got} values, this channel takes at most {max}")]
     FieldTooLong {
         field: String,

@@ -29,6 +29,13 @@ impl Role {
         }
     }
     pub const ALL: [Role; 2] = [Role::Flow, Role::Solid];
+    /// Stable number on the wire (geometry header).
+    pub fn wire(self) -> u32 {
+        match self {
+            Role::Flow => 0,
+            Role::Solid => 1,
+        }
+    }
 }
 
 impl std::fmt::Display for Role {
@@ -94,6 +101,10 @@ impl ServiceNames {
     /// Event raised after a reply was published.
     pub fn reply_event(&self, role: Role) -> String {
         self.name(&format!("{}/reply/event", role.key()))
+    }
+    /// The geometry `role` publishes once at setup (kept as history for late subscribers).
+    pub fn geometry(&self, role: Role) -> String {
+        self.name(&format!("{}/geometry", role.key()))
     }
     /// A field channel.
     pub fn field(&self, id: FieldId) -> String {

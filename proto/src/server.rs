@@ -1,19 +1,51 @@
-//! The server side of the protocol, shared by every solver process: handshake,
-//! setup, one step per command, shutdown. A solver only implements [`Solver`];
-//! this loop owns the message sequence, the field channels and the waits.
+//! The server side of the protocol, shared by every solver process: its command line
+//! (`serve` and `check`), handshake, setup, one step per command, checkpoints, shutdown.
+//! A solver only implements [`Solver`]; this loop owns the message sequence, the field
+//! and geometry channels and the waits.
+//!
+//! The command line is part of the contract: the orchestrator starts a server as
+//! `EXE serve --run-id RUN_ID [config args...]` and validates a config with
+//! `EXE check CONFIG`, which reads the server's own table (`[flow]` or `[solid]`) of
+//! CONFIG, builds the discretization it describes, and prints a [`CheckReport`] (TOML)
+//! on stdout, or `CONFIG: `key`: reason` on stderr with exit code 2.
 
+use std::path::Path;
 use std::time::{Duration, Instant};
 
-use crate::channel::{self, ControlLink, FieldChannel, FieldReader, FieldWriter, Stamp};
+use crate::channel::{
+    self, ControlLink, Expect, FieldChannel, FieldReader, FieldWriter, GeometryChannel,
+    GeometryPublisher, Stamp,
+};
 use crate::{
-    codec, FieldId, FieldSpec, Hello, ProtoError, Ready, Role, ServerError, ServiceNames, Setup,
-    StepCommand, StepResult, ToOrchestrator, ToServer,
+    codec, CheckReport, Checkpoint, FieldId, FieldSpec, Geometry, Hello, ProtoError, Ready,
+    RestoreFrom, Role, ServerError, ServiceNames, StepCommand, StepResult, ToOrchestrator,
+    ToServer,
 };
 
 /// How long a server waits for the first command before it gives up.
 const FIRST_COMMAND_TIMEOUT: Duration = Duration::from_secs(30);
-/// Longest single blocking wait; between waits the server checks its parent.
+/// Longest single blocking wait; between waits the server checks its parent and serves
+/// late geometry subscribers.
 const POLL: Duration = Duration::from_millis(200);
+
+/// A server's table of the run configuration, and where it comes from.
+#[derive(Debug, Clone, Copy)]
+pub struct ServerTable<'a> {
+    /// The table's content as TOML text (not wrapped in `[flow]`/`[solid]`).
+    pub toml: &'a str,
+    /// The config file it was read from (for messages).
+    pub config_file: &'a Path,
+    /// The directory relative file names in the table are relative to.
+    pub base_dir: &'a Path,
+}
+
+/// What [`Solver::setup`] built.
+#[derive(Debug, Clone)]
+pub struct Built {
+    pub geometry: Geometry,
+    /// Entities and components of every field the solver publishes.
+    pub outputs: Vec<FieldSpec>,
+}
 
 /// What the loop needs from a solver.
 pub trait Solver {
@@ -23,16 +55,26 @@ pub trait Solver {
     fn gives(&self) -> Vec<FieldId>;
     /// Spatial dimensions this build can run in.
     fn dimensions(&self) -> Vec<u32>;
-    /// Optional features this build offers (e.g. `checkpoint`).
+    /// Optional features this build offers (e.g. [`crate::CAPABILITY_CHECKPOINT`]).
     fn capabilities(&self) -> Vec<String> {
         Vec::new()
     }
-    /// Builds the discretization from the server's config table (TOML text).
-    fn setup(&mut self, setup: &Setup) -> Result<Ready, String>;
+    /// Parses and fully checks the server's table and builds the discretization. Errors
+    /// name the full key (`` `flow.rock.permeability`: must be positive ``). `check` mode
+    /// calls this too, so everything a run would refuse at setup is refused by `check`.
+    fn setup(&mut self, table: &ServerTable) -> Result<Built, String>;
     /// Advances over `[t_start, t_end]` (s) with this window's input fields.
     fn step(&mut self, t_start: f64, t_end: f64, inputs: &[&[f64]]) -> Result<StepReport, String>;
-    /// The current values of an output field announced in [`Ready::outputs`].
+    /// The current values of an output field announced by [`Solver::setup`].
     fn output(&self, id: FieldId) -> &[f64];
+    /// The evolving state as bytes (the solver's own encoding).
+    fn snapshot(&self) -> Result<Vec<u8>, String> {
+        Err("this server cannot save its state".into())
+    }
+    /// Puts back a state [`Solver::snapshot`] made; stepping on from it gives the same bits.
+    fn restore(&mut self, _state: &[u8]) -> Result<(), String> {
+        Err("this server cannot restore a state".into())
+    }
 }
 
 /// What a solver reports after a window; the loop adds the window and the compute time.
@@ -70,8 +112,37 @@ pub enum ServerLoopError {
     Refused(String),
 }
 
-struct Outputs {
+/// What the loop holds once the solver is set up.
+struct Running {
+    specs: Vec<FieldSpec>,
     writers: Vec<(FieldId, FieldWriter)>,
+    inputs: Vec<FieldReader>,
+    /// Kept alive so late subscribers receive the geometry.
+    geometry: GeometryPublisher,
+    tick_seconds: f64,
+    /// The window the solver's state is at the end of, and its end tick.
+    window: u64,
+    tick: u64,
+    /// The in-memory iteration checkpoint: window, end tick, state.
+    committed: Option<(u64, u64, Vec<u8>)>,
+}
+
+impl Running {
+    fn publish_outputs<S: Solver>(&self, solver: &S, stamp: Stamp) -> Result<(), ProtoError> {
+        for (id, writer) in &self.writers {
+            writer.publish(stamp, solver.output(*id))?;
+        }
+        Ok(())
+    }
+}
+
+fn stamp_at(window: u64, iteration: u32, tick: u64, tick_seconds: f64) -> Stamp {
+    Stamp {
+        window,
+        iteration,
+        tick,
+        time: tick as f64 * tick_seconds,
+    }
 }
 
 /// Runs the server until the orchestrator says `Shutdown` (Ok) or something fails (Err).
@@ -82,6 +153,7 @@ pub fn run<S: Solver>(
 ) -> Result<(), ServerLoopError> {
     let names = ServiceNames::new(&opts.run_id)?;
     let node = channel::create_node(role.process_name())?;
+    // SAFETY: getppid has no preconditions and cannot fail.
     let parent = unsafe { libc::getppid() };
     let mut link = ControlLink::open_for_server(&node, &names, role, opts.announced_version)?;
     link.tx.send(&ToOrchestrator::Hello(Hello {
@@ -96,20 +168,15 @@ pub fn run<S: Solver>(
     }))?;
     tracing::info!(run_id = %opts.run_id, "{} sent its hello", role);
 
-    let mut inputs: Vec<FieldReader> = Vec::new();
-    let mut outputs: Option<Outputs> = None;
-    let mut tick_seconds = 0.0;
+    let mut running: Option<Running> = None;
     let mut first = true;
     loop {
         let msg = next_command(
             &node,
             &link,
             parent,
-            if first {
-                Some(FIRST_COMMAND_TIMEOUT)
-            } else {
-                None
-            },
+            running.as_ref().map(|r| &r.geometry),
+            first.then_some(FIRST_COMMAND_TIMEOUT),
         )?;
         first = false;
         if msg.header.protocol_version != opts.announced_version {
@@ -119,102 +186,151 @@ pub fn run<S: Solver>(
             });
         }
         let cmd: ToServer = codec::decode(&msg.bytes, msg.header.protocol_version)?;
-        match cmd {
-            ToServer::Setup(setup) => match solver.setup(&setup) {
-                Ok(ready) => {
-                    tick_seconds = setup.tick_seconds;
-                    let mut writers = Vec::new();
-                    for spec in &ready.outputs {
-                        let len = (spec.entities as usize) * (spec.components as usize);
-                        let ch = FieldChannel::open(&node, &names, spec.id)?;
-                        writers.push((spec.id, ch.writer(len, spec.components)?));
-                    }
-                    // The initial state (window 0, tick 0) goes out before `Ready`,
-                    // so the orchestrator can map it for the first window.
-                    let initial = Stamp {
-                        window: 0,
-                        iteration: 0,
-                        tick: 0,
-                        time: 0.0,
-                    };
-                    for (id, writer) in &writers {
-                        writer.publish(initial, solver.output(*id))?;
-                    }
-                    outputs = Some(Outputs { writers });
-                    inputs = solver
-                        .inputs()
-                        .into_iter()
-                        .map(|id| FieldChannel::open(&node, &names, id)?.reader())
-                        .collect::<Result<_, _>>()?;
-                    link.tx.send(&ToOrchestrator::Ready(ready))?;
-                }
-                Err(message) => {
-                    link.tx.send(&ToOrchestrator::Error(ServerError {
-                        message: message.clone(),
-                    }))?;
-                    return Err(ServerLoopError::Refused(message));
-                }
-            },
-            ToServer::Step(step) => {
-                let Some(outs) = outputs.as_ref() else {
-                    let message = "a step command came before setup".to_string();
-                    link.tx.send(&ToOrchestrator::Error(ServerError {
-                        message: message.clone(),
-                    }))?;
-                    return Err(ServerLoopError::Refused(message));
+        if let ToServer::Shutdown = cmd {
+            link.tx.send(&ToOrchestrator::Bye)?;
+            tracing::info!("{} shut down on request", role);
+            return Ok(());
+        }
+        let reply = match (cmd, running.as_mut()) {
+            (ToServer::Setup(setup), None) => {
+                let table = ServerTable {
+                    toml: &setup.config_toml,
+                    config_file: Path::new(&setup.config_file),
+                    base_dir: Path::new(&setup.base_dir),
                 };
-                match run_step(solver, &step, tick_seconds, &inputs, outs) {
-                    Ok(result) => link.tx.send(&ToOrchestrator::StepDone(result))?,
-                    Err(message) => {
-                        link.tx.send(&ToOrchestrator::Error(ServerError {
-                            message: message.clone(),
-                        }))?;
-                        return Err(ServerLoopError::Refused(message));
-                    }
-                }
+                solver.setup(&table).and_then(|built| {
+                    let r = start(&node, &names, role, solver, built, setup.tick_seconds)
+                        .map_err(|e| e.to_string())?;
+                    let outputs = r.specs.clone();
+                    running = Some(r);
+                    Ok(ToOrchestrator::Ready(Ready { outputs }))
+                })
             }
-            ToServer::Shutdown => {
-                link.tx.send(&ToOrchestrator::Bye)?;
-                tracing::info!("{} shut down on request", role);
-                return Ok(());
+            (ToServer::Setup(_), Some(_)) => Err("a second setup command came".to_string()),
+            (_, None) => Err("a command came before setup".to_string()),
+            (ToServer::Step(step), Some(r)) => run_step(solver, &step, r),
+            (ToServer::Commit, Some(r)) => solver.snapshot().map(|state| {
+                r.committed = Some((r.window, r.tick, state));
+                ToOrchestrator::Committed { window: r.window }
+            }),
+            (ToServer::Snapshot, Some(r)) => solver.snapshot().map(|state| {
+                ToOrchestrator::Snapshot(Checkpoint {
+                    server: role.process_name().to_string(),
+                    build_id: opts.build_id.clone(),
+                    window: r.window,
+                    end_tick: r.tick,
+                    state,
+                })
+            }),
+            (ToServer::Restore(from), Some(r)) => restore(solver, role, opts, r, from),
+            (ToServer::Shutdown, _) => unreachable!("handled above"),
+        };
+        match reply {
+            Ok(reply) => link.tx.send(&reply)?,
+            Err(message) => {
+                link.tx.send(&ToOrchestrator::Error(ServerError {
+                    message: message.clone(),
+                }))?;
+                return Err(ServerLoopError::Refused(message));
             }
         }
     }
 }
 
+/// Opens the output writers and input readers, publishes the geometry and the initial
+/// state (window 0, tick 0) before `Ready`, so the orchestrator can map it for window 1.
+fn start<S: Solver>(
+    node: &iceoryx2::node::Node<channel::Svc>,
+    names: &ServiceNames,
+    role: Role,
+    solver: &S,
+    built: Built,
+    tick_seconds: f64,
+) -> Result<Running, ProtoError> {
+    let geometry = GeometryChannel::open(node, names, role)?.publish(&built.geometry)?;
+    let mut writers = Vec::new();
+    for spec in &built.outputs {
+        let len = (spec.entities as usize) * (spec.components as usize);
+        let ch = FieldChannel::open(node, names, spec.id)?;
+        writers.push((spec.id, ch.writer(len, spec.components)?));
+    }
+    let inputs = solver
+        .inputs()
+        .into_iter()
+        .map(|id| FieldChannel::open(node, names, id)?.reader())
+        .collect::<Result<_, _>>()?;
+    let r = Running {
+        specs: built.outputs,
+        writers,
+        inputs,
+        geometry,
+        tick_seconds,
+        window: 0,
+        tick: 0,
+        committed: None,
+    };
+    r.publish_outputs(solver, stamp_at(0, 0, 0, tick_seconds))?;
+    Ok(r)
+}
+
+fn restore<S: Solver>(
+    solver: &mut S,
+    role: Role,
+    opts: &ServerOptions,
+    r: &mut Running,
+    from: RestoreFrom,
+) -> Result<ToOrchestrator, String> {
+    let (window, tick) = match from {
+        RestoreFrom::Committed => {
+            let Some((window, tick, state)) = &r.committed else {
+                return Err("restore asked for the committed state, but nothing was committed".into());
+            };
+            solver.restore(state)?;
+            (*window, *tick)
+        }
+        RestoreFrom::Checkpoint(c) => {
+            if c.server != role.process_name() {
+                return Err(format!(
+                    "the checkpoint of window {} was written by {}, not by {role}",
+                    c.window, c.server
+                ));
+            }
+            if c.build_id != opts.build_id {
+                tracing::warn!(
+                    theirs = %c.build_id, ours = %opts.build_id,
+                    "restoring a checkpoint written by another build"
+                );
+            }
+            solver.restore(&c.state)?;
+            (c.window, c.end_tick)
+        }
+    };
+    r.window = window;
+    r.tick = tick;
+    r.publish_outputs(solver, stamp_at(window, 0, tick, r.tick_seconds))
+        .map_err(|e| e.to_string())?;
+    Ok(ToOrchestrator::Restored { window })
+}
+
 fn run_step<S: Solver>(
     solver: &mut S,
     step: &StepCommand,
-    tick_seconds: f64,
-    inputs: &[FieldReader],
-    outputs: &Outputs,
-) -> Result<StepResult, String> {
+    r: &mut Running,
+) -> Result<ToOrchestrator, String> {
     // Hold the samples (zero-copy views into shared memory) while the solver reads them.
-    let mut samples = Vec::with_capacity(inputs.len());
-    for reader in inputs {
-        let sample = reader.latest().map_err(|e| e.to_string())?.ok_or_else(|| {
-            format!(
-                "no `{}` field arrived for window {}",
-                reader.id().key(),
-                step.window
-            )
-        })?;
-        let h = *sample.user_header();
-        if h.window != step.window || h.iteration != step.iteration {
-            return Err(format!(
-                "`{}` field is for window {} iteration {}, the command is for window {} iteration {}",
-                reader.id().key(),
-                h.window,
-                h.iteration,
-                step.window,
-                step.iteration
-            ));
-        }
-        samples.push(sample);
+    let mut samples = Vec::with_capacity(r.inputs.len());
+    for reader in &r.inputs {
+        // The solver checks the lengths of its inputs against its discretization.
+        let expect = Expect {
+            window: step.window,
+            iteration: step.iteration,
+            len: None,
+        };
+        samples.push(reader.read(expect).map_err(|e| e.to_string())?);
     }
     let views: Vec<&[f64]> = samples.iter().map(|s| s.payload()).collect();
-    let t_start = step.start_tick as f64 * tick_seconds;
-    let t_end = step.end_tick as f64 * tick_seconds;
+    let t_start = step.start_tick as f64 * r.tick_seconds;
+    let t_end = step.end_tick as f64 * r.tick_seconds;
     let started = Instant::now();
     let report = solver.step(t_start, t_end, &views)?;
     let result = StepResult {
@@ -225,24 +341,21 @@ fn run_step<S: Solver>(
     };
     drop(views);
     drop(samples);
-    let stamp = Stamp {
-        window: step.window,
-        iteration: step.iteration,
-        tick: step.end_tick,
-        time: t_end,
-    };
-    for (id, writer) in &outputs.writers {
-        writer
-            .publish(stamp, solver.output(*id))
-            .map_err(|e| e.to_string())?;
-    }
-    Ok(result)
+    r.window = step.window;
+    r.tick = step.end_tick;
+    r.publish_outputs(
+        solver,
+        stamp_at(step.window, step.iteration, step.end_tick, r.tick_seconds),
+    )
+    .map_err(|e| e.to_string())?;
+    Ok(ToOrchestrator::StepDone(result))
 }
 
 fn next_command(
     node: &iceoryx2::node::Node<channel::Svc>,
     link: &ControlLink,
     parent: libc::pid_t,
+    geometry: Option<&GeometryPublisher>,
     timeout: Option<Duration>,
 ) -> Result<channel::RawControl, ServerLoopError> {
     let start = Instant::now();
@@ -250,6 +363,10 @@ fn next_command(
         if let Some(msg) = link.rx.try_recv()? {
             return Ok(msg);
         }
+        if let Some(g) = geometry {
+            g.serve()?;
+        }
+        // SAFETY: getppid has no preconditions and cannot fail.
         if unsafe { libc::getppid() } != parent {
             return Err(ServerLoopError::OrphanedByOrchestrator);
         }
@@ -274,21 +391,72 @@ pub fn field_spec(id: FieldId, entities: usize, components: u32) -> FieldSpec {
     }
 }
 
-/// The command line every server takes: the contract with the orchestrator,
-/// which starts servers as `EXE --run-id RUN_ID [config args...]`.
+/// The command line every server takes (see the module documentation).
 #[derive(Debug, Clone, clap::Parser)]
 pub struct ServerArgs {
-    /// Run id prefixing every service of the run.
-    #[arg(long)]
-    pub run_id: String,
-    /// Announce this protocol version instead of the real one (tests the
-    /// orchestrator's refusal of a mismatched server).
-    #[arg(long, hide = true)]
-    pub announce_protocol_version: Option<u32>,
+    #[command(subcommand)]
+    pub command: ServerCommand,
 }
 
-/// The whole `main` of a server process: parse the command line, log to
-/// stderr, serve until shutdown, and map the outcome to an exit code.
+#[derive(Debug, Clone, clap::Subcommand)]
+pub enum ServerCommand {
+    /// Serve one run: open its services, handshake, step until shutdown.
+    Serve {
+        /// Run id prefixing every service of the run.
+        #[arg(long)]
+        run_id: String,
+        /// Announce this protocol version instead of the real one (tests the
+        /// orchestrator's refusal of a mismatched server).
+        #[arg(long, hide = true)]
+        announce_protocol_version: Option<u32>,
+    },
+    /// Check this server's table of a run config (parse, validate, build the
+    /// discretization); print a report (TOML) on stdout, or the error on stderr (exit 2).
+    Check {
+        /// The run configuration (TOML).
+        config: std::path::PathBuf,
+    },
+}
+
+/// Exit code of `check` for a config this server refuses.
+pub const CHECK_REFUSED: u8 = 2;
+
+/// `EXE check CONFIG`: reads the file, takes the server's table, sets the solver up.
+fn check<S: Solver>(role: Role, build_id: String, solver: &mut S, config: &Path) -> Result<CheckReport, String> {
+    let file = config.display();
+    let text =
+        std::fs::read_to_string(config).map_err(|e| format!("{file}: cannot read the file: {e}"))?;
+    let root: toml::Table = toml::from_str(&text).map_err(|e| format!("{file}: {}", e.to_string().trim_end()))?;
+    let key = role.key();
+    let table = match root.get(key) {
+        Some(toml::Value::Table(t)) => t,
+        Some(_) => return Err(format!("{file}: `{key}`: must be a table")),
+        None => return Err(format!("{file}: `{key}`: the table is missing")),
+    };
+    let table_text = toml::to_string(table).map_err(|e| format!("{file}: `{key}`: {e}"))?;
+    let base_dir = config.parent().unwrap_or(Path::new("."));
+    let built = solver
+        .setup(&ServerTable {
+            toml: &table_text,
+            config_file: config,
+            base_dir,
+        })
+        .map_err(|e| format!("{file}: {e}"))?;
+    let entities = match &built.geometry {
+        Geometry::Mesh(m) => m.points.len() as u64 / u64::from(m.dim.max(1)),
+        Geometry::Particles(p) => p.volumes.len() as u64,
+    };
+    Ok(CheckReport {
+        server: role.process_name().to_string(),
+        build_id,
+        protocol_version: crate::PROTOCOL_VERSION,
+        dim: built.geometry.dim(),
+        entities,
+    })
+}
+
+/// The whole `main` of a server process: parse the command line, log to stderr, then
+/// serve until shutdown or check a config, and map the outcome to an exit code.
 pub fn main<S: Solver>(role: Role, build_id: String, solver: &mut S) -> std::process::ExitCode {
     use clap::Parser;
     let args = ServerArgs::parse();
@@ -299,18 +467,33 @@ pub fn main<S: Solver>(role: Role, build_id: String, solver: &mut S) -> std::pro
         .with_writer(std::io::stderr)
         .init();
     channel::quiet_iceoryx_logs();
-    let opts = ServerOptions {
-        run_id: args.run_id,
-        announced_version: args
-            .announce_protocol_version
-            .unwrap_or(crate::PROTOCOL_VERSION),
-        build_id,
-    };
-    match run(role, &opts, solver) {
-        Ok(()) => std::process::ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("{role}: error: {e}");
-            std::process::ExitCode::FAILURE
+    match args.command {
+        ServerCommand::Check { config } => match check(role, build_id, solver, &config) {
+            Ok(report) => {
+                print!("{}", toml::to_string(&report).unwrap_or_default());
+                std::process::ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("{e}");
+                std::process::ExitCode::from(CHECK_REFUSED)
+            }
+        },
+        ServerCommand::Serve {
+            run_id,
+            announce_protocol_version,
+        } => {
+            let opts = ServerOptions {
+                run_id,
+                announced_version: announce_protocol_version.unwrap_or(crate::PROTOCOL_VERSION),
+                build_id,
+            };
+            match run(role, &opts, solver) {
+                Ok(()) => std::process::ExitCode::SUCCESS,
+                Err(e) => {
+                    eprintln!("{role}: error: {e}");
+                    std::process::ExitCode::FAILURE
+                }
+            }
         }
     }
 }
