@@ -1,9 +1,10 @@
-//! `flow-server`: the FE flow physics of [`flow_server`] behind the continua
-//! protocol. This file only converts between the library and the wire types.
+//! `flow-server`: the FE flow physics of [`flow_server`] behind the continua protocol.
+//! This file only converts between the library and the wire types; the command line,
+//! the message loop and the channels are `proto::server`'s.
 
-use flow_server::{FlowConfig, FlowModel};
-use proto::server::{field_spec, Solver, StepReport};
-use proto::{FieldId, Geometry, MeshGeometry, QoiValue, Ready, Role, Setup};
+use flow_server::{FlowConfig, FlowError, FlowModel};
+use proto::server::{field_spec, Built, ServerTable, Solver, StepReport};
+use proto::{FieldId, Geometry, Role, CAPABILITY_CHECKPOINT};
 
 #[derive(Default)]
 struct FlowSolver {
@@ -16,13 +17,21 @@ impl FlowSolver {
     }
 }
 
-fn cell_kind(kind: mesh::CellKind) -> proto::CellKind {
-    match kind {
-        mesh::CellKind::Tri3 => proto::CellKind::Tri3,
-        mesh::CellKind::Quad4 => proto::CellKind::Quad4,
-        mesh::CellKind::Tet4 => proto::CellKind::Tet4,
-        mesh::CellKind::Hex8 => proto::CellKind::Hex8,
+/// A library error as a message naming the full key (`flow.<key>`).
+fn named(e: FlowError) -> String {
+    match e {
+        FlowError::Config(c) => c.within("flow").to_string(),
+        other => format!("`flow`: {other}"),
     }
+}
+
+/// Parses, validates and builds the model of the `[flow]` table.
+fn build(table: &ServerTable) -> Result<FlowModel, String> {
+    let cfg: FlowConfig =
+        toml::from_str(table.toml).map_err(|e| format!("`flow`: {}", e.message()))?;
+    cfg.validate().map_err(|e| e.within("flow").to_string())?;
+    let mesh = mesh::io::load(&cfg.mesh, table.base_dir).map_err(|e| format!("`flow.mesh`: {e}"))?;
+    FlowModel::new(&cfg, mesh).map_err(named)
 }
 
 impl Solver for FlowSolver {
@@ -33,22 +42,16 @@ impl Solver for FlowSolver {
         vec![FieldId::Pressure]
     }
     fn dimensions(&self) -> Vec<u32> {
-        vec![2, 3]
+        flow_server::DIMENSIONS.iter().map(|&d| d as u32).collect()
     }
-    fn setup(&mut self, setup: &Setup) -> Result<Ready, String> {
-        let cfg: FlowConfig =
-            toml::from_str(&setup.config_toml).map_err(|e| format!("bad `flow` table: {e}"))?;
-        cfg.validate()
-            .map_err(|e| format!("`flow.{}`: {}", e.key, e.reason))?;
-        let model = FlowModel::new(&cfg).map_err(|e| e.to_string())?;
+    fn capabilities(&self) -> Vec<String> {
+        vec![CAPABILITY_CHECKPOINT.to_string()]
+    }
+    fn setup(&mut self, table: &ServerTable) -> Result<Built, String> {
+        let model = build(table)?;
         let mesh = model.mesh();
-        let ready = Ready {
-            geometry: Geometry::Mesh(MeshGeometry {
-                dim: mesh.dim as u32,
-                kind: cell_kind(mesh.kind),
-                points: mesh.points.clone(),
-                cells: mesh.cells.clone(),
-            }),
+        let built = Built {
+            geometry: Geometry::Mesh(mesh::wire::to_geometry(mesh)),
             outputs: vec![field_spec(FieldId::Pressure, mesh.num_nodes(), 1)],
         };
         tracing::info!(
@@ -57,19 +60,14 @@ impl Solver for FlowSolver {
             "flow model built"
         );
         self.model = Some(model);
-        Ok(ready)
+        Ok(built)
     }
     fn step(&mut self, t_start: f64, t_end: f64, inputs: &[&[f64]]) -> Result<StepReport, String> {
         let model = self.model()?;
         model.set_damage(inputs[0]).map_err(|e| e.to_string())?;
         let stats = model.advance(t_start, t_end).map_err(|e| e.to_string())?;
-        let qois = model
-            .qois()
-            .into_iter()
-            .map(|q| QoiValue::new(q.name, q.unit, q.value))
-            .collect();
         Ok(StepReport {
-            qois,
+            qois: model.qois(),
             counters: vec![
                 ("substeps".into(), u64::from(stats.substeps)),
                 ("factorisations".into(), u64::from(stats.factorisations)),
@@ -82,6 +80,15 @@ impl Solver for FlowSolver {
             (FieldId::Pressure, Some(m)) => m.pressure(),
             _ => &[],
         }
+    }
+    fn snapshot(&self) -> Result<Vec<u8>, String> {
+        self.model
+            .as_ref()
+            .map(FlowModel::snapshot)
+            .ok_or_else(|| "not set up".to_string())
+    }
+    fn restore(&mut self, state: &[u8]) -> Result<(), String> {
+        self.model()?.restore(state).map_err(|e| e.to_string())
     }
 }
 

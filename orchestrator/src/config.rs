@@ -1,14 +1,16 @@
-//! The run configuration (one TOML file) and its validation. Everything is
-//! checked here, before any process starts; every error names the file, the
-//! key and the reason.
+//! The run configuration (one TOML file) and its validation, before any process starts.
+//! The orchestrator checks its own tables (`[run]`, `[coupling]`, `[servers]`,
+//! `[mapping]`); each server's table (`[flow]`, `[solid]`) is judged by that server's
+//! executable (`EXE check CONFIG`), so a swapped build is judged by its own code. Every
+//! error names the file, the key and the reason.
 
 use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
 
 use serde::{Deserialize, Serialize};
 
-use flow_server::FlowConfig;
-use proto::Role;
-use solid_server::SolidConfig;
+use proto::{CheckReport, FieldId, Role};
 
 /// A whole run: coupling, processes, and each server's own table.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -21,10 +23,10 @@ pub struct RunConfig {
     pub servers: ServersSection,
     #[serde(default)]
     pub mapping: MappingSection,
-    /// The flow-server's table (see `flow_server::FlowConfig`).
-    pub flow: FlowConfig,
-    /// The solid-server's table (see `solid_server::SolidConfig`).
-    pub solid: SolidConfig,
+    /// The flow-server's table, checked by the flow-server executable.
+    pub flow: toml::Table,
+    /// The solid-server's table, checked by the solid-server executable.
+    pub solid: toml::Table,
 }
 
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
@@ -61,6 +63,34 @@ pub struct CouplingSection {
     /// Longest a server may take to start and build its discretization, s.
     #[serde(default = "default_setup_timeout")]
     pub setup_timeout: f64,
+    /// The exchanges of the coupling plan; default: `pressure` → `pressure_on_particles`
+    /// and `damage` → `damage_on_cells`.
+    #[serde(default = "default_exchanges")]
+    pub exchange: Vec<ExchangeConfig>,
+}
+
+/// One entry of the coupling plan: a field a server gives, mapped onto a field a server
+/// takes. The mapping follows from where the two fields live (nodes, cells, particles).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExchangeConfig {
+    /// The field published by one server, e.g. `pressure`.
+    pub source: String,
+    /// The field read by the other server, e.g. `pressure_on_particles`.
+    pub target: String,
+}
+
+fn default_exchanges() -> Vec<ExchangeConfig> {
+    [
+        (FieldId::Pressure, FieldId::PressureOnParticles),
+        (FieldId::Damage, FieldId::DamageOnCells),
+    ]
+    .into_iter()
+    .map(|(s, t)| ExchangeConfig {
+        source: s.key().to_string(),
+        target: t.key().to_string(),
+    })
+    .collect()
 }
 
 fn default_scheme() -> Scheme {
@@ -129,8 +159,13 @@ pub struct ValidatedConfig {
     pub ticks_per_window: u64,
     /// Spatial dimension of the run (both servers').
     pub dim: usize,
+    /// The exchanges, as field ids (source, target).
+    pub exchanges: Vec<(FieldId, FieldId)>,
     pub flow_executable: PathBuf,
     pub solid_executable: PathBuf,
+    /// What each server's `check` said of its table.
+    pub flow_check: CheckReport,
+    pub solid_check: CheckReport,
 }
 
 impl ValidatedConfig {
@@ -152,6 +187,10 @@ impl ValidatedConfig {
             Role::Flow => toml::to_string(&self.config.flow),
             Role::Solid => toml::to_string(&self.config.solid),
         }
+    }
+    /// The directory relative paths of the config are relative to.
+    pub fn base_dir(&self) -> &Path {
+        self.path.parent().unwrap_or(Path::new("."))
     }
 }
 
@@ -178,7 +217,7 @@ fn positive(key: &str, v: f64) -> Result<(), String> {
     }
 }
 
-fn validate(path: &Path, mut config: RunConfig, beside: &Path) -> Result<ValidatedConfig, String> {
+fn validate(path: &Path, config: RunConfig, beside: &Path) -> Result<ValidatedConfig, String> {
     let c = &config.coupling;
     positive("coupling.window", c.window)?;
     positive("coupling.tick", c.tick)?;
@@ -208,67 +247,116 @@ fn validate(path: &Path, mut config: RunConfig, beside: &Path) -> Result<Validat
     if let Some(name) = &config.run.name {
         proto::names::validate_run_id(name).map_err(|e| format!("`run.name`: {e}"))?;
     }
-    config
-        .flow
-        .validate()
-        .map_err(|e| format!("`flow.{}`: {}", e.key, e.reason))?;
-    config
-        .solid
-        .validate()
-        .map_err(|e| format!("`solid.{}`: {}", e.key, e.reason))?;
+    let exchanges = config
+        .coupling
+        .exchange
+        .iter()
+        .enumerate()
+        .map(|(i, e)| {
+            let field = |what: &str, key: &str| {
+                FieldId::from_key(key).ok_or_else(|| {
+                    format!(
+                        "`coupling.exchange[{i}].{what}`: unknown field `{key}` (known: {})",
+                        FieldId::ALL.map(|f| f.key()).join(", ")
+                    )
+                })
+            };
+            Ok((field("source", &e.source)?, field("target", &e.target)?))
+        })
+        .collect::<Result<Vec<_>, String>>()?;
     let base = path.parent().unwrap_or(Path::new("."));
-    // A mesh file is resolved against the config's directory, so the server (which
-    // gets the table as text) reads the same file; then the whole mesh is built once
-    // here, so every tag and region the config names is checked before anything starts.
-    resolve_mesh_file(&mut config.flow.mesh, base, "flow.mesh.file")?;
-    if let Some(mesh) = &mut config.solid.mesh {
-        resolve_mesh_file(mesh, base, "solid.mesh.file")?;
-    }
-    let flow_mesh = config
-        .flow
-        .mesh
-        .build()
-        .map_err(|e| format!("`flow.mesh`: {e}"))?;
-    config
-        .flow
-        .check_against_mesh(&flow_mesh)
-        .map_err(|e| format!("`flow.{}`: {}", e.key, e.reason))?;
-    let dim = flow_mesh.dim;
-    drop(flow_mesh);
-    if config.solid.dim() != dim {
-        return Err(format!(
-            "`flow.mesh` is {dim}D but `solid.lattice` is {}D: both servers must run in the same dimension",
-            config.solid.dim()
-        ));
-    }
     let flow_executable = resolve_executable(base, beside, Role::Flow, &config.servers.flow)?;
     let solid_executable = resolve_executable(base, beside, Role::Solid, &config.servers.solid)?;
+    let limit = Duration::from_secs_f64(config.coupling.setup_timeout);
+    let flow_check = server_check(Role::Flow, &flow_executable, path, limit)?;
+    let solid_check = server_check(Role::Solid, &solid_executable, path, limit)?;
+    if flow_check.dim != solid_check.dim {
+        return Err(format!(
+            "`flow` describes a {}D discretization but `solid` a {}D one: both servers must run in the same dimension",
+            flow_check.dim, solid_check.dim
+        ));
+    }
     Ok(ValidatedConfig {
         path: path.to_path_buf(),
+        dim: flow_check.dim as usize,
         config,
         ticks_per_window,
-        dim,
+        exchanges,
         flow_executable,
         solid_executable,
+        flow_check,
+        solid_check,
     })
 }
 
-/// Resolves a `gmsh` mesh file against the config's directory (in place) and checks
-/// that it exists; `key` names it in the error. Generators are left alone.
-fn resolve_mesh_file(mesh: &mut mesh::MeshSpec, base: &Path, key: &str) -> Result<(), String> {
-    let Some(resolved) = mesh.resolve_file(base) else {
-        return Ok(());
+/// Runs `EXE check CONFIG`: the server judges its own table. A refusal (exit code 2)
+/// carries the server's message, which names the file and the key.
+fn server_check(role: Role, exe: &Path, config: &Path, limit: Duration) -> Result<CheckReport, String> {
+    let child = Command::new(exe)
+        .arg("check")
+        .arg(config)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .env("RUST_LOG", "error")
+        .spawn()
+        .map_err(|e| format!("{role} ({}) cannot be started to check its table: {e}", exe.display()))?;
+    let pid = child.id();
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(child.wait_with_output());
+    });
+    let started = Instant::now();
+    let output = match rx.recv_timeout(limit) {
+        Ok(Ok(o)) => o,
+        Ok(Err(e)) => return Err(format!("{role} ({}) check failed: {e}", exe.display())),
+        Err(_) => {
+            // SAFETY: kill has no memory preconditions; the pid is our own child's.
+            unsafe {
+                libc::kill(pid as libc::pid_t, libc::SIGKILL);
+            }
+            return Err(format!(
+                "{role} ({}) did not finish checking its table within {:.1} s (`coupling.setup_timeout`)",
+                exe.display(),
+                started.elapsed().as_secs_f64()
+            ));
+        }
     };
-    if !resolved.is_file() {
-        return Err(format!("`{key}`: {} does not exist", resolved.display()));
+    let stderr = String::from_utf8_lossy(&output.stderr).trim().to_string();
+    match output.status.code() {
+        Some(0) => {
+            let stdout = String::from_utf8_lossy(&output.stdout);
+            let report: CheckReport = toml::from_str(&stdout).map_err(|e| {
+                format!(
+                    "{role} ({}) answered `check` with an unreadable report: {}",
+                    exe.display(),
+                    e.to_string().trim_end()
+                )
+            })?;
+            if report.server != role.process_name() {
+                return Err(format!(
+                    "{} checked the config as `{}`, expected `{}`",
+                    exe.display(),
+                    report.server,
+                    role.process_name()
+                ));
+            }
+            Ok(report)
+        }
+        Some(code) if code == i32::from(proto::server::CHECK_REFUSED) => Err(format!(
+            "{role} ({}) refuses its table: {}",
+            exe.display(),
+            // the message starts with the file name, which the caller adds again
+            stderr
+                .strip_prefix(&format!("{}: ", config.display()))
+                .unwrap_or(&stderr)
+        )),
+        _ => Err(format!(
+            "{role} ({}) failed to check its table ({}): {stderr}",
+            exe.display(),
+            output.status
+        )),
     }
-    if resolved.to_str().is_none() {
-        return Err(format!(
-            "`{key}`: {} is not valid UTF-8",
-            resolved.display()
-        ));
-    }
-    Ok(())
 }
 
 fn resolve_executable(
@@ -312,78 +400,14 @@ mod tests {
 #[cfg(test)]
 mod load_tests {
     use super::*;
-    use std::os::unix::fs::PermissionsExt;
-
-    fn fake_servers() -> tempfile::TempDir {
-        let dir = tempfile::tempdir().unwrap();
-        for name in ["flow-server", "solid-server"] {
-            let p = dir.path().join(name);
-            std::fs::write(&p, "#!/bin/sh\n").unwrap();
-            std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o755)).unwrap();
-        }
-        dir
-    }
-
-    fn example() -> PathBuf {
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/caprock_tension.toml")
-    }
-
-    #[test]
-    fn the_example_validates_with_whole_ticks_per_window() {
-        let bin = fake_servers();
-        let cfg = load(&example(), bin.path()).unwrap();
-        assert_eq!(cfg.ticks_per_window, 50_000);
-        assert_eq!(cfg.executable(Role::Solid), bin.path().join("solid-server"));
-        // the server tables survive the round trip to TOML text
-        let flow: FlowConfig = toml::from_str(&cfg.server_table(Role::Flow).unwrap()).unwrap();
-        flow.validate().unwrap();
-        let solid: SolidConfig = toml::from_str(&cfg.server_table(Role::Solid).unwrap()).unwrap();
-        solid.validate().unwrap();
-    }
 
     #[test]
     fn a_missing_default_executable_is_named() {
         let empty = tempfile::tempdir().unwrap();
-        let e = load(&example(), empty.path()).unwrap_err().to_string();
+        let example = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/caprock_tension.toml");
+        let e = load(&example, empty.path()).unwrap_err().to_string();
         assert!(e.contains("servers.flow.executable (default)"), "{e}");
         assert!(e.contains("caprock_tension.toml"), "{e}");
-    }
-
-    #[test]
-    fn a_solid_gmsh_mesh_is_resolved_against_the_config_directory() {
-        let bin = fake_servers();
-        let dir = tempfile::tempdir().unwrap();
-        let text = std::fs::read_to_string(example()).unwrap();
-        assert!(text.contains("[solid.lattice]\nx = [0.0, 0.1]\ny = [0.0, 0.05]\nspacing = 1.0e-3"));
-        let text = text.replacen(
-            "[solid.lattice]\nx = [0.0, 0.1]\ny = [0.0, 0.05]\nspacing = 1.0e-3",
-            "[solid.mesh]\ngenerator = \"gmsh\"\nfile = \"plate.msh\"\n#",
-            1,
-        );
-        let config = dir.path().join("run.toml");
-        std::fs::write(&config, &text).unwrap();
-        let e = load(&config, bin.path()).unwrap_err().to_string();
-        let missing = dir.path().join("plate.msh");
-        assert!(
-            e.contains(&format!(
-                "`solid.mesh.file`: {} does not exist",
-                missing.display()
-            )),
-            "{e}"
-        );
-        std::fs::copy(
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/meshes/caprock_plate.msh"),
-            &missing,
-        )
-        .unwrap();
-        let cfg = load(&config, bin.path()).unwrap();
-        let solid: SolidConfig = toml::from_str(&cfg.server_table(Role::Solid).unwrap()).unwrap();
-        assert_eq!(
-            solid.mesh,
-            Some(mesh::MeshSpec::Gmsh {
-                file: missing.to_str().unwrap().to_string()
-            })
-        );
     }
 
     #[test]
@@ -392,5 +416,13 @@ mod load_tests {
             .unwrap_err()
             .to_string();
         assert!(e.starts_with("/no/such/run.toml: cannot read"), "{e}");
+    }
+
+    #[test]
+    fn the_default_plan_is_pressure_to_particles_and_damage_to_cells() {
+        let c: CouplingSection = toml::from_str("window = 1.0\nwindows = 2\n").unwrap();
+        assert_eq!(c.exchange.len(), 2);
+        assert_eq!(c.exchange[0].source, "pressure");
+        assert_eq!(c.exchange[1].target, "damage_on_cells");
     }
 }

@@ -1,28 +1,32 @@
-//! One coupled run: start the servers, handshake, build the mappings, and
-//! advance the staggered scheme window by window.
+//! One coupled run: start the servers, handshake, read both geometries, build the
+//! coupling plan and its mappings, and advance the staggered scheme window by window.
 //!
-//! Data flow of window k (covering ticks [(k-1)·n, k·n]):
-//! 1. damage of window k-1 (particles) → cells, published as `damage_on_cells` stamped k;
-//! 2. flow-server steps window k, publishes nodal `pressure` stamped k, replies with QoIs;
-//! 3. pressure → particles, published as `pressure_on_particles` stamped k;
-//! 4. solid-server steps window k, publishes `damage` and `displacement` stamped k, replies;
-//! 5. the row of window k goes to qoi.csv.
+//! Data flow of window k (covering ticks [(k-1)·n, k·n]), for each server in turn (flow,
+//! then solid): every exchange of the plan that feeds it maps its source field (the
+//! latest window its giver finished: k-1 for the solid's damage when the flow steps, k
+//! for the flow's pressure when the solid steps) and publishes the target stamped k; then
+//! the server steps window k and publishes its fields stamped k. The window's row goes
+//! to qoi.csv.
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, bail, Context, Result};
 use iceoryx2::node::Node;
-use proto::channel::{self, ControlLink, FieldChannel, FieldReader, FieldWriter, Stamp, Svc};
+use proto::channel::{
+    self, ControlLink, Expect, FieldChannel, FieldReader, FieldWriter, GeometryChannel,
+    GeometryReader, Stamp, Svc,
+};
 use proto::{
-    codec, FieldId, Geometry, Hello, MeshGeometry, ParticleGeometry, QoiValue, Ready, Role,
-    ServiceNames, Setup, StepCommand, StepResult, ToOrchestrator, ToServer, PROTOCOL_VERSION,
+    codec, FieldId, Geometry, Hello, Location, QoiValue, Ready, Role, ServiceNames, Setup,
+    StepCommand, StepResult, ToOrchestrator, ToServer, PROTOCOL_VERSION,
 };
 
 use crate::config::ValidatedConfig;
 use crate::launch::Servers;
 use crate::mapping::{CellsFromParticles, NodalToParticles};
 use crate::output::QoiCsv;
+use crate::plan::{CouplingPlan, Mapper, MappingKind};
 use crate::summary::{ServerInfo, Summary, Timing};
 
 /// How often a wait looks at the children and the deadline.
@@ -125,93 +129,94 @@ fn check_hello(role: Role, hello: &Hello, exe: &std::path::Path) -> Result<()> {
             role.process_name()
         );
     }
-    let (gives, takes) = match role {
-        Role::Flow => (vec![FieldId::Pressure], vec![FieldId::DamageOnCells]),
-        Role::Solid => (vec![FieldId::Damage], vec![FieldId::PressureOnParticles]),
-    };
-    for g in gives {
-        if !hello.gives.contains(&g) {
-            bail!(
-                "{role} ({}) does not publish the `{}` field this coupling needs",
-                hello.build_id,
-                g.key()
-            );
-        }
-    }
-    if hello.takes != takes {
-        bail!(
-            "{role} ({}) reads {:?}, this coupling gives it {:?}",
-            hello.build_id,
-            hello.takes,
-            takes
-        );
-    }
     Ok(())
 }
 
-fn mesh_from(g: &MeshGeometry) -> Result<mesh::Mesh> {
-    let kind = match g.kind {
-        proto::CellKind::Tri3 => mesh::CellKind::Tri3,
-        proto::CellKind::Quad4 => mesh::CellKind::Quad4,
-        proto::CellKind::Tet4 => mesh::CellKind::Tet4,
-        proto::CellKind::Hex8 => mesh::CellKind::Hex8,
-    };
-    mesh::Mesh::new(
-        g.dim as usize,
-        kind,
-        g.points.clone(),
-        g.cells.clone(),
-        Vec::new(),
-    )
-    .map_err(|e| anyhow!("the flow-server's mesh is invalid: {e}"))
+/// Both discretizations, as the servers published them.
+struct Discretizations {
+    mesh: mesh::Mesh,
+    positions: Vec<f64>,
+    volumes: Vec<f64>,
 }
 
-struct Mappings {
-    to_particles: NodalToParticles,
-    to_cells: CellsFromParticles,
-    cells: usize,
-    particles: usize,
-}
-
-fn build_mappings(cfg: &ValidatedConfig, flow: &Ready, solid: &Ready) -> Result<Mappings> {
-    let Geometry::Mesh(mg) = &flow.geometry else {
-        bail!("flow-server sent particles, expected a mesh");
-    };
-    let Geometry::Particles(pg) = &solid.geometry else {
-        bail!("solid-server sent a mesh, expected particles");
-    };
-    let ParticleGeometry {
-        dim,
-        positions,
-        volumes,
-        ..
-    } = pg;
-    if *dim != mg.dim {
-        bail!("flow-server runs in {}D, solid-server in {dim}D", mg.dim);
+impl Discretizations {
+    fn from(flow: Geometry, solid: Geometry) -> Result<Discretizations> {
+        let Geometry::Mesh(mg) = flow else {
+            bail!("flow-server published particles, expected a mesh");
+        };
+        let Geometry::Particles(pg) = solid else {
+            bail!("solid-server published a mesh, expected particles");
+        };
+        if pg.dim != mg.dim {
+            bail!("flow-server runs in {}D, solid-server in {}D", mg.dim, pg.dim);
+        }
+        let n = pg.volumes.len();
+        if pg.positions.len() != n * pg.dim as usize {
+            bail!(
+                "solid-server published {} coordinates for {n} particles in {}D",
+                pg.positions.len(),
+                pg.dim
+            );
+        }
+        let mesh = mesh::wire::from_geometry(&mg)
+            .map_err(|e| anyhow!("the flow-server's mesh is invalid: {e}"))?;
+        Ok(Discretizations {
+            mesh,
+            positions: pg.positions,
+            volumes: pg.volumes,
+        })
     }
-    let mesh = mesh_from(mg)?;
-    let locator = mesh::PointLocator::new(&mesh);
-    let to_particles = NodalToParticles::build(
-        &mesh,
-        &locator,
-        positions,
-        cfg.config.mapping.outside_pressure,
-    );
-    let to_cells = CellsFromParticles::build(&mesh, &locator, positions, volumes)?;
-    tracing::info!(
-        nodes = mesh.num_nodes(),
-        cells = mesh.num_cells(),
-        particles = volumes.len(),
-        particles_outside_mesh = to_particles.outside_count(),
-        cells_without_particles = to_cells.empty_cells(),
-        "mappings built"
-    );
-    Ok(Mappings {
-        cells: mesh.num_cells(),
-        particles: volumes.len(),
-        to_particles,
-        to_cells,
-    })
+
+    fn entities(&self, at: Location) -> usize {
+        match at {
+            Location::Nodes => self.mesh.num_nodes(),
+            Location::Cells => self.mesh.num_cells(),
+            Location::Particles => self.volumes.len(),
+        }
+    }
+
+    fn mapper(&self, kind: MappingKind, locator: &mesh::PointLocator, cfg: &ValidatedConfig) -> Result<Mapper> {
+        Ok(match kind {
+            MappingKind::NodesToParticles => Mapper::NodesToParticles(NodalToParticles::build(
+                &self.mesh,
+                locator,
+                &self.positions,
+                cfg.config.mapping.outside_pressure,
+            )),
+            MappingKind::ParticlesToCells => Mapper::ParticlesToCells(CellsFromParticles::build(
+                &self.mesh,
+                locator,
+                &self.positions,
+                &self.volumes,
+            )?),
+        })
+    }
+}
+
+/// One exchange of the plan, ready to run: read the source, map, publish the target.
+struct Route {
+    from: Role,
+    to: Role,
+    reader: FieldReader,
+    source_len: usize,
+    mapper: Mapper,
+    writer: FieldWriter,
+    target_len: usize,
+}
+
+impl Route {
+    /// Maps the source sample of `source_window` and publishes it stamped `stamp`.
+    fn run(&self, source_window: u64, stamp: Stamp) -> Result<()> {
+        let sample = self.reader.read(Expect {
+            window: source_window,
+            iteration: 0,
+            len: Some(self.source_len),
+        })?;
+        let source = sample.payload();
+        self.writer
+            .publish_from_fn(stamp, self.target_len, |i| self.mapper.value(source, i))?;
+        Ok(())
+    }
 }
 
 fn check_output(ready: &Ready, role: Role, id: FieldId, entities: usize) -> Result<()> {
@@ -225,37 +230,6 @@ fn check_output(ready: &Ready, role: Role, id: FieldId, entities: usize) -> Resu
         ),
         None => bail!("{role} does not announce the `{}` field", id.key()),
     }
-}
-
-/// Reads the sample of `window` from `reader`, checks its length, and hands it to `f`.
-fn with_field<T>(
-    reader: &FieldReader,
-    window: u64,
-    len: usize,
-    f: impl FnOnce(&[f64]) -> T,
-) -> Result<T> {
-    let sample = reader.latest()?.ok_or_else(|| {
-        anyhow!(
-            "no `{}` field arrived for window {window}",
-            reader.id().key()
-        )
-    })?;
-    let h = *sample.user_header();
-    if h.window != window {
-        bail!(
-            "`{}` field is for window {}, expected window {window}",
-            reader.id().key(),
-            h.window
-        );
-    }
-    if sample.payload().len() != len {
-        bail!(
-            "`{}` field has {} values, expected {len}",
-            reader.id().key(),
-            sample.payload().len()
-        );
-    }
-    Ok(f(sample.payload()))
 }
 
 fn qois_and_compute(msg: ToOrchestrator, role: Role, window: u64) -> Result<StepResult> {
@@ -290,8 +264,10 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
     for id in FieldId::ALL {
         fields.insert(id, FieldChannel::create(&node, &names, id)?);
     }
-    let pressure_reader = fields[&FieldId::Pressure].reader()?;
-    let damage_reader = fields[&FieldId::Damage].reader()?;
+    let geometry_readers: Vec<(Role, GeometryReader)> = Role::ALL
+        .into_iter()
+        .map(|role| Ok((role, GeometryChannel::create(&node, &names, role)?.subscriber()?)))
+        .collect::<Result<_>>()?;
 
     let mut s = Session {
         cfg,
@@ -307,6 +283,7 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
         tracing::info!(%role, pid, exe = %cfg.executable(role).display(), "started");
     }
     let setup_timeout = Duration::from_secs_f64(cfg.config.coupling.setup_timeout);
+    let mut hellos = Vec::new();
     for role in Role::ALL {
         let msg = s.receive(role, setup_timeout, "starting up", "coupling.setup_timeout")?;
         let ToOrchestrator::Hello(hello) = msg else {
@@ -325,11 +302,16 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
         summary.servers.push(ServerInfo {
             role: role.process_name().to_string(),
             executable: cfg.executable(role).display().to_string(),
-            build_id: hello.build_id,
+            build_id: hello.build_id.clone(),
             protocol_version: hello.protocol_version,
             pid: hello.pid,
         });
+        hellos.push((role, hello));
     }
+    let plan = CouplingPlan::build(
+        &cfg.exchanges,
+        &hellos.iter().map(|(r, h)| (*r, h)).collect::<Vec<_>>(),
+    )?;
     let tick = cfg.config.coupling.tick;
     for role in Role::ALL {
         let config_toml = cfg
@@ -340,6 +322,8 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
             &ToServer::Setup(Setup {
                 run_id: opts.run_id.clone(),
                 config_toml,
+                config_file: cfg.path.display().to_string(),
+                base_dir: cfg.base_dir().display().to_string(),
                 tick_seconds: tick,
             }),
         )?;
@@ -347,23 +331,47 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
     let mut ready = Vec::new();
     for role in Role::ALL {
         match s.receive(role, setup_timeout, "setting up", "coupling.setup_timeout")? {
-            ToOrchestrator::Ready(r) => ready.push(r),
+            ToOrchestrator::Ready(r) => ready.push((role, r)),
             other => bail!("{role} sent {other:?} instead of being ready"),
         }
     }
-    let maps = build_mappings(cfg, &ready[0], &ready[1])?;
-    let nodes = match &ready[0].geometry {
-        Geometry::Mesh(m) => m.points.len() / m.dim as usize,
-        Geometry::Particles(_) => unreachable!("checked in build_mappings"),
-    };
-    check_output(&ready[0], Role::Flow, FieldId::Pressure, nodes)?;
-    check_output(&ready[1], Role::Solid, FieldId::Damage, maps.particles)?;
-    summary.discretization.nodes = nodes;
-    summary.discretization.cells = maps.cells;
-    summary.discretization.particles = maps.particles;
-    let damage_to_flow: FieldWriter = fields[&FieldId::DamageOnCells].writer(maps.cells, 1)?;
-    let pressure_to_solid: FieldWriter =
-        fields[&FieldId::PressureOnParticles].writer(maps.particles, 1)?;
+    let mut geometries = Vec::new();
+    for (role, reader) in &geometry_readers {
+        let g = reader
+            .receive(setup_timeout)?
+            .ok_or_else(|| anyhow!("{role} was ready but its geometry did not arrive"))?;
+        geometries.push(g);
+    }
+    let solid_geometry = geometries.pop().expect("two geometries");
+    let flow_geometry = geometries.pop().expect("two geometries");
+    let disc = Discretizations::from(flow_geometry, solid_geometry)?;
+    let locator = mesh::PointLocator::new(&disc.mesh);
+    let mut routes = Vec::new();
+    for e in &plan.exchanges {
+        let (_, giver) = ready.iter().find(|(r, _)| *r == e.from).expect("both ready");
+        let source_len = disc.entities(e.source.location());
+        check_output(giver, e.from, e.source, source_len)?;
+        let target_len = disc.entities(e.target.location());
+        routes.push(Route {
+            from: e.from,
+            to: e.to,
+            reader: fields[&e.source].reader()?,
+            source_len,
+            mapper: disc.mapper(e.mapping, &locator, cfg)?,
+            writer: fields[&e.target].writer(target_len, 1)?,
+            target_len,
+        });
+    }
+    tracing::info!(
+        nodes = disc.mesh.num_nodes(),
+        cells = disc.mesh.num_cells(),
+        particles = disc.volumes.len(),
+        exchanges = routes.len(),
+        "coupling plan and mappings built"
+    );
+    summary.discretization.nodes = disc.mesh.num_nodes();
+    summary.discretization.cells = disc.mesh.num_cells();
+    summary.discretization.particles = disc.volumes.len();
     let mut csv = QoiCsv::create(&opts.out_dir)?;
     summary.timing.setup_seconds = started.elapsed().as_secs_f64();
 
@@ -372,6 +380,9 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
     let bar = progress_bar(coupling.windows, opts.progress);
     let mut timing = Timing::default();
     let loop_start = Instant::now();
+    // The last window each server finished (0: the initial state).
+    let mut finished = [0u64; 2];
+    let index = |role: Role| role.wire() as usize;
     for window in 1..=coupling.windows {
         let start_tick = (window - 1) * cfg.ticks_per_window;
         let end_tick = window * cfg.ticks_per_window;
@@ -388,69 +399,55 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
             end_tick,
         };
         let _span = tracing::info_span!("window", window).entered();
+        let mut results = Vec::with_capacity(2);
+        for role in Role::ALL {
+            let t = Instant::now();
+            for route in routes.iter().filter(|r| r.to == role) {
+                route
+                    .run(finished[index(route.from)], stamp)
+                    .with_context(|| format!("while feeding {role} for window {window}"))?;
+            }
+            timing.mapping_seconds += t.elapsed().as_secs_f64();
 
-        let t = Instant::now();
-        with_field(&damage_reader, window - 1, maps.particles, |damage| {
-            damage_to_flow.publish_from_fn(stamp, maps.cells, |c| maps.to_cells.value(damage, c))
-        })??;
-        timing.mapping_seconds += t.elapsed().as_secs_f64();
-
-        let t = Instant::now();
-        s.send(Role::Flow, &ToServer::Step(cmd))?;
-        let flow_msg = s.receive(
-            Role::Flow,
-            step_timeout,
-            &format!("stepping window {window}"),
-            "coupling.step_timeout",
-        )?;
-        let flow_result = qois_and_compute(flow_msg, Role::Flow, window)?;
-        timing.flow_round_trip_seconds += t.elapsed().as_secs_f64();
-        timing.flow_compute_seconds += flow_result.compute_seconds;
-
-        let t = Instant::now();
-        with_field(&pressure_reader, window, nodes, |pressure| {
-            pressure_to_solid.publish_from_fn(stamp, maps.particles, |i| {
-                maps.to_particles.value(pressure, i)
-            })
-        })??;
-        timing.mapping_seconds += t.elapsed().as_secs_f64();
-
-        let t = Instant::now();
-        s.send(Role::Solid, &ToServer::Step(cmd))?;
-        let solid_msg = s.receive(
-            Role::Solid,
-            step_timeout,
-            &format!("stepping window {window}"),
-            "coupling.step_timeout",
-        )?;
-        let solid_result = qois_and_compute(solid_msg, Role::Solid, window)?;
-        timing.solid_round_trip_seconds += t.elapsed().as_secs_f64();
-        timing.solid_compute_seconds += solid_result.compute_seconds;
+            let t = Instant::now();
+            s.send(role, &ToServer::Step(cmd))?;
+            let msg = s.receive(
+                role,
+                step_timeout,
+                &format!("stepping window {window}"),
+                "coupling.step_timeout",
+            )?;
+            let result = qois_and_compute(msg, role, window)?;
+            finished[index(role)] = window;
+            let round_trip = t.elapsed().as_secs_f64();
+            match role {
+                Role::Flow => {
+                    timing.flow_round_trip_seconds += round_trip;
+                    timing.flow_compute_seconds += result.compute_seconds;
+                }
+                Role::Solid => {
+                    timing.solid_round_trip_seconds += round_trip;
+                    timing.solid_compute_seconds += result.compute_seconds;
+                }
+            }
+            results.push((role.key(), result));
+        }
 
         let time = end_tick as f64 * tick;
-        csv.write_row(
-            window,
-            time,
-            &[("flow", &flow_result.qois), ("solid", &solid_result.qois)],
-        )
-        .with_context(|| format!("cannot write {}", csv.path().display()))?;
+        let qois: Vec<(&str, &[QoiValue])> =
+            results.iter().map(|(k, r)| (*k, r.qois.as_slice())).collect();
+        csv.write_row(window, time, &qois)
+            .with_context(|| format!("cannot write {}", csv.path().display()))?;
         summary.windows_completed = window;
         summary.final_time = time;
-        summary.final_qois = prefixed(&flow_result.qois, "flow")
-            .chain(prefixed(&solid_result.qois, "solid"))
-            .collect();
-        for (name, v) in flow_result
-            .counters
+        summary.final_qois = results
             .iter()
-            .map(|(n, v)| (format!("flow.{n}"), v))
-            .chain(
-                solid_result
-                    .counters
-                    .iter()
-                    .map(|(n, v)| (format!("solid.{n}"), v)),
-            )
-        {
-            *summary.counters.entry(name).or_insert(0) += v;
+            .flat_map(|(k, r)| prefixed(&r.qois, k))
+            .collect();
+        for (k, r) in &results {
+            for (name, v) in &r.counters {
+                *summary.counters.entry(format!("{k}.{name}")).or_insert(0) += v;
+            }
         }
         bar.inc(1);
     }

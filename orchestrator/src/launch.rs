@@ -68,7 +68,8 @@ impl Servers {
         run_id: &str,
     ) -> Result<u32, LaunchError> {
         let mut cmd = Command::new(exe);
-        cmd.arg("--run-id")
+        cmd.arg("serve")
+            .arg("--run-id")
             .arg(run_id)
             .args(args)
             .stdin(Stdio::null());

@@ -1,13 +1,42 @@
-//! `solid-server`: the peridynamics of [`solid_server`] behind the continua
-//! protocol. This file only converts between the library and the wire types.
+//! `solid-server`: the peridynamics of [`solid_server`] behind the continua protocol.
+//! This file only converts between the library and the wire types; the command line,
+//! the message loop and the channels are `proto::server`'s.
 
-use proto::server::{field_spec, Solver, StepReport};
-use proto::{FieldId, Geometry, ParticleGeometry, QoiValue, Ready, Role, Setup};
-use solid_server::{SolidConfig, SolidModel};
+use proto::server::{field_spec, Built, ServerTable, Solver, StepReport};
+use proto::{FieldId, Geometry, ParticleGeometry, Role, CAPABILITY_CHECKPOINT};
+use solid_server::{SolidConfig, SolidError, SolidModel};
 
 #[derive(Default)]
 struct SolidSolver {
     model: Option<SolidModel>,
+}
+
+impl SolidSolver {
+    fn model(&mut self) -> Result<&mut SolidModel, String> {
+        self.model.as_mut().ok_or_else(|| "not set up".to_string())
+    }
+}
+
+/// A library error as a message naming the full key (`solid.<key>`).
+fn named(e: SolidError) -> String {
+    match e {
+        SolidError::Config(c) => c.within("solid").to_string(),
+        other => format!("`solid`: {other}"),
+    }
+}
+
+/// Parses, validates and builds the model of the `[solid]` table.
+fn build(table: &ServerTable) -> Result<SolidModel, String> {
+    let cfg: SolidConfig =
+        toml::from_str(table.toml).map_err(|e| format!("`solid`: {}", e.message()))?;
+    cfg.validate().map_err(|e| e.within("solid").to_string())?;
+    let mesh = match &cfg.mesh {
+        Some(spec) => Some(
+            mesh::io::load(spec, table.base_dir).map_err(|e| format!("`solid.mesh`: {e}"))?,
+        ),
+        None => None,
+    };
+    SolidModel::new(&cfg, mesh).map_err(named)
 }
 
 impl Solver for SolidSolver {
@@ -20,19 +49,19 @@ impl Solver for SolidSolver {
     fn dimensions(&self) -> Vec<u32> {
         vec![2, 3]
     }
-    fn setup(&mut self, setup: &Setup) -> Result<Ready, String> {
-        let cfg: SolidConfig =
-            toml::from_str(&setup.config_toml).map_err(|e| format!("bad `solid` table: {e}"))?;
-        cfg.validate()
-            .map_err(|e| format!("`solid.{}`: {}", e.key, e.reason))?;
-        let model = SolidModel::new(&cfg).map_err(|e| e.to_string())?;
+    fn capabilities(&self) -> Vec<String> {
+        vec![CAPABILITY_CHECKPOINT.to_string()]
+    }
+    fn setup(&mut self, table: &ServerTable) -> Result<Built, String> {
+        let model = build(table)?;
         let n = model.num_particles();
-        let ready = Ready {
+        let built = Built {
             geometry: Geometry::Particles(ParticleGeometry {
                 dim: model.dim() as u32,
                 positions: model.positions().to_vec(),
                 volumes: model.volumes().to_vec(),
                 block_ids: model.block_ids().to_vec(),
+                block_names: model.block_names().to_vec(),
             }),
             outputs: vec![
                 field_spec(FieldId::Damage, n, 1),
@@ -45,21 +74,16 @@ impl Solver for SolidSolver {
             "solid model built"
         );
         self.model = Some(model);
-        Ok(ready)
+        Ok(built)
     }
     fn step(&mut self, t_start: f64, t_end: f64, inputs: &[&[f64]]) -> Result<StepReport, String> {
-        let model = self.model.as_mut().ok_or("not set up")?;
+        let model = self.model()?;
         model
             .set_pore_pressure(inputs[0])
             .map_err(|e| e.to_string())?;
         let stats = model.advance(t_start, t_end).map_err(|e| e.to_string())?;
-        let qois = model
-            .qois()
-            .into_iter()
-            .map(|q| QoiValue::new(q.name, q.unit, q.value))
-            .collect();
         Ok(StepReport {
-            qois,
+            qois: model.qois(),
             counters: vec![
                 ("substeps".into(), u64::from(stats.substeps)),
                 ("newly_broken_bonds".into(), stats.newly_broken),
@@ -73,6 +97,15 @@ impl Solver for SolidSolver {
             (FieldId::Displacement, Some(m)) => m.displacement(),
             _ => &[],
         }
+    }
+    fn snapshot(&self) -> Result<Vec<u8>, String> {
+        self.model
+            .as_ref()
+            .map(SolidModel::snapshot)
+            .ok_or_else(|| "not set up".to_string())
+    }
+    fn restore(&mut self, state: &[u8]) -> Result<(), String> {
+        self.model()?.restore(state).map_err(|e| e.to_string())
     }
 }
 

@@ -1,0 +1,165 @@
+//! The coupling plan: which field goes from which server to which, through which
+//! mapping. Built once from the config's exchanges and the servers' handshakes; the
+//! coupling loop runs it and has no per-field code.
+
+use anyhow::{bail, Result};
+use proto::{FieldId, Hello, Location, Role};
+
+use crate::mapping::{CellsFromParticles, NodalToParticles};
+
+/// How a field is carried from one discretization to the other.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MappingKind {
+    /// FE nodal values interpolated with the shape functions at the particles.
+    NodesToParticles,
+    /// Volume-weighted average of the particles in each FE cell (nearest particle for a
+    /// cell that holds none).
+    ParticlesToCells,
+}
+
+impl MappingKind {
+    fn between(source: Location, target: Location) -> Option<MappingKind> {
+        match (source, target) {
+            (Location::Nodes, Location::Particles) => Some(MappingKind::NodesToParticles),
+            (Location::Particles, Location::Cells) => Some(MappingKind::ParticlesToCells),
+            _ => None,
+        }
+    }
+}
+
+/// One entry of the plan.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Exchange {
+    pub source: FieldId,
+    pub from: Role,
+    pub mapping: MappingKind,
+    pub target: FieldId,
+    pub to: Role,
+}
+
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct CouplingPlan {
+    pub exchanges: Vec<Exchange>,
+}
+
+impl CouplingPlan {
+    /// Checks every configured exchange against what the servers said they give and take:
+    /// a source must be given by one server, a target taken by the other, a mapping must
+    /// exist between their locations, and every field a server takes must be fed once.
+    pub fn build(pairs: &[(FieldId, FieldId)], hellos: &[(Role, &Hello)]) -> Result<CouplingPlan> {
+        let giver = |f: FieldId| hellos.iter().find(|(_, h)| h.gives.contains(&f)).map(|(r, _)| *r);
+        let taker = |f: FieldId| hellos.iter().find(|(_, h)| h.takes.contains(&f)).map(|(r, _)| *r);
+        let mut exchanges = Vec::new();
+        for (i, &(source, target)) in pairs.iter().enumerate() {
+            let key = format!("coupling.exchange[{i}]");
+            let Some(from) = giver(source) else {
+                bail!("`{key}.source`: no server publishes `{}`", source.key());
+            };
+            let Some(to) = taker(target) else {
+                bail!("`{key}.target`: no server reads `{}`", target.key());
+            };
+            if from == to {
+                bail!("`{key}`: {from} would feed itself `{}`", target.key());
+            }
+            let Some(mapping) = MappingKind::between(source.location(), target.location()) else {
+                bail!(
+                    "`{key}`: no mapping from `{}` ({:?}) to `{}` ({:?})",
+                    source.key(),
+                    source.location(),
+                    target.key(),
+                    target.location()
+                );
+            };
+            if exchanges.iter().any(|e: &Exchange| e.target == target) {
+                bail!("`{key}.target`: `{}` is fed twice", target.key());
+            }
+            exchanges.push(Exchange {
+                source,
+                from,
+                mapping,
+                target,
+                to,
+            });
+        }
+        for (role, hello) in hellos {
+            for t in &hello.takes {
+                if !exchanges.iter().any(|e| e.target == *t) {
+                    bail!(
+                        "{role} ({}) reads `{}`, but no `coupling.exchange` feeds it",
+                        hello.build_id,
+                        t.key()
+                    );
+                }
+            }
+        }
+        Ok(CouplingPlan { exchanges })
+    }
+
+    /// The exchanges that feed `role`.
+    pub fn into_role(&self, role: Role) -> impl Iterator<Item = &Exchange> {
+        self.exchanges.iter().filter(move |e| e.to == role)
+    }
+}
+
+/// A built mapping operator.
+pub enum Mapper {
+    NodesToParticles(NodalToParticles),
+    ParticlesToCells(CellsFromParticles),
+}
+
+impl Mapper {
+    /// The mapped value at target entity `i`.
+    pub fn value(&self, source: &[f64], i: usize) -> f64 {
+        match self {
+            Mapper::NodesToParticles(m) => m.value(source, i),
+            Mapper::ParticlesToCells(m) => m.value(source, i),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn hello(gives: Vec<FieldId>, takes: Vec<FieldId>) -> Hello {
+        Hello {
+            server: "x".into(),
+            build_id: "b".into(),
+            protocol_version: proto::PROTOCOL_VERSION,
+            pid: 1,
+            dimensions: vec![2],
+            capabilities: vec![],
+            gives,
+            takes,
+        }
+    }
+
+    #[test]
+    fn the_plan_follows_the_handshakes_and_refuses_what_does_not_fit() {
+        let flow = hello(vec![FieldId::Pressure], vec![FieldId::DamageOnCells]);
+        let solid = hello(
+            vec![FieldId::Damage, FieldId::Displacement],
+            vec![FieldId::PressureOnParticles],
+        );
+        let hellos = [(Role::Flow, &flow), (Role::Solid, &solid)];
+        let pairs = [
+            (FieldId::Pressure, FieldId::PressureOnParticles),
+            (FieldId::Damage, FieldId::DamageOnCells),
+        ];
+        let plan = CouplingPlan::build(&pairs, &hellos).unwrap();
+        let into_solid: Vec<_> = plan.into_role(Role::Solid).collect();
+        assert_eq!(into_solid.len(), 1);
+        assert_eq!(into_solid[0].from, Role::Flow);
+        assert_eq!(into_solid[0].mapping, MappingKind::NodesToParticles);
+        let e = CouplingPlan::build(&pairs[..1], &hellos).unwrap_err().to_string();
+        assert!(e.contains("reads `damage_on_cells`, but no `coupling.exchange` feeds it"), "{e}");
+        let e = CouplingPlan::build(&[(FieldId::Displacement, FieldId::DamageOnCells)], &hellos)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("no mapping from `displacement`"), "{e}");
+        let e = CouplingPlan::build(&[(FieldId::Pressure, FieldId::DamageOnCells)], &hellos)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("coupling.exchange[0]"), "{e}");
+    }
+}
