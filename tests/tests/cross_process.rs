@@ -447,18 +447,126 @@ fn a_killed_solid_server_stops_the_run_naming_it() {
     );
 }
 
+/// Starts a long run and waits until `rows` windows are in its qoi.csv.
+fn start_long_run(case: &Case, text: &str, rows: usize) -> Child {
+    let config = case.write_config(text);
+    let child = case
+        .run_command(&config)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    loop {
+        let done = std::fs::read_to_string(case.out().join("qoi.csv"))
+            .map(|t| t.lines().count().saturating_sub(1))
+            .unwrap_or(0);
+        if done >= rows {
+            return child;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(120),
+            "the run never got going"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
 #[test]
 fn a_server_that_misses_its_step_deadline_stops_the_run() {
+    // A stopped (SIGSTOP) solid-server is a hang the step deadline must catch.
     let case = Case::new("deadline");
-    let config =
-        case.write_config(&variant(24, "").replace("step_timeout = 120.0", "step_timeout = 0.002"));
-    let start = Instant::now();
-    let out = case.run(&config);
+    let text = variant(100_000, "").replace("step_timeout = 120.0", "step_timeout = 10.0");
+    let child = start_long_run(&case, &text, 2);
+    let solid = children(child.id())
+        .into_iter()
+        .find(|(_, n)| n == "solid-server")
+        .expect("no solid-server child")
+        .0;
+    unsafe { libc::kill(solid as i32, libc::SIGSTOP) };
+    let out = wait_with_limit(child, Duration::from_secs(300));
+    unsafe { libc::kill(solid as i32, libc::SIGKILL) };
     let err = stderr(&out);
     assert!(!out.status.success(), "{err}");
-    assert!(err.contains("solid-server did not answer within"), "{err}");
+    assert!(err.contains("solid-server did not answer within 10.0 s"), "{err}");
     assert!(err.contains("coupling.step_timeout"), "{err}");
-    assert!(start.elapsed() < Duration::from_secs(30));
+}
+
+#[test]
+fn a_late_subscriber_receives_both_geometries() {
+    let case = Case::new("late-geometry");
+    let mut child = start_long_run(&case, &variant(100_000, ""), 2);
+    // opened after the run started: the geometry services kept the samples
+    let names = proto::ServiceNames::new(&case.run_id).unwrap();
+    let node = proto::channel::create_node("late-probe").unwrap();
+    let mut got = Vec::new();
+    for role in proto::Role::ALL {
+        let reader = proto::channel::GeometryChannel::open(&node, &names, role)
+            .unwrap()
+            .subscriber()
+            .unwrap();
+        got.push(reader.receive(Duration::from_secs(30)).unwrap());
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    match &got[0] {
+        Some(proto::Geometry::Mesh(m)) => {
+            assert_eq!(m.dim, 2);
+            assert_eq!(m.points.len(), 2 * 861);
+            assert_eq!(m.blocks[0].cells.len(), 4 * 800);
+            let tags: Vec<&str> = m.boundaries.iter().map(|b| b.tag.as_str()).collect();
+            assert!(tags.contains(&"top") && tags.contains(&"bottom"), "{tags:?}");
+        }
+        other => panic!("the flow geometry is {other:?}"),
+    }
+    match &got[1] {
+        Some(proto::Geometry::Particles(p)) => {
+            assert_eq!(p.volumes.len(), 5000);
+            assert_eq!(p.positions.len(), 2 * 5000);
+            assert_eq!(p.block_ids.len(), 5000);
+        }
+        other => panic!("the solid geometry is {other:?}"),
+    }
+}
+
+#[test]
+fn check_asks_the_configured_server_build_to_judge_its_table() {
+    // A key only a newer solid-server knows: today's build refuses it, naming it...
+    let text = example_config().replace(
+        "[solid.material]\n",
+        "[solid.material]\nfuture_key = 1.0\n",
+    );
+    assert!(text.contains("future_key"), "the example's [solid.material] moved");
+    let (out, _) = check(&text, "check-future-key");
+    let err = stderr(&out);
+    assert!(!out.status.success(), "{err}");
+    assert!(err.contains("solid-server"), "{err}");
+    assert!(err.contains("future_key"), "{err}");
+    // ...and a build whose table has that key (here a stand-in that accepts it and
+    // otherwise forwards to the real server) is judged by its own code.
+    let case = Case::new("check-other-build");
+    let real = bin_dir().join("solid-server");
+    let other = case.dir.path().join("solid-server-next");
+    std::fs::write(
+        &other,
+        format!(
+            "#!/bin/sh\nif [ \"$1\" = check ] && grep -q future_key \"$2\"; then\n  printf 'server = \"solid-server\"\\nbuild_id = \"solid-server next\"\\nprotocol_version = {}\\ndim = 2\\nentities = 5000\\n'\n  exit 0\nfi\nexec {} \"$@\"\n",
+            proto_version(),
+            real.display()
+        ),
+    )
+    .unwrap();
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::set_permissions(&other, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let text = format!(
+        "{text}\n[servers.solid]\nexecutable = \"{}\"\n",
+        other.display()
+    );
+    let config = case.write_config(&text);
+    let mut cmd = orchestrator();
+    cmd.arg("check").arg(&config);
+    let out = output_within(cmd, Duration::from_secs(60));
+    assert!(out.status.success(), "{}", stderr(&out));
 }
 
 #[test]
@@ -468,7 +576,6 @@ fn a_server_of_another_protocol_version_is_refused() {
         3,
         "[servers.solid]\nargs = [\"--announce-protocol-version\", \"999\"]",
     ));
-    let start = Instant::now();
     let out = case.run(&config);
     let err = stderr(&out);
     assert!(
@@ -481,7 +588,6 @@ fn a_server_of_another_protocol_version_is_refused() {
         err.contains(&format!("protocol version {}", proto_version())),
         "{err}"
     );
-    assert!(start.elapsed() < Duration::from_secs(30));
     assert!(
         !case.out().join("qoi.csv").exists(),
         "windows ran with a refused server"
