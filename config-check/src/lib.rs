@@ -115,7 +115,7 @@ pub fn time_table(key: &str, points: &[(f64, f64)]) -> Result<(), ConfigError> {
                 format!("must be finite, got ({t}, {v})"),
             ));
         }
-        if i > 0 && !(*t > points[i - 1].0) {
+        if i > 0 && (*t <= points[i - 1].0 || t.is_nan()) {
             return Err(ConfigError::new(
                 format!("{key}[{i}]"),
                 format!("times must increase strictly, got {} then {t}", points[i - 1].0),

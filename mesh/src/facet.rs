@@ -8,28 +8,17 @@
 //! (0,0), (1,0), (0,1) with `N = [1 − s − t, s, t]`; `Quad4` on [−1, 1]² with the `Quad4`
 //! cell's shape functions.
 
+use nalgebra::Vector3;
+
 use crate::FacetKind;
 
 const G: f64 = 0.577_350_269_189_625_8;
 
-fn sub(a: &[f64], b: &[f64]) -> [f64; 3] {
-    let mut r = [0.0; 3];
-    for (d, (x, y)) in a.iter().zip(b).enumerate() {
-        r[d] = x - y;
-    }
-    r
-}
-
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-
-fn norm(a: [f64; 3]) -> f64 {
-    (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
+/// Node `i` of a facet with `dim` coordinates per node, as a 3-vector (z = 0 in 2D).
+fn node(x: &[f64], dim: usize, i: usize) -> Vector3<f64> {
+    let mut v = Vector3::zeros();
+    v.as_mut_slice()[..dim].copy_from_slice(&x[i * dim..(i + 1) * dim]);
+    v
 }
 
 /// Shape values and reference points of the facet rule: `(N at the point, reference point,
@@ -62,26 +51,21 @@ fn reference_rule(kind: FacetKind) -> Vec<(Vec<f64>, [f64; 2], f64)> {
 }
 
 /// Tangent vectors `∂x/∂s`, `∂x/∂t` of the facet at reference point `st`.
-fn tangents(kind: FacetKind, x: &[f64], dim: usize, st: [f64; 2]) -> ([f64; 3], [f64; 3]) {
-    let p = |i: usize| &x[i * dim..(i + 1) * dim];
+fn tangents(kind: FacetKind, x: &[f64], dim: usize, st: [f64; 2]) -> (Vector3<f64>, Vector3<f64>) {
+    let p = |i: usize| node(x, dim, i);
     match kind {
-        FacetKind::Line2 => {
-            let t = sub(p(1), p(0));
-            ([0.5 * t[0], 0.5 * t[1], 0.5 * t[2]], [0.0; 3])
-        }
-        FacetKind::Tri3 => (sub(p(1), p(0)), sub(p(2), p(0))),
+        FacetKind::Line2 => (0.5 * (p(1) - p(0)), Vector3::zeros()),
+        FacetKind::Tri3 => (p(1) - p(0), p(2) - p(0)),
         FacetKind::Quad4 => {
             let [s, t] = st;
-            let mut a = [0.0; 3];
-            let mut b = [0.0; 3];
+            let mut a = Vector3::zeros();
+            let mut b = Vector3::zeros();
             let c = [[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]];
             for (i, ci) in c.iter().enumerate() {
                 let ds = 0.25 * ci[0] * (1.0 + t * ci[1]);
                 let dt = 0.25 * ci[1] * (1.0 + s * ci[0]);
-                for d in 0..dim {
-                    a[d] += ds * p(i)[d];
-                    b[d] += dt * p(i)[d];
-                }
+                a += ds * p(i);
+                b += dt * p(i);
             }
             (a, b)
         }
@@ -99,8 +83,8 @@ pub fn facet_quadrature(kind: FacetKind, coords: &[f64], dim: usize) -> Vec<(Vec
         .map(|(n, st, w)| {
             let (a, b) = tangents(kind, coords, dim, st);
             let jac = match kind {
-                FacetKind::Line2 => norm(a),
-                _ => norm(cross(a, b)),
+                FacetKind::Line2 => a.norm(),
+                _ => a.cross(&b).norm(),
             };
             (n, w * jac)
         })
@@ -110,13 +94,10 @@ pub fn facet_quadrature(kind: FacetKind, coords: &[f64], dim: usize) -> Vec<(Vec
 /// Measure (length or area) of a facet, m^(dim−1): the sum of [`facet_quadrature`] weights.
 pub fn facet_measure(kind: FacetKind, coords: &[f64], dim: usize) -> f64 {
     match kind {
-        FacetKind::Line2 => {
-            let t = sub(&coords[dim..2 * dim], &coords[..dim]);
-            norm(t)
-        }
+        FacetKind::Line2 => (node(coords, dim, 1) - node(coords, dim, 0)).norm(),
         FacetKind::Tri3 => {
             let (a, b) = tangents(kind, coords, dim, [0.0; 2]);
-            0.5 * norm(cross(a, b))
+            0.5 * a.cross(&b).norm()
         }
         FacetKind::Quad4 => facet_quadrature(kind, coords, dim)
             .iter()
@@ -129,17 +110,17 @@ pub fn facet_measure(kind: FacetKind, coords: &[f64], dim: usize) -> f64 {
 /// For a warped quadrilateral: the normal of the two diagonals' cross product (the mean
 /// normal). Returns NaNs for a degenerate facet.
 pub fn facet_outward_normal(kind: FacetKind, coords: &[f64], dim: usize) -> [f64; 3] {
-    let p = |i: usize| &coords[i * dim..(i + 1) * dim];
+    let p = |i: usize| node(coords, dim, i);
     let n = match kind {
         FacetKind::Line2 => {
-            let t = sub(p(1), p(0));
-            [t[1], -t[0], 0.0]
+            let t = p(1) - p(0);
+            Vector3::new(t.y, -t.x, 0.0)
         }
-        FacetKind::Tri3 => cross(sub(p(1), p(0)), sub(p(2), p(0))),
-        FacetKind::Quad4 => cross(sub(p(2), p(0)), sub(p(3), p(1))),
+        FacetKind::Tri3 => (p(1) - p(0)).cross(&(p(2) - p(0))),
+        FacetKind::Quad4 => (p(2) - p(0)).cross(&(p(3) - p(1))),
     };
-    let l = norm(n);
-    [n[0] / l, n[1] / l, n[2] / l]
+    // A degenerate facet gives 0/0: the documented NaNs.
+    (n / n.norm()).into()
 }
 
 #[cfg(test)]

@@ -30,8 +30,10 @@ use std::collections::{BTreeMap, BTreeSet, HashMap};
 
 use mshio::error::MshParserErrorKind;
 use mshio::ElementType;
+use nalgebra::Vector2;
 
-use crate::{facet_key, Boundary, CellKind, Mesh, MeshError};
+use crate::topology::facet_key;
+use crate::{Boundary, CellKind, Mesh, MeshError};
 
 fn format_err<T>(reason: impl Into<String>) -> Result<T, MeshError> {
     Err(MeshError::GmshFormat {
@@ -363,13 +365,13 @@ pub fn parse(bytes: &[u8]) -> Result<Mesh, MeshError> {
         for (c, cell) in cells.chunks_exact_mut(npc).enumerate() {
             let p = |i: usize| {
                 let n = cell[i % npc] as usize;
-                (points[2 * n], points[2 * n + 1])
+                Vector2::new(points[2 * n], points[2 * n + 1])
             };
             let (mut twice, mut h2) = (0.0f64, 0.0f64);
             for i in 0..npc {
                 let (a, b) = (p(i), p(i + 1));
-                twice += a.0 * b.1 - a.1 * b.0;
-                h2 = h2.max((b.0 - a.0).powi(2) + (b.1 - a.1).powi(2));
+                twice += a.perp(&b);
+                h2 = h2.max((b - a).norm_squared());
             }
             if !(twice.abs() > 2e-12 * h2) {
                 return Err(MeshError::GmshElement {

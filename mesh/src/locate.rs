@@ -1,5 +1,7 @@
 //! Point location on a uniform bucket grid over cell bounding boxes.
 
+use nalgebra::{Matrix2, Matrix3, SVector, Vector2, Vector3};
+
 use crate::{shape, CellKind, Mesh, MAX_NODES_PER_CELL};
 
 /// Tolerance on reference coordinates: a point at most this far outside a cell (in reference
@@ -166,74 +168,59 @@ impl PointLocator {
         let x = self.coords(c);
         match self.kind {
             CellKind::Tri3 => {
-                let (ax, ay) = (x[2] - x[0], x[3] - x[1]);
-                let (bx, by) = (x[4] - x[0], x[5] - x[1]);
-                let (rx, ry) = (p[0] - x[0], p[1] - x[1]);
-                let det = ax * by - ay * bx;
-                let xi = (rx * by - ry * bx) / det;
-                let eta = (ax * ry - ay * rx) / det;
-                let ok = xi >= -REF_TOL && eta >= -REF_TOL && xi + eta <= 1.0 + REF_TOL;
-                ok.then_some([xi, eta, 0.0])
+                // Affine map: x = x0 + J ξ, the columns of J the edges from node 0.
+                let j = Matrix2::new(x[2] - x[0], x[4] - x[0], x[3] - x[1], x[5] - x[1]);
+                let r = Vector2::new(p[0] - x[0], p[1] - x[1]);
+                let xi = j.try_inverse()? * r;
+                let ok = xi.x >= -REF_TOL && xi.y >= -REF_TOL && xi.x + xi.y <= 1.0 + REF_TOL;
+                ok.then_some([xi.x, xi.y, 0.0])
             }
             CellKind::Tet4 => {
-                let e = |k: usize, d: usize| x[3 * k + d] - x[d];
-                // Columns of J are the edges from node 0.
-                let mut j = [[0.0; 3]; 3];
-                for (a, row) in j.iter_mut().enumerate() {
-                    for (b, v) in row.iter_mut().enumerate() {
-                        *v = e(b + 1, a);
-                    }
-                }
-                let det = j[0][0] * (j[1][1] * j[2][2] - j[1][2] * j[2][1])
-                    - j[0][1] * (j[1][0] * j[2][2] - j[1][2] * j[2][0])
-                    + j[0][2] * (j[1][0] * j[2][1] - j[1][1] * j[2][0]);
-                let inv = shape::inverse(&j, det, 3);
-                let r = [p[0] - x[0], p[1] - x[1], p[2] - x[2]];
-                let mut xi = [0.0; 3];
-                for (a, v) in xi.iter_mut().enumerate() {
-                    *v = (0..3).map(|b| inv[a][b] * r[b]).sum();
-                }
-                let ok =
-                    xi.iter().all(|&v| v >= -REF_TOL) && xi[0] + xi[1] + xi[2] <= 1.0 + REF_TOL;
-                ok.then_some(xi)
+                let node = |k: usize| Vector3::new(x[3 * k], x[3 * k + 1], x[3 * k + 2]);
+                let x0 = node(0);
+                let j = Matrix3::from_columns(&[node(1) - x0, node(2) - x0, node(3) - x0]);
+                let xi = j.try_inverse()? * (Vector3::new(p[0], p[1], p[2]) - x0);
+                let ok = xi.iter().all(|&v| v >= -REF_TOL) && xi.sum() <= 1.0 + REF_TOL;
+                ok.then_some(xi.into())
             }
-            CellKind::Quad4 | CellKind::Hex8 => {
-                // Newton on the (bi/tri)linear map from the centre; the cell has a positive
-                // Jacobian at its corners (checked in Mesh::new), so the map is invertible
-                // for the meshes we build and Newton converges for inside points.
-                let dim = self.dim;
-                let mut xi = [0.0, 0.0, 0.0];
-                let mut g = [0.0; MAX_NODES_PER_CELL * 3];
-                for _ in 0..30 {
-                    let xm = shape::map_point(self.kind, &x, &xi);
-                    let (j, det) = shape::jacobian(self.kind, &x, &xi, &mut g);
-                    if !(det.abs() > 0.0) {
-                        return None;
-                    }
-                    let inv = shape::inverse(&j, det, dim);
-                    let mut step: f64 = 0.0;
-                    let mut dxi = [0.0; 3];
-                    for a in 0..dim {
-                        dxi[a] = (0..dim).map(|b| inv[a][b] * (xm[b] - p[b])).sum();
-                    }
-                    for a in 0..dim {
-                        xi[a] -= dxi[a];
-                        step = step.max(dxi[a].abs());
-                    }
-                    if !xi[..dim].iter().all(|v| v.abs() < 10.0) {
-                        return None; // far outside (or NaN)
-                    }
-                    if step < 1e-14 {
-                        break;
-                    }
-                }
-                // Accept only a converged solution inside the reference square/cube.
-                let xm = shape::map_point(self.kind, &x, &xi);
-                let resid = (0..dim).map(|d| (xm[d] - p[d]).abs()).fold(0.0, f64::max);
-                let inside = xi[..dim].iter().all(|v| v.abs() <= 1.0 + REF_TOL);
-                (inside && resid <= self.tol).then_some(xi)
+            CellKind::Quad4 => {
+                let xi = self.newton::<2>(&x, p)?;
+                Some([xi[0], xi[1], 0.0])
+            }
+            CellKind::Hex8 => self.newton::<3>(&x, p).map(Into::into),
+        }
+    }
+
+    /// Reference coordinates of `p` in a Quad4 (`D` = 2) or Hex8 (`D` = 3) cell with node
+    /// coordinates `x`, by Newton on the (bi/tri)linear map from the centre; `None` unless it
+    /// converges inside the reference square/cube. The cell has a positive Jacobian at its
+    /// corners (checked in `Mesh::new`), so the map is invertible for the meshes we build and
+    /// Newton converges for inside points.
+    fn newton<const D: usize>(&self, x: &[f64], p: &[f64]) -> Option<SVector<f64, D>> {
+        let target = SVector::<f64, D>::from_column_slice(&p[..D]);
+        // Reference coordinates are passed as slices of length `D` = `dim`.
+        let map = |xi: &SVector<f64, D>| {
+            SVector::<f64, D>::from_column_slice(
+                &shape::map_point(self.kind, x, xi.as_slice())[..D],
+            )
+        };
+        let mut xi = SVector::<f64, D>::zeros();
+        let mut g = [0.0; MAX_NODES_PER_CELL * 3];
+        for _ in 0..30 {
+            let j = shape::jacobian_matrix::<D>(self.kind, x, xi.as_slice(), &mut g);
+            let dxi = j.try_inverse()? * (map(&xi) - target);
+            xi -= dxi;
+            if !xi.iter().all(|v| v.abs() < 10.0) {
+                return None; // far outside (or NaN)
+            }
+            if dxi.amax() < 1e-14 {
+                break;
             }
         }
+        // Accept only a converged solution inside the reference square/cube.
+        let resid = (map(&xi) - target).amax();
+        let inside = xi.iter().all(|v| v.abs() <= 1.0 + REF_TOL);
+        (inside && resid <= self.tol).then_some(xi)
     }
 }
 

@@ -8,6 +8,12 @@
 //!   `N_i = (1 + ξ ξ_i)(1 + η η_i)(1 + ζ ζ_i) / 8`.
 //!
 //! Reference coordinates are passed as slices of length ≥ `dim` (a `[f64; 3]` works for all).
+//!
+//! Jacobians are fixed-size nalgebra matrices ([`jacobian_2d`], [`jacobian_3d`],
+//! [`jacobian_matrix`]): determinants and inverses are nalgebra's closed forms, and nothing
+//! here allocates, so [`physical_gradients`] can be called per quadrature point in assembly.
+
+use nalgebra::{Const, DimMin, Matrix2, Matrix3, SMatrix, SVector};
 
 use crate::{CellKind, MAX_DIM, MAX_NODES_PER_CELL};
 
@@ -159,49 +165,89 @@ pub fn quadrature(kind: CellKind) -> &'static [([f64; 3], f64)] {
     }
 }
 
-/// Jacobian `J[a][b] = ∂x_a/∂ξ_b` at `xi` (only the leading `dim × dim` block is used) and
-/// its determinant; also writes the reference gradients into `g` (as [`gradients`]).
-pub fn jacobian(kind: CellKind, coords: &[f64], xi: &[f64], g: &mut [f64]) -> ([[f64; 3]; 3], f64) {
-    let npc = kind.nodes_per_cell();
-    let dim = kind.dim();
+/// Jacobian `J = ∂x/∂ξ` (`J[(a, b)] = ∂x_a/∂ξ_b`) at `xi` of a `D`-dimensional cell with node
+/// coordinates `coords` (node-major, `D` per node), as a fixed-size matrix (no allocation);
+/// also writes the reference gradients into `g` (as [`gradients`]). `D` must be
+/// `kind.dim()`. Determinant and inverse: `j.determinant()`, `j.try_inverse()`.
+#[inline]
+pub fn jacobian_matrix<const D: usize>(
+    kind: CellKind,
+    coords: &[f64],
+    xi: &[f64],
+    g: &mut [f64],
+) -> SMatrix<f64, D, D> {
+    assert_eq!(kind.dim(), D, "{kind:?} is not a {D}D cell");
     gradients(kind, xi, g);
-    let mut j = [[0.0; 3]; 3];
-    for i in 0..npc {
-        for a in 0..dim {
-            for b in 0..dim {
-                j[a][b] += coords[i * dim + a] * g[i * dim + b];
-            }
-        }
+    let mut j = SMatrix::<f64, D, D>::zeros();
+    for i in 0..kind.nodes_per_cell() {
+        let x = SVector::<f64, D>::from_column_slice(&coords[i * D..(i + 1) * D]);
+        let gi = SVector::<f64, D>::from_column_slice(&g[i * D..(i + 1) * D]);
+        j += x * gi.transpose();
     }
-    let det = if dim == 2 {
-        j[0][0] * j[1][1] - j[0][1] * j[1][0]
-    } else {
-        j[0][0] * (j[1][1] * j[2][2] - j[1][2] * j[2][1])
-            - j[0][1] * (j[1][0] * j[2][2] - j[1][2] * j[2][0])
-            + j[0][2] * (j[1][0] * j[2][1] - j[1][1] * j[2][0])
-    };
-    (j, det)
+    j
 }
 
-/// Inverse of the leading `dim × dim` block of `j` given its determinant.
-pub(crate) fn inverse(j: &[[f64; 3]; 3], det: f64, dim: usize) -> [[f64; 3]; 3] {
-    let mut inv = [[0.0; 3]; 3];
-    if dim == 2 {
-        inv[0][0] = j[1][1] / det;
-        inv[0][1] = -j[0][1] / det;
-        inv[1][0] = -j[1][0] / det;
-        inv[1][1] = j[0][0] / det;
-    } else {
-        for (r, row) in inv.iter_mut().enumerate() {
-            for (c, v) in row.iter_mut().enumerate() {
-                // inv[r][c] = cofactor(c, r) / det
-                let (r1, r2) = ((c + 1) % 3, (c + 2) % 3);
-                let (c1, c2) = ((r + 1) % 3, (r + 2) % 3);
-                *v = (j[r1][c1] * j[r2][c2] - j[r1][c2] * j[r2][c1]) / det;
+/// [`jacobian_matrix`] of a 2D cell.
+#[inline]
+pub fn jacobian_2d(kind: CellKind, coords: &[f64], xi: &[f64], g: &mut [f64]) -> Matrix2<f64> {
+    jacobian_matrix::<2>(kind, coords, xi, g)
+}
+
+/// [`jacobian_matrix`] of a 3D cell.
+#[inline]
+pub fn jacobian_3d(kind: CellKind, coords: &[f64], xi: &[f64], g: &mut [f64]) -> Matrix3<f64> {
+    jacobian_matrix::<3>(kind, coords, xi, g)
+}
+
+/// Jacobian `J[a][b] = ∂x_a/∂ξ_b` at `xi` as an array (only the leading `dim × dim` block is
+/// used, the rest is 0) and its determinant; also writes the reference gradients into `g`
+/// (as [`gradients`]). Array form of [`jacobian_2d`] / [`jacobian_3d`], kept for existing
+/// callers.
+pub fn jacobian(kind: CellKind, coords: &[f64], xi: &[f64], g: &mut [f64]) -> ([[f64; 3]; 3], f64) {
+    fn to_array<const D: usize>(m: &SMatrix<f64, D, D>) -> [[f64; 3]; 3] {
+        let mut out = [[0.0; 3]; 3];
+        for (a, row) in out.iter_mut().enumerate().take(D) {
+            for (b, v) in row.iter_mut().enumerate().take(D) {
+                *v = m[(a, b)];
             }
         }
+        out
     }
-    inv
+    if kind.dim() == 2 {
+        let j = jacobian_2d(kind, coords, xi, g);
+        (to_array(&j), j.determinant())
+    } else {
+        let j = jacobian_3d(kind, coords, xi, g);
+        (to_array(&j), j.determinant())
+    }
+}
+
+/// [`physical_gradients`] for a `D`-dimensional cell.
+#[inline]
+fn physical_gradients_d<const D: usize>(
+    kind: CellKind,
+    coords: &[f64],
+    xi: &[f64],
+    out: &mut [f64],
+) -> f64
+where
+    Const<D>: DimMin<Const<D>, Output = Const<D>>,
+{
+    let mut g = [0.0; MAX_NODES_PER_CELL * MAX_DIM];
+    let j = jacobian_matrix::<D>(kind, coords, xi, &mut g);
+    let det = j.determinant();
+    if !(det > 0.0) {
+        return det;
+    }
+    let Some(inv) = j.try_inverse() else {
+        return det;
+    };
+    // ∇_x N_i = J^{-T} ∇_ξ N_i.
+    for i in 0..kind.nodes_per_cell() {
+        let gi = SVector::<f64, D>::from_column_slice(&g[i * D..(i + 1) * D]);
+        out[i * D..(i + 1) * D].copy_from_slice(inv.tr_mul(&gi).as_slice());
+    }
+    det
 }
 
 /// Maps reference gradients to physical gradients at `xi` for a cell with node coordinates
@@ -209,21 +255,11 @@ pub(crate) fn inverse(j: &[[f64; 3]; 3], det: f64, dim: usize) -> [[f64; 3]; 3] 
 /// returns the Jacobian determinant `det(∂x/∂ξ)` (≤ 0 means an inverted cell: `out` is then
 /// left untouched).
 pub fn physical_gradients(kind: CellKind, coords: &[f64], xi: &[f64], out: &mut [f64]) -> f64 {
-    let npc = kind.nodes_per_cell();
-    let dim = kind.dim();
-    let mut g = [0.0; MAX_NODES_PER_CELL * MAX_DIM];
-    let (j, det) = jacobian(kind, coords, xi, &mut g);
-    if !(det > 0.0) {
-        return det;
+    if kind.dim() == 2 {
+        physical_gradients_d::<2>(kind, coords, xi, out)
+    } else {
+        physical_gradients_d::<3>(kind, coords, xi, out)
     }
-    // ∇_x N = J^{-T} ∇_ξ N, i.e. ∂N/∂x_d = Σ_b inv[b][d] ∂N/∂ξ_b
-    let inv = inverse(&j, det, dim);
-    for i in 0..npc {
-        for d in 0..dim {
-            out[i * dim + d] = (0..dim).map(|b| inv[b][d] * g[i * dim + b]).sum();
-        }
-    }
-    det
 }
 
 /// Physical coordinates of reference point `xi` in a cell with node coordinates `coords`.
@@ -465,5 +501,39 @@ mod tests {
             let det = physical_gradients(kind, &inv, &reference_center(kind), &mut g);
             assert!(det < 0.0 && g[0] == 7.0, "{kind:?}");
         }
+    }
+
+    #[test]
+    fn jacobian_forms_agree_and_invert() {
+        // Skewed Quad4 and Hex8 (the Jacobian varies over the cell).
+        let quad = [0.0, 0.0, 2.0, 0.2, 2.3, 1.5, -0.1, 1.0];
+        let hex = [
+            0.0, 0.0, 0.0, 1.1, 0.1, 0.0, 1.0, 1.2, 0.1, 0.0, 0.9, 0.0, //
+            0.1, 0.0, 1.0, 1.0, 0.0, 1.1, 1.2, 1.1, 1.0, 0.0, 1.0, 0.9,
+        ];
+        let xi = [0.3, -0.4, 0.2];
+        let mut g = [0.0; 24];
+        let (a, det) = jacobian(CellKind::Quad4, &quad, &xi, &mut g);
+        let j = jacobian_2d(CellKind::Quad4, &quad, &xi, &mut g);
+        assert_eq!(det, j.determinant());
+        assert!((j * j.try_inverse().unwrap() - Matrix2::identity()).amax() < 1e-14);
+        for r in 0..3 {
+            for c in 0..3 {
+                assert_eq!(a[r][c], if r < 2 && c < 2 { j[(r, c)] } else { 0.0 });
+            }
+        }
+        let (a, det) = jacobian(CellKind::Hex8, &hex, &xi, &mut g);
+        let j = jacobian_3d(CellKind::Hex8, &hex, &xi, &mut g);
+        assert_eq!(det, j.determinant());
+        assert!((j * j.try_inverse().unwrap() - Matrix3::identity()).amax() < 1e-14);
+        for r in 0..3 {
+            for c in 0..3 {
+                assert_eq!(a[r][c], j[(r, c)]);
+            }
+        }
+        // The determinant is the cell volume over the reference volume for an affine map.
+        let tri = [1.0, 1.0, 4.0, 1.0, 1.0, 3.0];
+        let j = jacobian_2d(CellKind::Tri3, &tri, &[0.2, 0.2], &mut g);
+        assert_eq!(j, Matrix2::new(3.0, 0.0, 0.0, 2.0));
     }
 }

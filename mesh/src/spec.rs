@@ -6,6 +6,8 @@
 //! reports the offending key relative to the mesh table (`nx`, `layers[1].cells`); callers
 //! prefix their own path (`mesh.`).
 
+use config_check::{finite, positive};
+
 use crate::generate::{self, Layer};
 use crate::{CellKind, Mesh, MeshError};
 use serde::{Deserialize, Serialize};
@@ -103,8 +105,8 @@ pub enum MeshSpec {
         #[serde(default, skip_serializing_if = "Option::is_none")]
         top_gap: Option<f64>,
     },
-    /// Gmsh `.msh` file; physical groups give boundary tags and regions. The path is used
-    /// is read by [`crate::io::load`], relative to the directory of the config file.
+    /// Gmsh `.msh` file; physical groups give boundary tags and regions. The file is read
+    /// by [`crate::io::load`], relative to the directory of the config file.
     Gmsh {
         /// Path of the `.msh` file.
         file: String,
@@ -114,21 +116,10 @@ pub enum MeshSpec {
 /// A validation failure: the key relative to the mesh table (e.g. `nx`) and the reason.
 type Invalid = config_check::ConfigError;
 
-fn positive(key: &str, v: f64) -> Result<(), Invalid> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(Invalid::new(key, format!("must be positive and finite, got {v}")))
-    }
-}
-
-fn finite(key: &str, v: f64) -> Result<(), Invalid> {
-    if v.is_finite() {
-        Ok(())
-    } else {
-        Err(Invalid::new(key, format!("must be finite, got {v}")))
-    }
-}
+// `positive` and `finite` are config-check's. `range` stays here: it reads as "upper bound 0
+// must exceed lower bound 1", also for `r_outer` against `r_inner`, where config-check's
+// `interval` would say "needs min < max, got [1, 0]" of a pair the user never wrote; and
+// config-check has no helper for a count ≥ 1.
 
 fn range(key: &str, r: &[f64; 2]) -> Result<(), Invalid> {
     finite(key, r[0])?;
@@ -158,7 +149,10 @@ fn layers(ls: &[Layer]) -> Result<(), Invalid> {
         positive(&format!("layers[{i}].thickness"), l.thickness)?;
         count(&format!("layers[{i}].cells"), l.cells)?;
         if l.name.is_empty() {
-            return Err(Invalid::new(format!("layers[{i}].name"), "must not be empty"));
+            return Err(Invalid::new(
+                format!("layers[{i}].name"),
+                "must not be empty",
+            ));
         }
     }
     Ok(())
@@ -464,7 +458,9 @@ ny = 20
             spec.validate().unwrap();
             let back = parse(&toml::to_string(&spec).unwrap()).unwrap();
             assert_eq!(back, spec);
-            let mesh = spec.generate().unwrap_or_else(|e| panic!("{generator}: {e}"));
+            let mesh = spec
+                .generate()
+                .unwrap_or_else(|e| panic!("{generator}: {e}"));
             assert_eq!(Some(mesh.dim), dim);
             if let Some(tags) = spec.tags() {
                 assert_eq!(mesh.boundary_names(), tags.to_vec(), "{generator}");
@@ -598,7 +594,10 @@ ny = 20
                 file: String::new()
             }
             .validate(),
-            Err(Invalid::new("file".to_string(), "must not be empty".to_string()))
+            Err(Invalid::new(
+                "file".to_string(),
+                "must not be empty".to_string()
+            ))
         );
     }
 

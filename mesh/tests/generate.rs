@@ -448,19 +448,43 @@ fn regions_are_validated() {
     assert_eq!(m.region_names(), ["a", "b"]);
 }
 
+/// A large box (67³ ≈ 3.0e5 nodes) generates and validates completely.
+///
+/// This test used to assert a wall-clock limit (< 1 s per box). Timing asserts fail on a
+/// loaded or slow machine (two cores shared with other builds) and pass on a fast one however
+/// the code scales, so there is none here. What the limit protected — that `Mesh::new`'s
+/// boundary check does not key every cell facet of a large generated mesh — is checked
+/// deterministically, by counting, in the unit test
+/// `topology::tests::boundary_check_keys_only_boundary_facets`. Here: the result is right.
 #[test]
-fn large_boxes_generate_fast() {
-    // 67³ ≈ 3.0e5 nodes.
+fn large_boxes_generate() {
+    let n = 66;
     for kind in [CellKind::Hex8, CellKind::Tet4] {
-        let t = std::time::Instant::now();
-        let m = box_mesh([0.0, 1.0], [0.0, 1.0], [0.0, 1.0], 66, 66, 66, kind).unwrap();
-        let dt = t.elapsed().as_secs_f64();
+        let m = box_mesh([0.0, 1.0], [0.0, 1.0], [0.0, 1.0], n, n, n, kind).unwrap();
+        let (per_cell, per_square) = if kind == CellKind::Hex8 {
+            (1, 1)
+        } else {
+            (6, 2)
+        };
+        assert_eq!(m.num_nodes(), (n + 1).pow(3));
         assert!(m.num_nodes() >= 300_000);
-        eprintln!(
-            "{kind:?}: {} nodes, {} cells in {dt:.3} s",
-            m.num_nodes(),
-            m.num_cells()
+        assert_eq!(m.num_cells(), per_cell * n.pow(3));
+        assert_eq!(m.boundary_names(), mesh::generate::BOX_TAGS);
+        for b in &m.boundaries {
+            assert_eq!(
+                b.num_facets(kind),
+                per_square * n * n,
+                "{kind:?} {}",
+                b.name
+            );
+            assert!(close(m.boundary_measure(&b.name).unwrap(), 1.0, 1e-12));
+        }
+        assert!((0..m.num_cells()).all(|c| m.cell_volume(c) > 0.0));
+        // Summing ~10⁶ cell volumes: round-off ~ cells × ε.
+        assert!(
+            close(m.total_volume(), 1.0, 1e-10),
+            "{kind:?}: {}",
+            m.total_volume()
         );
-        assert!(dt < 1.0, "{kind:?} took {dt} s");
     }
 }
