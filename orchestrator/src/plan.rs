@@ -153,13 +153,17 @@ mod tests {
         assert_eq!(into_solid[0].mapping, MappingKind::NodesToParticles);
         let e = CouplingPlan::build(&pairs[..1], &hellos).unwrap_err().to_string();
         assert!(e.contains("reads `damage_on_cells`, but no `coupling.exchange` feeds it"), "{e}");
-        let e = CouplingPlan::build(&[(FieldId::Displacement, FieldId::DamageOnCells)], &hellos)
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("no mapping from `displacement`"), "{e}");
         let e = CouplingPlan::build(&[(FieldId::Pressure, FieldId::DamageOnCells)], &hellos)
             .unwrap_err()
             .to_string();
-        assert!(e.contains("coupling.exchange[0]"), "{e}");
+        assert!(e.contains("`coupling.exchange[0]`: flow-server would feed itself"), "{e}");
+        let twice = [pairs[0], pairs[1], pairs[0]];
+        let e = CouplingPlan::build(&twice, &hellos).unwrap_err().to_string();
+        assert!(e.contains("`coupling.exchange[2].target`: `pressure_on_particles` is fed twice"), "{e}");
+        assert_eq!(MappingKind::between(Location::Nodes, Location::Cells), None);
+        assert_eq!(
+            MappingKind::between(Location::Particles, Location::Cells),
+            Some(MappingKind::ParticlesToCells)
+        );
     }
 }
