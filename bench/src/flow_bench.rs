@@ -111,7 +111,11 @@ fn single(args: &Args) -> Result<()> {
     let cfg: FlowConfig =
         toml::from_str(&config_toml(args.dim, args.nodes)).context("bench config")?;
     let t = Instant::now();
-    let mut model = FlowModel::new(&cfg)?;
+    let mesh = cfg
+        .mesh
+        .generate()
+        .map_err(|e| anyhow::anyhow!("bench mesh: {e}"))?;
+    let mut model = FlowModel::new(&cfg, mesh)?;
     let setup_seconds = t.elapsed().as_secs_f64();
     let cells = model.mesh().num_cells();
     let dt = 1.0e-3;

@@ -51,13 +51,7 @@ impl Value {
     /// Checks finiteness and, for a table, at least one row and strictly increasing times.
     pub fn validate(&self, key: &str) -> Result<(), ConfigError> {
         match self {
-            Value::Constant(v) => {
-                if v.is_finite() {
-                    Ok(())
-                } else {
-                    Err(ConfigError::new(key, format!("must be finite, got {v}")))
-                }
-            }
+            Value::Constant(v) => config_check::finite(key, *v),
             Value::Table(rows) => {
                 if rows.is_empty() {
                     return Err(ConfigError::new(key, "time table has no rows"));

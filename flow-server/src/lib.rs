@@ -1,5 +1,8 @@
-//! Finite-element flow physics of continua, free of IPC and files (the `flow-server` binary
-//! does the IPC and logging around this library).
+//! Finite-element flow physics of continua: a library. The `flow-server` binary reads the
+//! mesh file, does the IPC and the logging around it.
+//!
+//! What it must not do: IPC, files (the caller builds the [`mesh::Mesh`] and hands it to
+//! [`FlowModel::new`]), logging.
 //!
 //! Physics, in 2D (Tri3, Quad4) and 3D (Tet4, Hex8), Galerkin FE with backward Euler:
 //!
@@ -27,9 +30,18 @@
 //! Everything runs sequentially (`Par::Seq`), so results are bit-identical whatever the
 //! thread count; the pressure time loop does not allocate.
 //!
-//! Modules: [`config`] (the `[flow]` table), `bc` (time tables), `chemistry` (rate and
-//! derivatives), `assembly` (element and facet kernels, pattern, scatter), `solver` (faer
-//! Cholesky and LU), `newton` (coupled system), [`model`] (state, time stepping), `qoi`.
+//! A model is parameters (built once from the config), caches (rebuildable) and a
+//! [`FlowState`] (pressure, temperature, mass fraction, per-cell damage / opening / strain,
+//! time, step controllers) that [`FlowModel::snapshot`] encodes and [`FlowModel::restore`]
+//! installs: a restored model continues bit for bit.
+//!
+//! Modules: [`config`] (the `[flow]` table: types in `config`, checks in `config::validate`),
+//! `bc` (time tables), `chemistry` (rate and derivatives), `assembly` (element and facet
+//! kernels, pattern, scatter), `solver` (faer Cholesky and LU), `newton` (coupled system),
+//! [`model`] (`FlowModel` and its construction; `model::state`: the state, snapshot and
+//! restore; `model::pressure`: time stepping and the pressure-only fast path; `model::post`:
+//! fluxes, velocities, QoIs), `qoi` (QoI plan and evaluation). QoIs are
+//! [`proto::QoiValue`]s, config errors [`ConfigError`]s (from `config-check`).
 
 // `!(a > b)` is the NaN-safe comparison idiom here: NaN fails the check.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -44,6 +56,8 @@ mod bc;
 mod chemistry;
 mod newton;
 mod qoi;
+#[cfg(test)]
+mod snapshot_tests;
 mod solver;
 #[cfg(test)]
 mod verification;
@@ -54,7 +68,7 @@ pub use config::{
     LayerConfig, MeshConfig, PermeabilityModel, QoiConfig, ReactionConfig, RegionConfig,
     RockConfig, ThermalConfig, TimeConfig, Value, DIMENSIONS,
 };
-pub use model::FlowModel;
+pub use model::{FlowModel, FlowState};
 
 /// A view of the last assembled reduced pressure system (pressure-only mode): the lower
 /// triangle of the SPD matrix on the free nodes in CSC, and the right-hand side.
@@ -70,17 +84,6 @@ pub struct SystemView<'a> {
     pub values: &'a [f64],
     /// Right-hand side.
     pub rhs: &'a [f64],
-}
-
-/// One quantity of interest with its value.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Qoi {
-    /// Name (configured, or `mean_permeability`).
-    pub name: String,
-    /// SI unit, e.g. `"Pa"`, `"m^2/s"`.
-    pub unit: String,
-    /// Value.
-    pub value: f64,
 }
 
 /// Work done by one call of [`FlowModel::advance`] or [`FlowModel::solve_steady`].
@@ -146,6 +149,10 @@ pub enum FlowError {
     /// A coupled step could not be completed even at `time.min_step`.
     #[error("step from t = {time} with dt = {dt} failed below time.min_step: {reason}")]
     StepFailed { time: f64, dt: f64, reason: String },
+    /// A snapshot could not be restored: not a flow state, or a state that does not fit
+    /// this model (`reason` names the field).
+    #[error("cannot restore the flow state: {reason}")]
+    Snapshot { reason: String },
     /// The linear solver failed (faer's message as text).
     #[error("linear solver failed in {stage}: {message}")]
     Solve {

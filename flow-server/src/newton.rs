@@ -24,7 +24,7 @@
 
 use crate::chemistry::Rate;
 use crate::config::{BcField, BcKind, FlowConfig};
-use crate::model::{Bc, FlowModel};
+use crate::model::{Bc, FlowModel, FlowState};
 use crate::solver::LuSolver;
 use crate::{assembly::Pattern, FlowError, FlowStepStats};
 use mesh::Mesh;
@@ -41,7 +41,9 @@ pub(crate) enum Field {
     X,
 }
 
-/// Data of the coupled Newton system.
+/// The coupled Newton system: its pattern and constant matrices (rebuildable from the
+/// parameters and the mesh) and its scratch. The unknowns themselves live in the model's
+/// [`FlowState`] (pressure, temperature, mass fraction), once.
 #[derive(Debug)]
 pub(crate) struct Coupled {
     pub(crate) fields: Vec<Field>,
@@ -60,7 +62,7 @@ pub(crate) struct Coupled {
     pub(crate) res: Vec<f64>,
     res_full: Vec<f64>,
     du: Vec<f64>,
-    pub(crate) u: Vec<f64>,
+    /// The unknowns at the start of the current step, field by field (scratch).
     pub(crate) u_old: Vec<f64>,
     lu: LuSolver,
     pub(crate) rate: Option<Rate>,
@@ -71,7 +73,6 @@ pub(crate) struct Coupled {
     rho_lumped: Vec<f64>,
     f_t: Vec<f64>,
     t_fixed: f64,
-    dt_next: Option<f64>,
 }
 
 impl Coupled {
@@ -82,8 +83,6 @@ impl Coupled {
         pattern: &Pattern,
         p_dirichlet: &[bool],
         t_dirichlet: &[bool],
-        p: &[f64],
-        temp: &[f64],
         kt_full: Vec<f64>,
         mt_full: Vec<f64>,
         rho_lumped: Vec<f64>,
@@ -133,17 +132,13 @@ impl Coupled {
             }
         }
         let mut dirichlet = vec![false; nf * nn];
-        let mut u = vec![0.0; nf * nn];
-        let x0 = cfg.initial.mass_fraction.unwrap_or(1.0);
         for (fi, &f) in fields.iter().enumerate() {
             for i in 0..nn {
-                let (d, v) = match f {
-                    Field::P => (p_dirichlet[i], p[i]),
-                    Field::T => (t_dirichlet[i], temp[i]),
-                    Field::X => (false, x0),
+                dirichlet[fi * nn + i] = match f {
+                    Field::P => p_dirichlet[i],
+                    Field::T => t_dirichlet[i],
+                    Field::X => false,
                 };
-                dirichlet[fi * nn + i] = d;
-                u[fi * nn + i] = v;
             }
         }
         let dirichlet_positions = row_idx
@@ -172,8 +167,7 @@ impl Coupled {
             res: vec![0.0; n],
             res_full: vec![0.0; n],
             du: vec![0.0; n],
-            u_old: u.clone(),
-            u,
+            u_old: vec![0.0; n],
             lu,
             rate: cfg.reaction.as_ref().map(Rate::from_config),
             beta,
@@ -183,7 +177,6 @@ impl Coupled {
             mt_full,
             rho_lumped,
             t_fixed: cfg.initial.temperature.unwrap_or(0.0),
-            dt_next: None,
         })
     }
 
@@ -191,20 +184,14 @@ impl Coupled {
         self.fields.iter().position(|&g| g == f)
     }
 
-    /// Nodal values of a field.
-    pub(crate) fn field(&self, f: Field) -> Option<&[f64]> {
-        let s = self.slot(f)?;
-        Some(&self.u[s * self.nn..(s + 1) * self.nn])
-    }
-
     /// Unmasked residual of field `f` at node `i` (the boundary inflow there).
     pub(crate) fn reaction(&self, f: Field, i: usize) -> f64 {
         self.slot(f).map_or(0.0, |s| self.res_full[s * self.nn + i])
     }
 
-    /// Thermal boundary loads at time `t`, and Dirichlet temperatures into `u`.
-    fn update_thermal(&mut self, bcs: &[Bc], t: f64) {
-        let Some(st) = self.slot(Field::T) else {
+    /// Thermal boundary loads at time `t`, and Dirichlet temperatures into `temp`.
+    fn update_thermal(&mut self, bcs: &[Bc], t: f64, temp: Option<&mut [f64]>) {
+        let Some(temp) = temp else {
             return;
         };
         self.f_t.fill(0.0);
@@ -223,7 +210,7 @@ impl Coupled {
                 }
                 BcKind::Dirichlet => {
                     for &n in &b.owned_nodes {
-                        self.u[st * self.nn + n] = v;
+                        temp[n] = v;
                     }
                 }
                 BcKind::Natural => {}
@@ -231,8 +218,9 @@ impl Coupled {
         }
     }
 
-    /// Residual and Jacobian at `u` (pressure data from the model). `mask`: replace
-    /// Dirichlet rows by identity rows (the unmasked residual is kept in `res_full`).
+    /// Residual and Jacobian at the state's unknowns (pressure data from the model).
+    /// `mask`: replace Dirichlet rows by identity rows (the unmasked residual is kept in
+    /// `res_full`).
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn assemble(
         &mut self,
@@ -243,9 +231,11 @@ impl Coupled {
         lumped: &[f64],
         inv_dt: f64,
         mask: bool,
+        state: &FlowState,
     ) {
         let nn = self.nn;
         let nf = self.fields.len();
+        let u_of = |s: usize| state.field(self.fields[s]);
         self.values.fill(0.0);
         self.res.fill(0.0);
         // Diffusion + storage blocks.
@@ -255,10 +245,7 @@ impl Coupled {
                 Field::T => (&self.kt_full[..], &self.mt_full[..], &self.f_t[..]),
                 Field::X => continue,
             };
-            let (u, u_old) = (
-                &self.u[s * nn..(s + 1) * nn],
-                &self.u_old[s * nn..(s + 1) * nn],
-            );
+            let (u, u_old) = (u_of(s), &self.u_old[s * nn..(s + 1) * nn]);
             let res = &mut self.res[s * nn..(s + 1) * nn];
             for j in 0..nn {
                 for pos in pattern.col_ptr[j]..pattern.col_ptr[j + 1] {
@@ -278,9 +265,9 @@ impl Coupled {
             let st = self.slot(Field::T);
             let sx = self.slot(Field::X).expect("reaction has X");
             for i in 0..nn {
-                let t = st.map_or(self.t_fixed, |s| self.u[s * nn + i]);
-                let x = self.u[sx * nn + i];
-                let e = rate.eval(self.u[sp * nn + i], t, x);
+                let t = st.map_or(self.t_fixed, |s| u_of(s)[i]);
+                let x = u_of(sx)[i];
+                let e = rate.eval(u_of(sp)[i], t, x);
                 let m = lumped[i];
                 let d = [e.ds_dp, e.ds_dt, e.ds_dx];
                 let cols = [Some(sp), st, Some(sx)];
@@ -331,11 +318,12 @@ impl Coupled {
     }
 
     /// Per field: `(max |R_i/J_ii|, max |u_i| + 1)`.
-    fn scaled_residual(&self) -> Vec<(f64, f64)> {
+    fn scaled_residual(&self, state: &FlowState) -> Vec<(f64, f64)> {
         let nn = self.nn;
         let nf = self.fields.len();
         (0..nf)
             .map(|s| {
+                let us = state.field(self.fields[s]);
                 let mut r: f64 = 0.0;
                 let mut u: f64 = 0.0;
                 for i in 0..nn {
@@ -343,7 +331,7 @@ impl Coupled {
                     let ri = self.res[s * nn + i];
                     let v = if jii > 0.0 { ri.abs() / jii } else { ri.abs() };
                     r = if v.is_nan() { f64::INFINITY } else { r.max(v) };
-                    u = u.max(self.u[s * nn + i].abs());
+                    u = u.max(us[i].abs());
                 }
                 (r, u + 1.0)
             })
@@ -355,23 +343,35 @@ impl FlowModel {
     /// Assembles the coupled residual/Jacobian at the current state (for tests).
     #[cfg(test)]
     pub(crate) fn assemble_coupled(&mut self, inv_dt: f64, mask: bool) {
-        if self.k_full_version != self.perm_version {
+        if self.cache.k_full_version != self.cache.perm_version {
             self.assemble_stiffness();
         }
-        let c = self.coupled.as_mut().expect("coupled");
+        let k = &mut self.cache;
+        let c = k.coupled.as_mut().expect("coupled");
         c.assemble(
-            &self.pattern,
-            &self.k_full,
-            &self.m_full,
-            &self.f_full,
-            &self.lumped,
+            &k.pattern,
+            &k.k_full,
+            &k.m_full,
+            &k.f_full,
+            &k.lumped,
             inv_dt,
             mask,
+            &self.state,
         );
     }
 
+    /// Test-only: unknown `k` of the coupled system (field by field, as the Jacobian's
+    /// columns), in the state.
+    #[cfg(test)]
+    pub(crate) fn coupled_unknown(&mut self, k: usize) -> &mut f64 {
+        let c = self.cache.coupled.as_ref().expect("coupled");
+        let f = c.fields[k / c.nn];
+        let nn = c.nn;
+        &mut self.state.field_mut(f)[k % nn]
+    }
+
     /// One backward-Euler Newton step from the current state to `t_new` with `dt`.
-    /// `Ok(false)`: no convergence (the state is restored).
+    /// `Ok(Err(reason))`: no convergence (the state is restored).
     fn newton_step(
         &mut self,
         t_new: f64,
@@ -379,22 +379,26 @@ impl FlowModel {
         stats: &mut FlowStepStats,
     ) -> Result<Result<(), String>, FlowError> {
         let t_asm = Instant::now();
-        if self.k_full_version != self.perm_version {
+        if self.cache.k_full_version != self.cache.perm_version {
             self.assemble_stiffness();
+        }
+        // The start of the step, before the boundary values move to `t_new`.
+        {
+            let c = self.cache.coupled.as_mut().expect("coupled mode");
+            let nn = c.nn;
+            for (s, &f) in c.fields.iter().enumerate() {
+                c.u_old[s * nn..(s + 1) * nn].copy_from_slice(self.state.field(f));
+            }
         }
         self.update_load(t_new);
         let inv_dt = 1.0 / dt;
-        let tol = self.newton_tol;
-        let max_it = self.max_newton;
-        let c = self.coupled.as_mut().expect("coupled mode");
+        let tol = self.par.newton_tol;
+        let max_it = self.par.max_newton;
+        let k = &mut self.cache;
+        let state = &mut self.state;
+        let c = k.coupled.as_mut().expect("coupled mode");
         let nn = c.nn;
-        c.u_old.copy_from_slice(&c.u);
-        for i in 0..nn {
-            if c.dirichlet[i] {
-                c.u[i] = self.p[i];
-            }
-        }
-        c.update_thermal(&self.bcs, t_new);
+        c.update_thermal(&self.par.bcs, t_new, state.temperature.as_deref_mut());
         stats.assembly_seconds += t_asm.elapsed().as_secs_f64();
         let nf = c.fields.len();
         let mut last_update: Option<Vec<f64>> = None;
@@ -402,15 +406,9 @@ impl FlowModel {
         let outcome = loop {
             let t_asm = Instant::now();
             c.assemble(
-                &self.pattern,
-                &self.k_full,
-                &self.m_full,
-                &self.f_full,
-                &self.lumped,
-                inv_dt,
-                true,
+                &k.pattern, &k.k_full, &k.m_full, &k.f_full, &k.lumped, inv_dt, true, state,
             );
-            let scaled = c.scaled_residual();
+            let scaled = c.scaled_residual(state);
             stats.assembly_seconds += t_asm.elapsed().as_secs_f64();
             if scaled.iter().any(|(r, u)| !r.is_finite() || !u.is_finite()) {
                 break Err("non-finite residual".to_string());
@@ -443,20 +441,22 @@ impl FlowModel {
             stats.solve_seconds += t_sol.elapsed().as_secs_f64();
             stats.solves += 1;
             let mut upd = vec![0.0f64; nf];
-            for (k, (u, d)) in c.u.iter_mut().zip(&c.du).enumerate() {
-                *u += d;
-                let s = k / nn;
-                upd[s] = if d.is_nan() {
-                    f64::INFINITY
-                } else {
-                    upd[s].max(d.abs())
-                };
+            for (s, &f) in c.fields.iter().enumerate() {
+                let du = &c.du[s * nn..(s + 1) * nn];
+                for (u, d) in state.field_mut(f).iter_mut().zip(du) {
+                    *u += d;
+                    upd[s] = if d.is_nan() {
+                        f64::INFINITY
+                    } else {
+                        upd[s].max(d.abs())
+                    };
+                }
             }
             last_update = Some(upd);
             it += 1;
             stats.newton_iterations += 1;
         };
-        let outcome = outcome.and_then(|()| match c.field(Field::X) {
+        let outcome = outcome.and_then(|()| match &state.mass_fraction {
             Some(x) => match x
                 .iter()
                 .position(|&x| !(-X_BOUND_TOL..=1.0 + X_BOUND_TOL).contains(&x))
@@ -468,12 +468,15 @@ impl FlowModel {
         });
         match outcome {
             Ok(()) => {
-                self.p_old.copy_from_slice(&c.u_old[..nn]);
-                self.p.copy_from_slice(&c.u[..nn]);
-                self.last_inv_dt = inv_dt;
+                k.p_old.copy_from_slice(&c.u_old[..nn]);
+                k.last_inv_dt = inv_dt;
             }
             Err(_) => {
-                c.u.copy_from_slice(&c.u_old);
+                for (s, &f) in c.fields.iter().enumerate() {
+                    state
+                        .field_mut(f)
+                        .copy_from_slice(&c.u_old[s * nn..(s + 1) * nn]);
+                }
             }
         }
         Ok(outcome)
@@ -490,15 +493,10 @@ impl FlowModel {
         t_end: f64,
     ) -> Result<FlowStepStats, FlowError> {
         let span = t_end - t_start;
-        let max_h = self.max_step.unwrap_or(span);
-        let min_h = self.min_step.unwrap_or(1e-9 * span).min(max_h);
-        let growth = self.growth;
-        let mut h = self
-            .coupled
-            .as_ref()
-            .and_then(|c| c.dt_next)
-            .unwrap_or(max_h)
-            .min(max_h);
+        let max_h = self.par.max_step.unwrap_or(span);
+        let min_h = self.par.min_step.unwrap_or(1e-9 * span).min(max_h);
+        let growth = self.par.growth;
+        let mut h = self.state.next_step.unwrap_or(max_h).min(max_h);
         let mut t = t_start;
         let mut stats = FlowStepStats::default();
         loop {
@@ -527,9 +525,7 @@ impl FlowModel {
                 }
             }
         }
-        if let Some(c) = self.coupled.as_mut() {
-            c.dt_next = Some(h);
-        }
+        self.state.next_step = Some(h);
         Ok(stats)
     }
 }

@@ -2,8 +2,9 @@
 
 use crate::config::{QoiConfig, MAX_TEMPERATURE, MEAN_CONVERSION, MEAN_PERMEABILITY};
 use crate::model::boundary_integrals;
-use crate::{ConfigError, FlowError, FlowModel, Qoi};
+use crate::{ConfigError, FlowError, FlowModel};
 use mesh::{Mesh, PointLocator};
+use proto::QoiValue;
 
 /// A configured QoI with its precomputed data.
 #[derive(Debug, Clone)]
@@ -79,56 +80,52 @@ fn flux_unit(dim: usize) -> &'static str {
     }
 }
 
-pub(crate) fn evaluate(model: &FlowModel, plans: &[QoiPlan]) -> Vec<Qoi> {
+pub(crate) fn evaluate(model: &FlowModel, plans: &[QoiPlan]) -> Vec<QoiValue> {
     let mesh = model.mesh();
     let p = model.pressure();
     let mut out = Vec::with_capacity(plans.len() + 3);
     for plan in plans {
         out.push(match plan {
-            QoiPlan::BoundaryFlux { name, tag } => Qoi {
-                name: name.clone(),
-                unit: flux_unit(mesh.dim).into(),
-                value: model.boundary_flux(tag).unwrap_or(0.0),
-            },
-            QoiPlan::BoundaryHeatFlux { name, tag } => Qoi {
-                name: name.clone(),
-                unit: if mesh.dim == 2 { "W/m" } else { "W" }.into(),
-                value: model.boundary_heat_flux(tag).unwrap_or(0.0),
-            },
-            QoiPlan::PointPressure { name, weights } => Qoi {
-                name: name.clone(),
-                unit: "Pa".into(),
-                value: weights.iter().map(|&(n, w)| w * p[n as usize]).sum(),
-            },
-            QoiPlan::BoundaryMeanPressure { name, weights } => Qoi {
-                name: name.clone(),
-                unit: "Pa".into(),
-                value: weights.iter().map(|&(n, w)| w * p[n]).sum(),
-            },
+            QoiPlan::BoundaryFlux { name, tag } => QoiValue::new(
+                name.clone(),
+                flux_unit(mesh.dim),
+                model.boundary_flux(tag).unwrap_or(0.0),
+            ),
+            QoiPlan::BoundaryHeatFlux { name, tag } => QoiValue::new(
+                name.clone(),
+                if mesh.dim == 2 { "W/m" } else { "W" },
+                model.boundary_heat_flux(tag).unwrap_or(0.0),
+            ),
+            QoiPlan::PointPressure { name, weights } => QoiValue::new(
+                name.clone(),
+                "Pa",
+                weights.iter().map(|&(n, w)| w * p[n as usize]).sum(),
+            ),
+            QoiPlan::BoundaryMeanPressure { name, weights } => QoiValue::new(
+                name.clone(),
+                "Pa",
+                weights.iter().map(|&(n, w)| w * p[n]).sum(),
+            ),
         });
     }
-    out.push(Qoi {
-        name: MEAN_PERMEABILITY.into(),
-        unit: "m^2".into(),
-        value: model.mean_permeability(),
-    });
+    out.push(QoiValue::new(
+        MEAN_PERMEABILITY,
+        "m^2",
+        model.mean_permeability(),
+    ));
     if let Some(t) = model.temperature() {
-        out.push(Qoi {
-            name: MAX_TEMPERATURE.into(),
-            unit: "K".into(),
-            value: t.iter().copied().fold(f64::NEG_INFINITY, f64::max),
-        });
+        out.push(QoiValue::new(
+            MAX_TEMPERATURE,
+            "K",
+            t.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        ));
     }
     if let Some(x) = model.mass_fraction() {
         let (s, v) = x
             .iter()
             .zip(model.lumped_volume())
             .fold((0.0, 0.0), |(s, v), (x, m)| (s + (1.0 - x) * m, v + m));
-        out.push(Qoi {
-            name: MEAN_CONVERSION.into(),
-            unit: "-".into(),
-            value: s / v,
-        });
+        out.push(QoiValue::new(MEAN_CONVERSION, "-", s / v));
     }
     out
 }

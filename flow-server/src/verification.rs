@@ -5,7 +5,7 @@
 use crate::bc::Value;
 use crate::chemistry::GAS_CONSTANT;
 use crate::config::*;
-use crate::model::tests::{base, bc};
+use crate::model::tests::{base, bc, model};
 use crate::newton::Field;
 use crate::FlowModel;
 use mesh::{shape, CellKind, MAX_DIM, MAX_NODES_PER_CELL};
@@ -72,7 +72,7 @@ fn steady_1d_darcy_with_source_converges_at_order_2_and_conserves() {
                 ],
             );
             cfg.rock.source = q;
-            let mut m = FlowModel::new(&cfg).unwrap();
+            let mut m = model(&cfg).unwrap();
             m.solve_steady().unwrap();
             hs.push(1.0 / nx as f64);
             es.push(l2_error(&m, m.pressure(), &exact));
@@ -102,7 +102,7 @@ fn manufactured_2d_solution_converges_at_order_2() {
                     .map(|t| bc(t, BcKind::Dirichlet, 0.0))
                     .collect(),
             );
-            let mut m = FlowModel::new(&cfg).unwrap();
+            let mut m = model(&cfg).unwrap();
             m.set_source_density(&|x| 2.0 * PI * PI * exact(x));
             m.solve_steady().unwrap();
             hs.push(1.0 / n as f64);
@@ -137,7 +137,7 @@ fn steady_3d_linear_is_exact_quadratic_converges_and_conserves() {
                 bc("right", BcKind::Dirichlet, 0.0),
             ],
         );
-        let mut m = FlowModel::new(&cfg).unwrap();
+        let mut m = model(&cfg).unwrap();
         m.solve_steady().unwrap();
         for i in 0..m.mesh().num_nodes() {
             let x = m.mesh().point(i)[0];
@@ -161,7 +161,7 @@ fn steady_3d_linear_is_exact_quadratic_converges_and_conserves() {
                 ],
             );
             cfg.rock.source = src;
-            let mut m = FlowModel::new(&cfg).unwrap();
+            let mut m = model(&cfg).unwrap();
             m.solve_steady().unwrap();
             hs.push(1.0 / nx as f64);
             es.push(l2_error(&m, m.pressure(), &|x| {
@@ -201,7 +201,7 @@ fn thiem_radial_flow_converges_and_gives_the_well_flux() {
                     bc("outer", BcKind::Dirichlet, pe),
                 ],
             );
-            let mut m = FlowModel::new(&cfg).unwrap();
+            let mut m = model(&cfg).unwrap();
             m.solve_steady().unwrap();
             hs.push(1.0 / n as f64);
             es.push(l2_error(&m, m.pressure(), &exact));
@@ -264,7 +264,7 @@ fn transient_heat_conduction_matches_erf_with_first_order_in_time() {
             ..bc("left", BcKind::Dirichlet, t1)
         }];
         cfg.time.max_step = Some(t_end / n as f64);
-        let mut m = FlowModel::new(&cfg).unwrap();
+        let mut m = model(&cfg).unwrap();
         let s = m.advance(0.0, t_end).unwrap();
         assert_eq!(s.substeps, n);
         assert_eq!(s.rejected_steps, 0);
@@ -329,7 +329,7 @@ fn frank_kamenetskii_subcritical_settles_supercritical_runs_away() {
     // δ = 0.7 < δc = 0.878: steady θ_max ≈ 0.56 (FK: δ = 2 e^{−θm} arccosh²(e^{θm/2})).
     let (mut cfg, scale) = fk_cfg(0.7, 25.0, 1e4);
     cfg.time.max_step = Some(0.05);
-    let mut m = FlowModel::new(&cfg).unwrap();
+    let mut m = model(&cfg).unwrap();
     let mut last = 0.0;
     for k in 0..8 {
         m.advance(f64::from(k), f64::from(k + 1)).unwrap();
@@ -348,7 +348,7 @@ fn frank_kamenetskii_subcritical_settles_supercritical_runs_away() {
     // δ = 1.0 > δc: runaway, criterion θ_max > 10 (T rise > 10 R T_w²/E) within τ = 20.
     let (mut cfg, scale) = fk_cfg(1.0, 25.0, 1e4);
     cfg.time.max_step = Some(0.05);
-    let mut m = FlowModel::new(&cfg).unwrap();
+    let mut m = model(&cfg).unwrap();
     let mut t_run = None;
     for k in 0..200 {
         let (a, b) = (f64::from(k) * 0.1, f64::from(k + 1) * 0.1);
@@ -367,7 +367,7 @@ fn runaway_needs_step_cuts_and_lands_on_the_window_end() {
     // First order (X → 0 ends the reaction), δ = 3: ignition inside one window of τ = 3
     // tried as a single step.
     let (cfg, _) = fk_cfg(3.0, 20.0, 100.0);
-    let mut m = FlowModel::new(&cfg).unwrap();
+    let mut m = model(&cfg).unwrap();
     let s = m.advance(0.0, 3.0).unwrap();
     eprintln!("runaway window: {s:?}");
     assert!(s.rejected_steps > 0, "{s:?}");
@@ -387,7 +387,7 @@ fn runaway_needs_step_cuts_and_lands_on_the_window_end() {
     let (mut cfg, _) = fk_cfg(3.0, 20.0, 100.0);
     cfg.time.min_step = Some(1.0);
     cfg.time.max_newton_iterations = Some(2);
-    let mut m = FlowModel::new(&cfg).unwrap();
+    let mut m = model(&cfg).unwrap();
     match m.advance(0.0, 3.0) {
         Err(crate::FlowError::StepFailed { time, dt, .. }) => {
             assert!(time >= 0.0 && dt > 0.0)
@@ -427,7 +427,7 @@ fn newton_jacobian_matches_finite_differences() {
             ..bc("top", BcKind::Robin, 350.0)
         },
     ];
-    let mut m = FlowModel::new(&cfg).unwrap();
+    let mut m = model(&cfg).unwrap();
     let nn = m.mesh().num_nodes();
     // Deterministic pseudo-random states.
     let mut seed = 12345u64;
@@ -438,20 +438,20 @@ fn newton_jacobian_matches_finite_differences() {
         (seed >> 11) as f64 / (1u64 << 53) as f64
     };
     {
-        let c = m.coupled.as_mut().unwrap();
         for i in 0..nn {
-            c.u[i] = 1e5 + 4e5 * rnd();
-            c.u[nn + i] = 500.0 + 200.0 * rnd();
-            c.u[2 * nn + i] = 0.2 + 0.7 * rnd();
+            *m.coupled_unknown(i) = 1e5 + 4e5 * rnd();
+            *m.coupled_unknown(nn + i) = 500.0 + 200.0 * rnd();
+            *m.coupled_unknown(2 * nn + i) = 0.2 + 0.7 * rnd();
         }
         for k in 0..3 * nn {
-            c.u_old[k] = c.u[k] * (1.0 - 0.01 * rnd());
+            let u = *m.coupled_unknown(k);
+            m.cache.coupled.as_mut().unwrap().u_old[k] = u * (1.0 - 0.01 * rnd());
         }
     }
     let inv_dt = 10.0;
     m.assemble_coupled(inv_dt, false);
     let n = 3 * nn;
-    let c = m.coupled.as_ref().unwrap();
+    let c = m.cache.coupled.as_ref().unwrap();
     let mut jac = vec![0.0; n * n];
     for j in 0..n {
         for pos in c.col_ptr[j]..c.col_ptr[j + 1] {
@@ -460,15 +460,15 @@ fn newton_jacobian_matches_finite_differences() {
     }
     let mut checked = 0;
     for j in 0..n {
-        let u0 = m.coupled.as_ref().unwrap().u[j];
+        let u0 = *m.coupled_unknown(j);
         let h = 1e-6 * u0.abs().max(1e-3);
         let mut eval = |v: f64| {
-            m.coupled.as_mut().unwrap().u[j] = v;
+            *m.coupled_unknown(j) = v;
             m.assemble_coupled(inv_dt, false);
-            m.coupled.as_ref().unwrap().res.clone()
+            m.cache.coupled.as_ref().unwrap().res.clone()
         };
         let (rp, rm) = (eval(u0 + h), eval(u0 - h));
-        m.coupled.as_mut().unwrap().u[j] = u0;
+        *m.coupled_unknown(j) = u0;
         for i in 0..n {
             let fd = (rp[i] - rm[i]) / (2.0 * h);
             let row_max = (0..n).map(|k| jac[i * n + k].abs()).fold(0.0, f64::max);
@@ -486,7 +486,7 @@ fn newton_jacobian_matches_finite_differences() {
     // The reaction couples the fields: dR_p/dT, dR_T/dX and dR_X/dT at node 0.
     assert!(jac[nn] != 0.0 && jac[nn * n + 2 * nn] != 0.0 && jac[2 * nn * n + nn] != 0.0);
     assert_eq!(
-        m.coupled.as_ref().unwrap().fields,
+        m.cache.coupled.as_ref().unwrap().fields,
         [Field::P, Field::T, Field::X]
     );
 }
@@ -500,7 +500,7 @@ fn hydrostatic_column_is_exact_with_zero_velocity() {
         );
         cfg.fluid.density = 1000.0;
         cfg.fluid.gravity = vec![0.0, -9.81];
-        let mut m = FlowModel::new(&cfg).unwrap();
+        let mut m = model(&cfg).unwrap();
         m.solve_steady().unwrap();
         for i in 0..m.mesh().num_nodes() {
             let y = m.mesh().point(i)[1];
@@ -545,13 +545,13 @@ fn layered_regions_in_series_give_the_harmonic_flux() {
             ..Default::default()
         },
     );
-    let mut m = FlowModel::new(&cfg).unwrap();
+    let mut m = model(&cfg).unwrap();
     m.solve_steady().unwrap();
     let q = 1.0 / (1.0 / 1.0 + 0.5 / 0.01);
     assert!((m.boundary_flux("top").unwrap() - q).abs() < 1e-12, "{q}");
     // Unknown region names the key and lists the mesh's regions.
     cfg.regions.insert("salt".into(), RegionConfig::default());
-    match FlowModel::new(&cfg) {
+    match model(&cfg) {
         Err(crate::FlowError::Config(e)) => {
             assert_eq!(e.key, "regions.salt");
             assert!(e.reason.contains("aquifer, caprock"), "{e}");
@@ -560,7 +560,7 @@ fn layered_regions_in_series_give_the_harmonic_flux() {
     }
     cfg.regions.remove("salt");
     cfg.boundary[0].tag = "inner".into();
-    match FlowModel::new(&cfg) {
+    match model(&cfg) {
         Err(crate::FlowError::Config(e)) => {
             assert_eq!(e.key, "boundary[0].tag");
             assert!(e.reason.contains("left, right, bottom, top"), "{e}");
@@ -578,7 +578,7 @@ fn cubic_law_biot_and_time_tables() {
     );
     cfg.rock.permeability = 1e-15;
     cfg.rock.permeability_model = PermeabilityModel::CubicLaw;
-    let mut m = FlowModel::new(&cfg).unwrap();
+    let mut m = model(&cfg).unwrap();
     m.set_crack_opening(&[0.0, 1e-4, -1.0, 1e-9]).unwrap();
     let k = m.permeability();
     assert_eq!(k[0], 1e-15);
@@ -596,7 +596,7 @@ fn cubic_law_biot_and_time_tables() {
     let mut cfg = base(rect(CellKind::Tri3, [0.0, 1.0], [0.0, 1.0], 3, 3), vec![]);
     cfg.rock.biot_coefficient = 0.8;
     cfg.rock.permeability = 1e-15; // well-conditioned without a Dirichlet boundary
-    let mut m = FlowModel::new(&cfg).unwrap();
+    let mut m = model(&cfg).unwrap();
     let nc = m.mesh().num_cells();
     m.set_volumetric_strain(&vec![-1e-6; nc]).unwrap();
     m.advance(0.0, 1.0).unwrap();
@@ -618,7 +618,7 @@ fn cubic_law_biot_and_time_tables() {
         }],
     );
     cfg.time.max_step = Some(1.0);
-    let mut m = FlowModel::new(&cfg).unwrap();
+    let mut m = model(&cfg).unwrap();
     m.advance(0.0, 5.0).unwrap();
     let left = m.mesh().boundary_nodes("left").unwrap();
     assert!(left.iter().all(|&n| m.pressure()[n as usize] == 5e5));
@@ -684,7 +684,7 @@ tag = "right"
     let cfg = FlowConfig::from_toml_str(text).unwrap();
     let back = FlowConfig::from_toml_str(&cfg.to_toml_string().unwrap()).unwrap();
     assert_eq!(back, cfg);
-    let mut m = FlowModel::new(&cfg).unwrap();
+    let mut m = model(&cfg).unwrap();
     m.advance(0.0, 60.0).unwrap();
     let names: Vec<_> = m.qois().into_iter().map(|q| q.name).collect();
     assert_eq!(

@@ -36,6 +36,9 @@ impl FieldId {
             FieldId::DamageOnCells => "damage_on_cells",
         }
     }
+    pub fn from_key(key: &str) -> Option<FieldId> {
+        FieldId::ALL.into_iter().find(|f| f.key() == key)
+    }
     pub fn from_wire(v: u32) -> Option<FieldId> {
         FieldId::ALL.into_iter().find(|f| *f as u32 == v)
     }

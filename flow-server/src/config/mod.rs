@@ -1,0 +1,369 @@
+//! The `[flow]` configuration table: serde types (here) and validation (`validate`).
+//!
+//! Every struct and enum denies unknown fields, so a misspelt key is an error naming it.
+//! The table round-trips through `toml::to_string` / `toml::from_str` (the orchestrator embeds
+//! it in its own config and sends it to the server as a TOML string).
+//!
+//! Two checks: [`FlowConfig::validate`] checks everything that does not need the mesh;
+//! [`FlowConfig::check_against_mesh`] checks boundary tags, region names and point
+//! dimensions against the mesh (a Gmsh file's tags are only known from the file).
+//! [`crate::FlowModel::new`] runs both, and reports every other mesh-dependent problem
+//! (a QoI point outside the mesh, a pressure that is determined only up to a constant) as a
+//! [`ConfigError`] too. Every key is relative to the `[flow]` table.
+
+pub use crate::bc::Value;
+pub use config_check::ConfigError;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+#[cfg(test)]
+mod tests;
+mod validate;
+
+/// Spatial dimensions the flow library supports.
+pub const DIMENSIONS: &[usize] = &[2, 3];
+
+/// The `[flow]` table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FlowConfig {
+    /// Mesh source.
+    pub mesh: MeshConfig,
+    /// Fluid properties.
+    pub fluid: FluidConfig,
+    /// Rock (matrix) properties.
+    pub rock: RockConfig,
+    /// Per-region overrides of rock and thermal properties, `[flow.regions.<name>]`.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub regions: BTreeMap<String, RegionConfig>,
+    /// Heat conduction; absent: no temperature unknown.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub thermal: Option<ThermalConfig>,
+    /// Arrhenius reaction; absent: no species unknown.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reaction: Option<ReactionConfig>,
+    /// Time stepping inside one coupling window.
+    #[serde(default)]
+    pub time: TimeConfig,
+    /// Initial state.
+    #[serde(default)]
+    pub initial: InitialConfig,
+    /// Boundary conditions on tagged boundaries; boundaries not listed are natural
+    /// (no flow, insulated).
+    #[serde(default)]
+    pub boundary: Vec<BoundaryConfig>,
+    /// Quantities of interest reported after every window.
+    #[serde(default)]
+    pub qoi: Vec<QoiConfig>,
+}
+
+/// One layer of a layered generator, listed bottom to top (`name`, `thickness`, `cells`).
+pub use mesh::generate::Layer as LayerConfig;
+
+/// Mesh source, selected by `generator` (shared with the solid server's `[solid.mesh]`).
+pub use mesh::MeshSpec as MeshConfig;
+
+/// Fluid properties.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FluidConfig {
+    /// Dynamic viscosity μ, Pa s (> 0).
+    pub viscosity: f64,
+    /// Fluid density ρ_f for the gravity term, kg/m³ (≥ 0; default 0: no gravity term).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub density: f64,
+    /// Gravity vector g, m/s² (`dim` components, e.g. `[0, -9.81]`); empty: off.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub gravity: Vec<f64>,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
+/// Permeability model.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PermeabilityModel {
+    /// `k = (1 − d) k0 + d kf` with the damage `d` per cell (`FlowModel::set_damage`).
+    #[default]
+    Damage,
+    /// `k = max(k0, w²/12)` with the crack opening `w` per cell
+    /// (`FlowModel::set_crack_opening`).
+    CubicLaw,
+}
+
+/// Rock properties.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RockConfig {
+    /// Intact permeability k0, m² (> 0).
+    pub permeability: f64,
+    /// Permeability of fully damaged rock kf, m² (> 0); `k = (1 − d) k0 + d kf`.
+    pub fractured_permeability: f64,
+    /// Specific storage S_s, 1/Pa (≥ 0; 0 makes every pressure step quasi-static).
+    pub specific_storage: f64,
+    /// Permeability model (default `damage`).
+    #[serde(default, skip_serializing_if = "is_default_model")]
+    pub permeability_model: PermeabilityModel,
+    /// Volumetric fluid source q_src, 1/s (default 0).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub source: f64,
+    /// Biot coefficient α_B of the `−α_B ∂ε_v/∂t` source (default 0: off).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub biot_coefficient: f64,
+}
+
+fn is_default_model(m: &PermeabilityModel) -> bool {
+    *m == PermeabilityModel::Damage
+}
+
+/// Per-region overrides; absent keys take the global value.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RegionConfig {
+    /// k0, m².
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub permeability: Option<f64>,
+    /// kf, m².
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fractured_permeability: Option<f64>,
+    /// S_s, 1/Pa.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub specific_storage: Option<f64>,
+    /// q_src, 1/s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub source: Option<f64>,
+    /// ρ, kg/m³ (thermal).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub density: Option<f64>,
+    /// C_p, J/(kg K).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub heat_capacity: Option<f64>,
+    /// κ, W/(m K).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub conductivity: Option<f64>,
+}
+
+/// Heat conduction `ρ C_p ∂T/∂t − div(κ grad T) = ρ q̇ S` (no advection term).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ThermalConfig {
+    /// Density ρ, kg/m³ (> 0).
+    pub density: f64,
+    /// Heat capacity C_p, J/(kg K) (> 0).
+    pub heat_capacity: f64,
+    /// Conductivity κ, W/(m K) (> 0).
+    pub conductivity: f64,
+}
+
+/// Rate `S = A exp(−E/(R T)) (p/p0)^r X^n (1 − aX)^m`, 1/s.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReactionConfig {
+    /// Pre-exponential factor A, 1/s (≥ 0).
+    pub prefactor: f64,
+    /// Activation energy E, J/mol (≥ 0).
+    pub activation_energy: f64,
+    /// Pressure exponent r (≥ 0; default 0).
+    #[serde(default)]
+    pub pressure_exponent: f64,
+    /// Reference pressure p0, Pa (> 0; default 1e5).
+    #[serde(default = "default_p0")]
+    pub reference_pressure: f64,
+    /// Reaction order n (≥ 0; default 1).
+    #[serde(default = "one")]
+    pub order: f64,
+    /// Coefficient a of `(1 − aX)^m` (default 0).
+    #[serde(default)]
+    pub coefficient_a: f64,
+    /// Exponent m of `(1 − aX)^m` (≥ 0; default 0).
+    #[serde(default)]
+    pub exponent_m: f64,
+    /// Heat of reaction q̇, J/kg (default 0); the heat source is `ρ q̇ S`.
+    #[serde(default)]
+    pub heat_of_reaction: f64,
+    /// Gas generation β (default 0); the fluid source is `β S`, 1/s.
+    #[serde(default)]
+    pub gas_generation: f64,
+}
+
+fn default_p0() -> f64 {
+    1.0e5
+}
+fn one() -> f64 {
+    1.0
+}
+
+/// Default Newton tolerance (scaled residual and update, see `FlowModel`).
+pub const DEFAULT_NEWTON_TOLERANCE: f64 = 1e-8;
+/// Default Newton iteration limit per step.
+pub const DEFAULT_MAX_NEWTON_ITERATIONS: u32 = 20;
+/// Default growth factor of Δt after an accepted step.
+pub const DEFAULT_STEP_GROWTH: f64 = 1.5;
+
+/// Time stepping.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimeConfig {
+    /// Largest backward-Euler sub-step inside one coupling window, s (> 0). Absent: one
+    /// step per window (pressure only) or the window as the first trial step (Newton).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_step: Option<f64>,
+    /// Smallest sub-step the Newton step control may cut to, s (> 0; default 1e-9 of the
+    /// window).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_step: Option<f64>,
+    /// Newton tolerance (default 1e-8).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub newton_tolerance: Option<f64>,
+    /// Newton iteration limit per step (default 20).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_newton_iterations: Option<u32>,
+    /// Growth factor of Δt after an accepted Newton step, in (1, 2] (default 1.5).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub step_growth: Option<f64>,
+}
+
+/// Initial state.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InitialConfig {
+    /// Uniform initial pressure, Pa (Dirichlet nodes take their boundary value instead).
+    #[serde(default)]
+    pub pressure: f64,
+    /// Uniform initial temperature, K (> 0; needed with `thermal` or `reaction`; without
+    /// `thermal` it is the fixed temperature of the reaction).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub temperature: Option<f64>,
+    /// Uniform initial species mass fraction X in [0, 1] (default 1: nothing converted).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mass_fraction: Option<f64>,
+}
+
+/// The field a boundary condition acts on.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BcField {
+    /// Pressure (mass balance).
+    #[default]
+    Pressure,
+    /// Temperature (energy balance).
+    Temperature,
+}
+
+/// Kind of boundary condition.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum BcKind {
+    /// Prescribed value (Pa or K).
+    Dirichlet,
+    /// Prescribed total inflow over the whole boundary, positive into the domain, applied
+    /// as a uniform normal flux density: pressure m²/s (2D, per unit thickness) or m³/s
+    /// (3D); temperature W/m (2D) or W (3D).
+    TotalFlux,
+    /// Temperature only: `−κ ∂T/∂n = h (T − T_ambient)`, `value` = T_ambient (K),
+    /// `heat_transfer_coefficient` = h (W/m²/K).
+    Robin,
+    /// Natural (no flow / insulated), the same as not listing the boundary.
+    Natural,
+}
+
+/// One boundary condition.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoundaryConfig {
+    /// Boundary tag of the mesh.
+    pub tag: String,
+    /// Field (default `pressure`).
+    #[serde(default)]
+    pub field: BcField,
+    /// Condition kind.
+    pub kind: BcKind,
+    /// Dirichlet value, total inflow, or Robin ambient temperature: a number or a
+    /// `[[t, v], ...]` time table (not used by `natural`).
+    #[serde(default)]
+    pub value: Value,
+    /// Robin h, W/m²/K (> 0; robin only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub heat_transfer_coefficient: Option<f64>,
+}
+
+/// A quantity of interest, selected by `kind`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum QoiConfig {
+    /// Outward volumetric flux through a tagged boundary, m²/s (2D) or m³/s (3D).
+    BoundaryFlux {
+        /// Column name in the QoI output.
+        name: String,
+        /// Boundary tag.
+        tag: String,
+    },
+    /// Pressure interpolated at a point, Pa.
+    PointPressure {
+        /// Column name in the QoI output.
+        name: String,
+        /// Point coordinates, m (`dim` values).
+        point: Vec<f64>,
+    },
+    /// Measure-weighted mean pressure over a tagged boundary, Pa (e.g. borehole pressure).
+    BoundaryMeanPressure {
+        /// Column name in the QoI output.
+        name: String,
+        /// Boundary tag.
+        tag: String,
+    },
+    /// Outward heat flux through a tagged boundary, W/m (2D) or W (3D); needs `thermal`.
+    BoundaryHeatFlux {
+        /// Column name in the QoI output.
+        name: String,
+        /// Boundary tag.
+        tag: String,
+    },
+}
+
+impl QoiConfig {
+    /// The QoI's name.
+    pub fn name(&self) -> &str {
+        match self {
+            QoiConfig::BoundaryFlux { name, .. }
+            | QoiConfig::PointPressure { name, .. }
+            | QoiConfig::BoundaryMeanPressure { name, .. }
+            | QoiConfig::BoundaryHeatFlux { name, .. } => name,
+        }
+    }
+}
+
+/// Name of the QoI that is always reported.
+pub const MEAN_PERMEABILITY: &str = "mean_permeability";
+/// Name of the QoI reported when `thermal` is on (K).
+pub const MAX_TEMPERATURE: &str = "max_temperature";
+/// Name of the QoI reported when `reaction` is on (mean of 1 − X, volume-weighted).
+pub const MEAN_CONVERSION: &str = "mean_conversion";
+
+impl FlowConfig {
+    /// Parses a `[flow]` table from TOML text (the table's content, not wrapped in `[flow]`)
+    /// and validates it. Parse errors carry toml's message (line, column, key) with key `""`.
+    pub fn from_toml_str(text: &str) -> Result<FlowConfig, ConfigError> {
+        let cfg: FlowConfig =
+            toml::from_str(text).map_err(|e| ConfigError::new("", e.to_string()))?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Serialises to TOML text that [`FlowConfig::from_toml_str`] reads back.
+    pub fn to_toml_string(&self) -> Result<String, ConfigError> {
+        toml::to_string(self).map_err(|e| ConfigError::new("", e.to_string()))
+    }
+
+    /// Spatial dimension when known without the mesh (`None` for a Gmsh file).
+    pub fn dim(&self) -> Option<usize> {
+        self.mesh.dim()
+    }
+
+    /// True when the model solves the monolithic Newton system (thermal and/or reaction on).
+    pub fn is_coupled(&self) -> bool {
+        self.thermal.is_some() || self.reaction.is_some()
+    }
+}
