@@ -85,7 +85,7 @@ fn single(n: usize, steps: usize) -> Result<()> {
     let cfg: SolidConfig =
         toml::from_str(&solid_server::anchor::lammps_plate(n, NZ)).context("plate config")?;
     cfg.validate().map_err(|e| anyhow::anyhow!("{e}"))?;
-    let mut model = SolidModel::new(&cfg)?;
+    let mut model = SolidModel::new(&cfg, None)?;
     let layout = {
         let b = model.bonds();
         let (reg, irr) = b.slot_counts();

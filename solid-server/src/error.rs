@@ -1,6 +1,6 @@
 //! Errors of the solid model (small, exact, with indices).
 
-use crate::config::ConfigError;
+use config_check::ConfigError;
 
 /// Everything [`crate::SolidModel`] can refuse or detect.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -71,5 +71,29 @@ pub enum SolidError {
     BreakingDidNotSettle {
         /// Rounds done.
         rounds: usize,
+    },
+    /// [`crate::SolidModel::restore`]: the bytes are not a snapshot (garbage, truncated,
+    /// or trailing bytes).
+    #[error("snapshot cannot be decoded: {0}")]
+    SnapshotDecode(String),
+    /// [`crate::SolidModel::restore`]: a snapshot of another model (an array of the wrong
+    /// length).
+    #[error("snapshot `{field}` has {got} values, this model needs {expected}")]
+    SnapshotMismatch {
+        /// [`crate::SolidState`] field.
+        field: &'static str,
+        /// Length this model needs.
+        expected: usize,
+        /// Length in the snapshot.
+        got: usize,
+    },
+    /// [`crate::SolidModel::restore`]: a snapshot whose intact masks mark lanes that hold
+    /// no bond in this model.
+    #[error("snapshot `{field}`: slot {slot} marks absent bonds intact")]
+    SnapshotBondMask {
+        /// `regular_intact` or `irregular_intact`.
+        field: &'static str,
+        /// First offending slot.
+        slot: usize,
     },
 }

@@ -4,9 +4,9 @@
 //! pore-pressure (Biot) and thermal loading, explicit velocity-Verlet and quasi-static
 //! (ADR) integration.
 //!
-//! This crate is pure computation (the one file it reads is a configured gmsh mesh). It
-//! must not do IPC, write files, read the environment,
-//! print or log, or depend on `iceoryx2`, `clap` or `tracing`: the `solid-server` binary
+//! This crate is pure computation: it reads no file (the caller builds a configured mesh
+//! and passes it to [`SolidModel::new`]), and must not do IPC, write files, read the
+//! environment, print or log, or depend on `iceoryx2`, `clap` or `tracing`: the `solid-server` binary
 //! (`src/main.rs`) owns all of that and drives a [`SolidModel`] through its public API.
 //!
 //! Layout: data are flat `f64` slices with `dim` values per particle; the model's bonds
@@ -22,7 +22,9 @@
 //! kernels: dilatation + per-particle coefficients, then force + breaking; portable loops
 //! and AVX-512 loops chosen at run time, agreeing to a few ulp), [`lps`] and [`damage`]
 //! (reference kernels on f64 bonds, notches), [`integrator`] (velocity Verlet, stable
-//! step), [`boundary`], [`model`], and the self-contained [`random_field`], [`fragments`],
+//! step), [`boundary`], [`model`] (parameters, caches and the [`SolidState`] that
+//! [`SolidModel::snapshot`] / [`SolidModel::restore`] save and reinstall bit-exactly), and
+//! the self-contained [`random_field`], [`fragments`],
 //! [`adr`], [`fracture`] modules, wired in by the private `wiring` module.
 
 pub mod adr;
@@ -48,8 +50,9 @@ pub use config::{ConfigError, SolidConfig};
 pub use damage::break_bonds;
 pub use error::SolidError;
 pub use lps::{dilatation, force_density, force_density_and_break, LpsParams, Reference};
-pub use model::{Qoi, SolidModel, SolidStepStats};
+pub use model::{SolidModel, SolidState, SolidStepStats};
 pub use neighbors::Bonds;
+pub use proto::QoiValue;
 
 #[cfg(test)]
 mod test_support;
@@ -62,3 +65,6 @@ mod tests_features;
 
 #[cfg(test)]
 mod tests3d;
+
+#[cfg(test)]
+mod tests_state;

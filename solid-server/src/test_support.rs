@@ -20,3 +20,13 @@ pub(crate) fn on_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) 
         .expect("thread pool")
         .install(f)
 }
+
+/// The model of `cfg`, its mesh (if any) generated here as a caller of the library would
+/// load it.
+pub(crate) fn model(cfg: &crate::SolidConfig) -> Result<crate::SolidModel, crate::SolidError> {
+    let mesh = cfg
+        .mesh
+        .as_ref()
+        .map(|spec| spec.generate().expect("a generator mesh builds"));
+    crate::SolidModel::new(cfg, mesh)
+}

@@ -6,7 +6,7 @@ use crate::config::{
     MaterialConfig, ModelConfig, Plane, RegionConfig, SolidConfig,
 };
 use crate::test_support::on_threads;
-use crate::{SolidError, SolidModel};
+use crate::SolidError;
 
 fn plate(nx: usize, ny: usize, h: f64) -> SolidConfig {
     SolidConfig {
@@ -77,7 +77,7 @@ fn noise(n: usize, seed: u64) -> Vec<f64> {
 
 #[test]
 fn example_config_builds() {
-    let m = SolidModel::new(&example()).expect("model");
+    let m = crate::test_support::model(&example()).expect("model");
     assert_eq!(m.dim(), 2);
     assert_eq!(m.num_particles(), 5000);
     assert_eq!(m.positions().len(), 10_000);
@@ -108,7 +108,7 @@ fn example_config_builds() {
 fn empty_boundary_region_is_an_error() {
     let mut cfg = example();
     cfg.boundary[1].region.as_mut().expect("box").y = [0.06, 0.07];
-    match SolidModel::new(&cfg) {
+    match crate::test_support::model(&cfg) {
         Err(SolidError::Config(e)) => assert_eq!(e.key, "boundary[1].region"),
         other => panic!("{other:?}"),
     }
@@ -116,7 +116,7 @@ fn empty_boundary_region_is_an_error() {
 
 #[test]
 fn field_length_and_non_finite_pressure_rejected() {
-    let mut m = SolidModel::new(&plate(6, 5, 1e-3)).expect("model");
+    let mut m = crate::test_support::model(&plate(6, 5, 1e-3)).expect("model");
     assert_eq!(
         m.set_pore_pressure(&[0.0; 3]),
         Err(SolidError::FieldLength {
@@ -150,7 +150,7 @@ fn window_is_divided_exactly() {
         Some(-1e-3),
     ));
     cfg.boundary[0].value = Some(1.0e-7);
-    let mut m = SolidModel::new(&cfg).expect("model");
+    let mut m = crate::test_support::model(&cfg).expect("model");
     let dt = m.stable_time_step();
     let (t0, t1) = (0.3e-6, 0.3e-6 + 7.5 * dt);
     let s = m.advance(t0, t1).expect("advance");
@@ -182,7 +182,7 @@ fn stretched_bond_breaks_and_stays_broken_in_model() {
         Some(1e-3),
     ));
     // Both boxes contain x = 1 mm exactly? Centres are at 0.5 and 1.5 mm: no overlap.
-    let mut m = SolidModel::new(&cfg).expect("model");
+    let mut m = crate::test_support::model(&cfg).expect("model");
     assert_eq!(m.bonds().num_directed(), 2);
     // Stretch 0.9e-3 at t = 0.9 ms: intact.
     m.advance(0.0, 0.9e-3).expect("advance");
@@ -197,7 +197,7 @@ fn stretched_bond_breaks_and_stays_broken_in_model() {
     assert_eq!(m.intact(), vec![false, false]);
     assert_eq!(m.damage(), &[1.0, 1.0]);
     // Bring the particle back to the reference position (u = 2.2e-6 − 1e-3·t → 0 at 2.2 ms).
-    m.constraints.prescribe(2, 2.2e-6, -1e-3);
+    m.params.constraints.prescribe(2, 2.2e-6, -1e-3);
     let s = m.advance(1.1e-3, 2.2e-3).expect("advance");
     assert!(m.displacement()[2].abs() < 1e-18);
     assert_eq!((s.newly_broken, m.broken_bonds()), (0, 1));
@@ -230,7 +230,7 @@ fn broken_bonds_are_always_symmetric() {
         Some(Component::Y),
         Some(0.5),
     ));
-    let mut m = SolidModel::new(&cfg).expect("model");
+    let mut m = crate::test_support::model(&cfg).expect("model");
     let notch = m.broken_bonds();
     let mut total = 0;
     for k in 0..40 {
@@ -279,7 +279,7 @@ fn loaded_run() -> (Vec<u64>, Vec<u64>, u64) {
         Some(Component::X),
         Some(2.0),
     ));
-    let mut m = SolidModel::new(&cfg).expect("model");
+    let mut m = crate::test_support::model(&cfg).expect("model");
     let n = m.num_particles();
     let p: Vec<f64> = noise(n, 7).iter().map(|r| 1.0e6 * (1.0 + r)).collect();
     m.set_pore_pressure(&p).expect("p");
@@ -306,7 +306,7 @@ fn stable_step_keeps_energy_bounded() {
     for safety in [0.5, 1.0] {
         let mut cfg = plate(20, 20, 1e-3);
         cfg.integrator.safety_factor = safety;
-        let mut m = SolidModel::new(&cfg).expect("model");
+        let mut m = crate::test_support::model(&cfg).expect("model");
         let n = m.num_particles();
         let u0: Vec<f64> = noise(2 * n, 3).iter().map(|r| 1.0e-7 * r).collect();
         m.set_displacement(&u0).expect("u");
@@ -336,10 +336,10 @@ fn stable_step_keeps_energy_bounded() {
 
 #[test]
 fn too_large_step_is_reported_as_unstable() {
-    let mut m = SolidModel::new(&plate(12, 12, 1e-3)).expect("model");
+    let mut m = crate::test_support::model(&plate(12, 12, 1e-3)).expect("model");
     let u0: Vec<f64> = noise(2 * 144, 5).iter().map(|r| 1.0e-7 * r).collect();
     m.set_displacement(&u0).expect("u");
-    m.dt_stable *= 20.0;
+    m.params.dt_stable *= 20.0;
     let dt = m.stable_time_step();
     let mut err = None;
     for k in 0..5000 {
@@ -359,7 +359,7 @@ fn pore_pressure_expands_free_lattice() {
         let mut cfg = plate(nx, ny, h);
         cfg.model.plane = Some(plane);
         cfg.integrator.damping = 4.0e5;
-        let mut m = SolidModel::new(&cfg).expect("model");
+        let mut m = crate::test_support::model(&cfg).expect("model");
         let p = 1.0e6;
         m.set_pore_pressure(&vec![p; nx * ny]).expect("p");
         m.advance(0.0, 3.0e-4).expect("advance");

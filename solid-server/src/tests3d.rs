@@ -78,7 +78,7 @@ fn site_stress(m: &SolidModel, i: usize) -> [[f64; 3]; 3] {
 }
 
 fn with_gradient(cfg: &mut SolidConfig, h: [[f64; 3]; 3], c: [f64; 3]) {
-    let d = cfg.dim();
+    let d = cfg.dim().expect("a lattice");
     cfg.initial = Some(crate::config::InitialConfig {
         displacement_gradient: (0..d).map(|r| h[r][..d].to_vec()).collect(),
         center: Some(c[..d].to_vec()),
@@ -99,7 +99,7 @@ fn lammps_interior_anchors_and_exact_dilatation() {
             [-1e-7, 2e-7, 4e-7],
         ];
         with_gradient(&mut cfg, h, centre);
-        let mut m = SolidModel::new(&cfg).expect("model");
+        let mut m = crate::test_support::model(&cfg).expect("model");
         let c = nearest(&m, &centre);
         assert_eq!(m.bonds().family(c).len(), 122);
         let ma4 = m.weighted_volume()[c] / a.powi(4);
@@ -143,7 +143,7 @@ fn bulk_stress_3d_matches_continuum() {
             [[eps, 0.0, 0.0], [0.0, eps, 0.0], [0.0, 0.0, eps]],
             centre,
         );
-        let mut m = SolidModel::new(&cfg).expect("model");
+        let mut m = crate::test_support::model(&cfg).expect("model");
         m.evaluate_forces();
         let c = nearest(&m, &centre);
         let s = site_stress(&m, c);
@@ -166,7 +166,7 @@ fn bulk_stress_3d_matches_continuum() {
             [[0.0, eps, 0.0], [eps, 0.0, 0.0], [0.0; 3]],
             centre,
         );
-        let mut m = SolidModel::new(&cfg).expect("model");
+        let mut m = crate::test_support::model(&cfg).expect("model");
         m.evaluate_forces();
         let s = site_stress(&m, c);
         let r_xy = s[0][1] / (2.0 * mu * eps);
@@ -177,7 +177,7 @@ fn bulk_stress_3d_matches_continuum() {
             [[eps, 0.0, 0.0], [0.0, -eps, 0.0], [0.0; 3]],
             centre,
         );
-        let mut m = SolidModel::new(&cfg).expect("model");
+        let mut m = crate::test_support::model(&cfg).expect("model");
         m.evaluate_forces();
         let s2 = site_stress(&m, c);
         let r_axes = (s2[0][0] - s2[1][1]) / 2.0 / (2.0 * mu * eps);
@@ -236,7 +236,7 @@ fn plane_strain_and_stress_uniaxial_states_match_e_nu() {
     // Plane strain, uniaxial strain ε_xx = ε: σ_xx = (λ + 2μ)ε = E(1−ν)/((1+ν)(1−2ν)) ε.
     let mut cfg = square(21, "strain");
     with_gradient(&mut cfg, [[eps, 0.0, 0.0], [0.0; 3], [0.0; 3]], centre);
-    let mut m = SolidModel::new(&cfg).expect("model");
+    let mut m = crate::test_support::model(&cfg).expect("model");
     m.evaluate_forces();
     let c = nearest(&m, &centre);
     let s = site_stress(&m, c);
@@ -259,7 +259,7 @@ fn plane_strain_and_stress_uniaxial_states_match_e_nu() {
         [[eps, 0.0, 0.0], [0.0, -nu * eps, 0.0], [0.0; 3]],
         centre,
     );
-    let mut m = SolidModel::new(&cfg).expect("model");
+    let mut m = crate::test_support::model(&cfg).expect("model");
     m.evaluate_forces();
     let s = site_stress(&m, c);
     let half = 0.5 * e_mod * eps;
@@ -309,7 +309,7 @@ component = "z"
         d = 3.015 * a
     ))
     .expect("bar");
-    let mut m = SolidModel::new(&cfg).expect("model");
+    let mut m = crate::test_support::model(&cfg).expect("model");
     let np = m.num_particles();
     let (x0, x1, width, amp) = (40.5 * a, 100.5 * a, 6.0 * a, 1.0e-7);
     let mut u = vec![0.0; 3 * np];
@@ -357,7 +357,7 @@ component = "z"
 
 fn plate_run() -> (Vec<u64>, u64) {
     let cfg = SolidConfig::from_toml_str(&lammps_plate(16, 6)).expect("plate");
-    let mut m = SolidModel::new(&cfg).expect("model");
+    let mut m = crate::test_support::model(&cfg).expect("model");
     m.advance(0.0, 150.0 * 5.0e-8).expect("advance");
     let mut bits: Vec<u64> = m.displacement().iter().map(|x| x.to_bits()).collect();
     bits.extend(m.velocity().iter().map(|x| x.to_bits()));
@@ -392,7 +392,7 @@ fn plane_cut_body_gives_two_fragments_of_the_right_masses() {
         mesh_region: None,
         material: right,
     });
-    let m = SolidModel::new(&cfg).expect("model");
+    let m = crate::test_support::model(&cfg).expect("model");
     let fr = m.fragments();
     assert_eq!(fr.len(), 2, "{fr:?}");
     let v = a * a * a;
@@ -407,7 +407,13 @@ fn plane_cut_body_gives_two_fragments_of_the_right_masses() {
     assert_eq!(get("crack_length"), 0.0);
     // With the default interface the body is one fragment.
     cfg.model.interface = crate::config::Interface::Weaker;
-    assert_eq!(SolidModel::new(&cfg).expect("model").fragments().len(), 1);
+    assert_eq!(
+        crate::test_support::model(&cfg)
+            .expect("model")
+            .fragments()
+            .len(),
+        1
+    );
 }
 
 #[test]
@@ -425,7 +431,7 @@ fn kl_critical_stretch_stays_in_bounds_and_is_seeded() {
         coarse: vec![6, 6, 6],
     });
     cfg.validate().expect("valid");
-    let m = SolidModel::new(&cfg).expect("model");
+    let m = crate::test_support::model(&cfg).expect("model");
     let sc = m.critical_stretch();
     assert!(sc
         .iter()
@@ -434,7 +440,7 @@ fn kl_critical_stretch_stays_in_bounds_and_is_seeded() {
         .iter()
         .fold((f32::MAX, f32::MIN), |(a, b), &s| (a.min(s), b.max(s)));
     assert!(hi - lo > 0.01, "the field must vary: [{lo}, {hi}]");
-    let again = SolidModel::new(&cfg).expect("model");
+    let again = crate::test_support::model(&cfg).expect("model");
     assert_eq!(again.critical_stretch(), sc);
     let mut other = cfg.clone();
     other
@@ -444,14 +450,16 @@ fn kl_critical_stretch_stays_in_bounds_and_is_seeded() {
         .expect("random")
         .seed = 8;
     assert_ne!(
-        SolidModel::new(&other).expect("model").critical_stretch(),
+        crate::test_support::model(&other)
+            .expect("model")
+            .critical_stretch(),
         sc
     );
     // Fracture energy: a constant s_c from fracture::critical_stretch_from_energy.
     let mut fe = cfg.clone();
     fe.material.random_critical_stretch = None;
     fe.material.fracture_energy = Some(100.0);
-    let m = SolidModel::new(&fe).expect("model");
+    let m = crate::test_support::model(&fe).expect("model");
     let s0 =
         crate::fracture::critical_stretch_from_energy(3, false, 100.0, 12.0e9, 9.0e9, 3.015e-3);
     assert!(m.critical_stretch().iter().all(|&s| s == s0 as f32));
@@ -471,7 +479,7 @@ fn adr_load_step_reaches_uniform_strain() {
     );
     let mut cfg = cube(4, "inverse_distance", "lammps", &extra);
     cfg.lattice.as_mut().expect("lattice").x = [0.0, 16.0 * a];
-    let mut m = SolidModel::new(&cfg).expect("model");
+    let mut m = crate::test_support::model(&cfg).expect("model");
     let s = m.advance(0.0, 1.0).expect("adr");
     assert!(s.iterations > 10, "{s:?}");
     assert_eq!(s.substeps, 1);

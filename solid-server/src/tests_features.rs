@@ -72,7 +72,7 @@ influence = "one"
 
 /// u = H (X − c) on every particle at construction (`dim` rows of `h` used).
 fn with_gradient(cfg: &mut SolidConfig, h: &[[f64; 3]; 3], c: &[f64; 3]) {
-    let d = cfg.dim();
+    let d = cfg.dim().expect("a lattice");
     cfg.initial = Some(crate::config::InitialConfig {
         displacement_gradient: (0..d).map(|r| h[r][..d].to_vec()).collect(),
         center: Some(c[..d].to_vec()),
@@ -214,7 +214,7 @@ fn gaussian_weighted_volume_exact_dilatation_and_interior_equilibrium() {
     ];
     let mut cfg = cube(n, "gaussian", "");
     with_gradient(&mut cfg, &h, &centre);
-    let mut m = SolidModel::new(&cfg).expect("model");
+    let mut m = crate::test_support::model(&cfg).expect("model");
     let c = nearest(&m, &centre);
     assert_eq!(m.bonds().family(c).len(), 122);
 
@@ -291,7 +291,7 @@ fn gaussian_bulk_stress_matches_lattice_sums() {
     let stress = |h: [[f64; 3]; 3]| {
         let mut cfg = cube(13, "gaussian", "");
         with_gradient(&mut cfg, &h, &centre);
-        let mut m = SolidModel::new(&cfg).expect("model");
+        let mut m = crate::test_support::model(&cfg).expect("model");
         m.evaluate_forces();
         let c = nearest(&m, &centre);
         gaussian_site_stress(&m, c)
@@ -350,8 +350,9 @@ fn gaussian_forces_match_reference_kernels() {
     // LAMMPS partial volume β = min((δ + a/2 − r0)/a, 1). Agreement to 1e-6 of max |f|
     // (the f32 r0 in ω, β and the extension's denominator).
     for pv in ["none", "lammps"] {
-        let mut m = SolidModel::new(&cube(8, "gaussian", &format!("partial_volume = \"{pv}\"")))
-            .expect("model");
+        let mut m =
+            crate::test_support::model(&cube(8, "gaussian", &format!("partial_volume = \"{pv}\"")))
+                .expect("model");
         let np = m.num_particles();
         let u: Vec<f64> = noise(3 * np, 21).iter().map(|r| 2.0e-7 * r).collect();
         m.set_displacement(&u).expect("u");
@@ -460,7 +461,7 @@ fn free_thermal_expansion_is_force_free() {
             let mut cfg = base.clone();
             cfg.material.thermal_expansion = alpha_t;
             with_gradient(&mut cfg, &diag(eps), &[4.0e-3, 5.0e-3, 3.0e-3]);
-            let mut m = SolidModel::new(&cfg).expect("model");
+            let mut m = crate::test_support::model(&cfg).expect("model");
             let d = m.dim();
             m.evaluate_forces();
             let f_ref = m.force_density().to_vec();
@@ -533,7 +534,7 @@ fn interface_stronger_keeps_and_weaker_breaks_cross_bonds() {
             material: strong,
         });
         with_gradient(&mut cfg, &diag(s), &[0.0; 3]);
-        let mut m = SolidModel::new(&cfg).expect("model");
+        let mut m = crate::test_support::model(&cfg).expect("model");
         assert_eq!(m.broken_bonds(), 0);
         let dt = m.stable_time_step();
         let st = m.advance(0.0, dt).expect("advance");
@@ -591,7 +592,7 @@ fn velocity_table_is_followed_and_integrated_exactly() {
         (8.0e-6, -0.05, 0.325e-6),
     ];
     for t_first in [0.0, 1.0e-6] {
-        let mut m = SolidModel::new(&plate(20, 6, "strain", extra)).expect("model");
+        let mut m = crate::test_support::model(&plate(20, 6, "strain", extra)).expect("model");
         let np = m.num_particles();
         let region: Vec<usize> = (0..np)
             .filter(|&i| m.positions()[2 * i] > 18.0e-3)
@@ -638,7 +639,7 @@ fn body_force_accelerates_a_free_body_rigidly() {
          kind = \"body_force\"\nvector = [{:e}, {:e}, {:e}]\n",
         b[0], b[1], b[2]
     );
-    let mut m = SolidModel::new(&cube(6, "one", &extra)).expect("model");
+    let mut m = crate::test_support::model(&cube(6, "one", &extra)).expect("model");
     let dt = m.stable_time_step();
     let st = m.advance(0.0, dt).expect("advance");
     assert_eq!(st.substeps, 1);
@@ -670,8 +671,8 @@ fn body_force_adds_to_the_force_density_of_its_region() {
          kind = \"body_force\"\nvector = [{:e}, {:e}]\n",
         b[0], b[1]
     );
-    let mut with = SolidModel::new(&plate(12, 8, "stress", &extra)).expect("model");
-    let mut without = SolidModel::new(&plate(12, 8, "stress", "")).expect("model");
+    let mut with = crate::test_support::model(&plate(12, 8, "stress", &extra)).expect("model");
+    let mut without = crate::test_support::model(&plate(12, 8, "stress", "")).expect("model");
     let np = with.num_particles();
     let u: Vec<f64> = noise(2 * np, 5).iter().map(|r| 1.0e-7 * r).collect();
     for m in [&mut with, &mut without] {
@@ -735,11 +736,11 @@ fn box_mesh_particles_equal_the_lattice() {
         .mesh
         .as_ref()
         .expect("mesh")
-        .build()
+        .generate()
         .expect("mesh")
         .num_cells();
-    let mut m = SolidModel::new(&cfg).expect("mesh model");
-    let mut ml = SolidModel::new(&lat).expect("lattice model");
+    let mut m = crate::test_support::model(&cfg).expect("mesh model");
+    let mut ml = crate::test_support::model(&lat).expect("lattice model");
     assert_eq!((m.dim(), m.num_particles(), cells), (3, 1000, 1000));
     let vol: f64 = m.volumes().iter().sum();
     assert!((vol / 1.0e-6 - 1.0).abs() < 1e-12, "{vol}");
@@ -812,10 +813,10 @@ fn rectangle_and_tet_meshes_count_cells_and_conserve_volume() {
             .mesh
             .as_ref()
             .expect("mesh")
-            .build()
+            .generate()
             .expect("mesh")
             .num_cells();
-        let m = SolidModel::new(&cfg).expect("model");
+        let m = crate::test_support::model(&cfg).expect("model");
         let vol: f64 = m.volumes().iter().sum();
         eprintln!(
             "mesh: {} particles, volume relative error {:.2e}",
@@ -841,7 +842,7 @@ fn layered_mesh_regions_become_blocks() {
          [block.material]\ndensity = 4000.0\nbulk_modulus = 1.0e10\nshear_modulus = 6.0e9\ncritical_stretch = inf\n\
          [model]\nplane = \"strain\"\nhorizon = 3.015e-3\ninfluence = \"one\"\n",
     );
-    let m = SolidModel::new(&cfg).expect("model");
+    let m = crate::test_support::model(&cfg).expect("model");
     assert_eq!(m.num_particles(), 30);
     assert_eq!(m.block_names(), ["default".to_string(), "top".to_string()]);
     for i in 0..30 {
@@ -901,7 +902,7 @@ fn adr_bar_holds_below_and_breaks_above_the_critical_stretch() {
                  [[boundary]]\nname = \"right\"\nregion = { x = [28.0e-3, 30.0e-3], y = [0.0, 5.0e-3] }\nkind = \"displacement\"\ncomponent = \"x\"\nrate = 1.0\n";
     let mut cfg = plate(30, 5, "stress", extra);
     cfg.material.critical_stretch = Some(sc);
-    let mut m = SolidModel::new(&cfg).expect("model");
+    let mut m = crate::test_support::model(&cfg).expect("model");
     let np = m.num_particles();
     // Grip reaction, N/m: minus the x force the bar exerts on the grip's particles.
     let reaction = |m: &SolidModel, right: bool| -> f64 {

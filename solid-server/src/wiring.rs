@@ -7,9 +7,10 @@ use crate::config::{Covariance, MaterialConfig, Plane, QoiConfig, QoiKind};
 use crate::error::SolidError;
 use crate::integrator::{micromodulus_2d, micromodulus_3d};
 use crate::kernel::{self, dilatation_and_coefficients, Ctx, Soa};
-use crate::model::{Qoi, SolidModel, SolidStepStats};
+use crate::model::{SolidModel, SolidStepStats};
 use crate::random_field::{bounded, coarse_grid, KlField};
 use crate::ConfigError;
+use proto::QoiValue;
 
 /// Critical stretch of the particles of block `block` (pairs (particle, s_c)):
 /// `critical_stretch` as given; `fracture_energy` G0 through
@@ -100,7 +101,7 @@ pub(crate) fn critical_stretch(
 /// Values of one configured `[[qoi]]`: `crack_length` [m] (damaged cluster reached from
 /// `from`, damage ≥ `threshold`, default 0.5), or `fragment_count` [-] (fragments of at
 /// least 2 particles) and `largest_fragment_mass` [kg, kg/m in 2D].
-pub(crate) fn configured_qoi(m: &SolidModel, q: &QoiConfig) -> Vec<Qoi> {
+pub(crate) fn configured_qoi(m: &SolidModel, q: &QoiConfig) -> Vec<QoiValue> {
     let name = |default: &str| q.name.clone().unwrap_or_else(|| default.to_string());
     match q.kind {
         QoiKind::CrackLength => {
@@ -113,11 +114,7 @@ pub(crate) fn configured_qoi(m: &SolidModel, q: &QoiConfig) -> Vec<Qoi> {
                 m.dim(),
                 m.bonds(),
             );
-            vec![Qoi {
-                name: name("crack_length"),
-                unit: "m".into(),
-                value,
-            }]
+            vec![QoiValue::new(name("crack_length"), "m", value)]
         }
         QoiKind::Fragments => {
             let fr = m.fragments();
@@ -128,16 +125,12 @@ pub(crate) fn configured_qoi(m: &SolidModel, q: &QoiConfig) -> Vec<Qoi> {
                 None => s.to_string(),
             };
             vec![
-                Qoi {
-                    name: with("fragment_count"),
-                    unit: "-".into(),
-                    value: big.len() as f64,
-                },
-                Qoi {
-                    name: with("largest_fragment_mass"),
-                    unit: if m.dim() == 3 { "kg" } else { "kg/m" }.into(),
-                    value: big.first().map_or(0.0, |f| f.mass),
-                },
+                QoiValue::new(with("fragment_count"), "-", big.len() as f64),
+                QoiValue::new(
+                    with("largest_fragment_mass"),
+                    if m.dim() == 3 { "kg" } else { "kg/m" },
+                    big.first().map_or(0.0, |f| f.mass),
+                ),
             ]
         }
     }

@@ -208,7 +208,10 @@ macro_rules! vector_or_portable {
         #[cfg(target_arch = "x86_64")]
         {
             if simd() {
-                // SAFETY: the CPU has the features the vector loops enable (`simd`).
+                // SAFETY: the CPU has the features the vector loops enable (`simd`), and
+                // the safe entry point checked every slice length against the bond
+                // store's particle count (`Ctx::check`, `expect_len`), which is what the
+                // `# Safety` sections of the `avx512` loops ask for.
                 unsafe { $vector }
             } else {
                 $portable
@@ -236,7 +239,21 @@ pub struct BlockMaterial {
     pub density: f64,
 }
 
+/// Panics, naming `who` and `what`, unless `got == per · n` (n particles, `per` values
+/// each). Every safe kernel entry checks its slices with it before any loop runs.
+#[track_caller]
+fn expect_len(who: &str, what: &str, got: usize, per: usize, n: usize) {
+    assert!(
+        got == per * n,
+        "{who}: {what} has {got} values for {n} particles (expected {})",
+        per * n
+    );
+}
+
 /// Reference data shared by the kernels.
+///
+/// Every per-particle slice must hold the values of the bond store's particles; the
+/// kernels check that ([`Ctx::check`]) and panic naming the slice otherwise.
 #[derive(Clone, Copy)]
 pub struct Ctx<'a> {
     /// Dimension (2 or 3).
@@ -255,6 +272,24 @@ pub struct Ctx<'a> {
     pub materials: &'a [BlockMaterial],
     /// Weighted volume m per particle.
     pub m: &'a [f64],
+}
+
+impl Ctx<'_> {
+    /// Panics (naming `who` and the slice) unless every per-particle slice of the context
+    /// holds the values of `bonds`' particles (`m` too with `with_m`); returns their count.
+    #[track_caller]
+    fn check(&self, who: &str, bonds: &BondList, with_m: bool) -> usize {
+        let (n, d) = (bonds.num_particles(), self.dim);
+        expect_len(who, "positions", self.positions.len(), d, n);
+        self.positions_soa
+            .check(who, "positions by component", d, n);
+        expect_len(who, "volumes", self.volumes.len(), 1, n);
+        expect_len(who, "block ids", self.block.len(), 1, n);
+        if with_m {
+            expect_len(who, "weighted volumes", self.m.len(), 1, n);
+        }
+        n
+    }
 }
 
 /// A per-particle vector field by component (component c of particle i at `c·n + i`), the
@@ -295,6 +330,27 @@ impl Soa {
             });
     }
 
+    /// Number of particles.
+    pub fn num_particles(&self) -> usize {
+        self.n
+    }
+
+    /// Components per particle.
+    pub fn dim(&self) -> usize {
+        self.dim
+    }
+
+    /// Panics (naming `who` and `what`) unless this is a field of `n` particles × `dim`.
+    #[track_caller]
+    fn check(&self, who: &str, what: &str, dim: usize, n: usize) {
+        assert!(
+            self.dim == dim && self.n == n,
+            "{who}: {what} holds {} particles × {} components for {n} particles × {dim}",
+            self.n,
+            self.dim
+        );
+    }
+
     /// Component `c` of every particle.
     pub fn comp(&self, c: usize) -> &[f64] {
         &self.data[c * self.n..(c + 1) * self.n]
@@ -316,7 +372,12 @@ fn exceeds(num: f64, limit: f64) -> bool {
 /// Weighted volume m_i = Σ_all V_j β ω |ξ|² (initial family; |ξ| exact from the positions,
 /// ω and β from the stored f32 length, consistent with the kernels so that θ is exact for
 /// homogeneous strain at interior sites).
+///
+/// Panics if a slice of `c` (its `m` is not read) or `m_out` does not hold one entry per
+/// particle of `bonds`.
 pub fn weighted_volume(c: &Ctx, bonds: &BondList, m_out: &mut [f64]) {
+    let n = c.check("weighted_volume", bonds, false);
+    expect_len("weighted_volume", "output", m_out.len(), 1, n);
     let d = c.dim;
     let wf = c.weight;
     m_out
@@ -338,6 +399,9 @@ pub fn weighted_volume(c: &Ctx, bonds: &BondList, m_out: &mut [f64]) {
 }
 
 /// Pass 1: dilatation θ and force coefficients `coef[i] = [A_i, B_i]` for every particle.
+///
+/// Panics unless every slice (those of `c` included) holds the values of `bonds`'
+/// particles (`u`: `dim` components each), naming the first that does not.
 #[allow(clippy::too_many_arguments)]
 pub fn dilatation_and_coefficients(
     c: &Ctx,
@@ -348,6 +412,15 @@ pub fn dilatation_and_coefficients(
     theta: &mut [f64],
     coef: &mut [[f64; 2]],
 ) {
+    const WHO: &str = "dilatation_and_coefficients";
+    let n = c.check(WHO, bonds, true);
+    u.check(WHO, "displacement", c.dim, n);
+    expect_len(WHO, "pore pressure", pressure.len(), 1, n);
+    if let Some(t) = dtemp {
+        expect_len(WHO, "temperature change", t.len(), 1, n);
+    }
+    expect_len(WHO, "dilatation output", theta.len(), 1, n);
+    expect_len(WHO, "coefficient output", coef.len(), 1, n);
     with_weight!(c.weight, w => match c.dim {
         2 => dil_d::<2, _, _>(c, bonds, u, pressure, dtemp, theta, coef, w),
         3 => dil_d::<3, _, _>(c, bonds, u, pressure, dtemp, theta, coef, w),
@@ -422,6 +495,10 @@ pub enum StretchRule {
 
 /// Pass 2: force density (plus `body`, N/m^3, `dim` per particle, if given) and bond
 /// breaking. Returns the number of directed bonds newly broken.
+///
+/// Panics unless every slice (those of `c` included; its `m` is not read) holds the
+/// values of `bonds`' particles (`u`, `body`, `f_out`: `dim` each), naming the first that
+/// does not.
 #[allow(clippy::too_many_arguments)]
 pub fn force_and_break(
     c: &Ctx,
@@ -433,6 +510,9 @@ pub fn force_and_break(
     body: Option<&[f64]>,
     f_out: &mut [f64],
 ) -> u64 {
+    const WHO: &str = "force_and_break";
+    check_force_inputs(WHO, c, bonds, u, coef, body, f_out);
+    expect_len(WHO, "critical stretch", sc.len(), 1, bonds.num_particles());
     macro_rules! inputs {
         ($d:literal) => {
             ForceInputs::<$d> {
@@ -454,7 +534,29 @@ pub fn force_and_break(
     })
 }
 
+/// The length checks [`force_and_break`] and [`force_only`] share.
+#[track_caller]
+fn check_force_inputs(
+    who: &str,
+    c: &Ctx,
+    bonds: &BondList,
+    u: &Soa,
+    coef: &[[f64; 2]],
+    body: Option<&[f64]>,
+    f_out: &[f64],
+) {
+    let n = c.check(who, bonds, false);
+    u.check(who, "displacement", c.dim, n);
+    expect_len(who, "coefficients", coef.len(), 1, n);
+    if let Some(b) = body {
+        expect_len(who, "body force", b.len(), c.dim, n);
+    }
+    expect_len(who, "force output", f_out.len(), c.dim, n);
+}
+
 /// Force density only, bonds left as they are (e.g. for ADR iterations).
+///
+/// Panics like [`force_and_break`] (without the critical stretch, which is not read).
 pub fn force_only(
     c: &Ctx,
     bonds: &BondList,
@@ -463,6 +565,7 @@ pub fn force_only(
     body: Option<&[f64]>,
     f_out: &mut [f64],
 ) {
+    check_force_inputs("force_only", c, bonds, u, coef, body, f_out);
     macro_rules! inputs {
         ($d:literal) => {
             ForceInputs::<$d> {
@@ -557,7 +660,14 @@ fn force_d<const D: usize, const MAXA: bool, I: Infl, B: Beta>(
 
 /// Breaks (without computing forces) every intact bond stretched beyond its critical
 /// stretch; returns the directed count. Used between ADR load steps.
+///
+/// Panics unless `u` (`dim` per particle), `sc` and the slices of `c` (its `m` is not
+/// read) hold the values of `bonds`' particles.
 pub fn break_only(c: &Ctx, bonds: &mut BondList, u: &[f64], sc: &[f32], rule: StretchRule) -> u64 {
+    const WHO: &str = "break_only";
+    let n = c.check(WHO, bonds, false);
+    expect_len(WHO, "displacement", u.len(), c.dim, n);
+    expect_len(WHO, "critical stretch", sc.len(), 1, n);
     let d = c.dim;
     let (x, blk) = (c.positions, c.block);
     let over_stretched = |i: usize| {
@@ -601,7 +711,12 @@ pub fn break_only(c: &Ctx, bonds: &mut BondList, u: &[f64], sc: &[f32], rule: St
 
 /// Damage φ_i = 1 − Σ_intact V_j / Σ_all V_j (no ω, no β: LAMMPS `damage/atom`); 0 for an
 /// empty family.
+///
+/// Panics unless `volumes` and `out` hold one value per particle of `bonds`.
 pub fn damage(bonds: &BondList, volumes: &[f64], out: &mut [f64]) {
+    let n = bonds.num_particles();
+    expect_len("damage", "volumes", volumes.len(), 1, n);
+    expect_len("damage", "output", out.len(), 1, n);
     out.par_iter_mut()
         .with_min_len(CHUNK)
         .enumerate()
@@ -620,7 +735,15 @@ pub fn damage(bonds: &BondList, volumes: &[f64], out: &mut [f64]) {
 
 /// Strain-energy density W_i = κθ_i²/2 + (c_d μ/(2 m_i)) Σ_intact V_j β ω e_d², e_d = e −
 /// θ_i r0/d (θ from pass 1 of the same `u`), J/m^3; pore-pressure and thermal work excluded.
+///
+/// Panics unless `u` (`dim` per particle), `theta`, `out` and the slices of `c` hold the
+/// values of `bonds`' particles.
 pub fn strain_energy_density(c: &Ctx, bonds: &BondList, u: &[f64], theta: &[f64], out: &mut [f64]) {
+    const WHO: &str = "strain_energy_density";
+    let n = c.check(WHO, bonds, true);
+    expect_len(WHO, "displacement", u.len(), c.dim, n);
+    expect_len(WHO, "dilatation", theta.len(), 1, n);
+    expect_len(WHO, "output", out.len(), 1, n);
     let d = c.dim;
     let cd = if d == 2 { 8.0 } else { 15.0 };
     let wf = c.weight;
@@ -657,125 +780,4 @@ pub fn strain_energy_density(c: &Ctx, bonds: &BondList, u: &[f64], theta: &[f64]
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::bond_list::build_bond_list;
-
-    /// A lattice with a jittered corner (irregular slots) and a random displacement.
-    fn body(dim: usize) -> (Vec<f64>, Vec<f64>, BondList) {
-        let (nx, ny, nz) = (13usize, 9usize, if dim == 3 { 6 } else { 1 });
-        let mut uniform = crate::test_support::lcg(7);
-        let mut rnd = move || uniform() - 0.5;
-        let mut x = Vec::new();
-        let mut u = Vec::new();
-        for iz in 0..nz {
-            for iy in 0..ny {
-                for ix in 0..nx {
-                    let jit = if ix > 9 { 0.02 } else { 0.0 };
-                    let p = [ix as f64 + jit * rnd(), iy as f64 + jit * rnd(), iz as f64];
-                    x.extend_from_slice(&p[..dim]);
-                    for _ in 0..dim {
-                        u.push(2e-3 * rnd());
-                    }
-                }
-            }
-        }
-        let bonds = build_bond_list(dim, &x, 3.015, &|_, _| true);
-        (x, u, bonds)
-    }
-
-    /// The AVX-512 block loops agree with the portable ones to 1e-12 (relative to the
-    /// largest term) and break the same bonds: 2D and 3D, regular and irregular slots,
-    /// each influence function with and without the partial volume, both stretch rules.
-    #[cfg(target_arch = "x86_64")]
-    #[test]
-    fn vector_loops_match_portable_loops() {
-        if !simd() {
-            eprintln!("no AVX-512 here: nothing to compare");
-            return;
-        }
-        fn check<const D: usize, const MAXA: bool, I: Infl, B: Beta>(w: W<I, B>) {
-            let (x, u, bonds) = body(D);
-            let n = bonds.num_particles();
-            let (xs, us) = (Soa::from_aos(D, &x), Soa::from_aos(D, &u));
-            let (xs, us) = (xs.comps::<D>(), us.comps::<D>());
-            let vol: Vec<f64> = (0..n).map(|i| 1.0 + 0.1 * (i % 3) as f64).collect();
-            // Two interleaved blocks with their own critical stretch.
-            let blk: Vec<u32> = (0..n).map(|i| (i % 5 == 0) as u32).collect();
-            let coef: Vec<[f64; 2]> = (0..n).map(|i| [1.0 + i as f64 * 1e-3, 2.0]).collect();
-            let sc: Vec<f32> = blk
-                .iter()
-                .map(|&b| if b == 1 { 2.0e-3 } else { 1.2e-3 })
-                .collect();
-            let p = ForceInputs::<D> {
-                x: xs,
-                u: us,
-                vol: &vol,
-                blk: &blk,
-                coef: &coef,
-                sc: &sc,
-            };
-            let (mut worst, mut scale, mut broke) = (0.0f64, 0.0f64, 0u64);
-            let (nreg, nirr) = bonds.slot_counts();
-            assert!(nreg > 0 && nirr > 0);
-            for b in 0..bonds.num_blocks() {
-                let s = bonds.block(b);
-                let (r0, r1) = (bonds.reg_start[b] as usize, bonds.reg_start[b + 1] as usize);
-                let (i0, i1) = (bonds.irr_start[b] as usize, bonds.irr_start[b + 1] as usize);
-                let (ri, ii) = (&bonds.reg_intact[r0..r1], &bonds.irr_intact[i0..i1]);
-                let lanes = (n - b * LANES).min(LANES);
-                let first = b * LANES;
-                let a = portable::dil_block::<D, _, _>(&xs, &us, &vol, &s, ri, ii, first, lanes, w);
-                // SAFETY: `simd` checked above.
-                let v = unsafe {
-                    avx512::dil_block::<D, _, _>(&xs, &us, &vol, &s, ri, ii, first, lanes, w)
-                };
-                for l in 0..lanes {
-                    worst = worst.max((a[l] - v[l]).abs());
-                    scale = scale.max(a[l].abs());
-                }
-                let (mut ra, mut ia) = (ri.to_vec(), ii.to_vec());
-                let (mut rv, mut iv) = (ri.to_vec(), ii.to_vec());
-                let (mut fa, mut fv) = (vec![0.0; lanes * D], vec![0.0; lanes * D]);
-                let ba = portable::force_block::<D, MAXA, true, _, _>(
-                    &p, &s, &mut ra, &mut ia, first, lanes, w, &mut fa,
-                );
-                // SAFETY: `simd` checked above.
-                let bv = unsafe {
-                    avx512::force_block::<D, MAXA, true, _, _>(
-                        &p, &s, &mut rv, &mut iv, first, lanes, w, &mut fv,
-                    )
-                };
-                assert_eq!(
-                    (ba, &ra, &ia),
-                    (bv, &rv, &iv),
-                    "block {b}: same bonds break"
-                );
-                broke += ba;
-                let fs = fa.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-                for (a, v) in fa.iter().zip(&fv) {
-                    assert!((a - v).abs() <= 1e-12 * fs, "block {b}: force {a} vs {v}");
-                }
-            }
-            assert!(
-                worst <= 1e-12 * scale,
-                "dilatation sums differ by {worst} of {scale}"
-            );
-            assert!(broke > 0 && (broke as usize) < bonds.num_directed() / 2);
-        }
-        let (beta, gauss) = (
-            Lammps::new(3.015, 1.0),
-            Gauss {
-                inv_d2: 1.0 / (3.015f64 * 3.015),
-            },
-        );
-        check::<2, false, _, _>(W { i: Inv, b: beta });
-        check::<3, false, _, _>(W { i: Inv, b: beta });
-        check::<3, true, _, _>(W { i: One, b: NoBeta });
-        check::<2, true, _, _>(W { i: gauss, b: beta });
-        check::<3, false, _, _>(W {
-            i: gauss,
-            b: NoBeta,
-        });
-    }
-}
+mod tests;

@@ -1,0 +1,500 @@
+//! The `[solid]` configuration table: plain serde types with SI units, and their validation.
+//!
+//! The orchestrator embeds this as the `[solid]` table of its deck and sends it back to the
+//! server as a TOML string, so every type round-trips through `toml::to_string` /
+//! `toml::from_str`. Unknown keys are rejected (`deny_unknown_fields`) everywhere.
+//! [`SolidConfig::validate`] reports the first offending key, dotted relative to the solid
+//! table (`material.bulk_modulus`, `boundary[0].region`); the orchestrator prefixes `solid.`.
+
+use serde::{Deserialize, Serialize};
+
+mod validate;
+
+#[cfg(test)]
+pub(crate) mod tests;
+
+pub use config_check::ConfigError;
+
+/// More particles than this is refused by [`SolidConfig::validate`] (memory would run out first).
+pub const MAX_PARTICLES: f64 = 5.0e7;
+
+/// Allowed mismatch, in cells, between a domain length and a whole number of lattice cells.
+pub const CELL_COUNT_TOLERANCE: f64 = 1.0e-6;
+
+/// Whole `[solid]` table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SolidConfig {
+    /// Particle lattice (`[solid.lattice]`); exactly one of `lattice` and `mesh`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lattice: Option<LatticeConfig>,
+    /// Particles at the cell centroids of a mesh (`[solid.mesh]`); exactly one of
+    /// `lattice` and `mesh`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mesh: Option<mesh::MeshSpec>,
+    /// Material of block 0 (`[solid.material]`): every particle no `[[solid.block]]` claims.
+    pub material: MaterialConfig,
+    /// Further material blocks (`[[solid.block]]`), block id = 1 + index; later entries win
+    /// where selections overlap.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub block: Vec<BlockConfig>,
+    /// Peridynamic model choices (`[solid.model]`).
+    pub model: ModelConfig,
+    /// Time integration (`[solid.integrator]`, optional).
+    #[serde(default)]
+    pub integrator: IntegratorConfig,
+    /// Initial displacement field (`[solid.initial]`, optional).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub initial: Option<InitialConfig>,
+    /// Pre-notches (`[[solid.notch]]`, 2D only): bonds crossing them are broken at setup.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub notch: Vec<NotchConfig>,
+    /// Boundary conditions (`[[solid.boundary]]`, any number), applied in order: where two
+    /// sets overlap, the later entry wins for each component it prescribes.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub boundary: Vec<BoundaryConfig>,
+    /// Extra quantities of interest (`[[solid.qoi]]`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub qoi: Vec<QoiConfig>,
+}
+
+/// Regular lattice: particles at the centres of cells of size `spacing` filling the box
+/// (square in 2D, simple cubic in 3D when `z` is given).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LatticeConfig {
+    /// Domain extent along x, `[min, max]`, m.
+    pub x: [f64; 2],
+    /// Domain extent along y, `[min, max]`, m.
+    pub y: [f64; 2],
+    /// Domain extent along z, `[min, max]`, m: given → 3D lattice.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub z: Option<[f64; 2]>,
+    /// Cell size, m. Each extent must be a whole number of cells (to 1e-6 of a cell).
+    pub spacing: f64,
+    /// Boxes whose particles are deleted before the bonds are built (`[[solid.lattice.remove]]`,
+    /// e.g. the one-site-thick notch row of the LAMMPS plate). Inclusive, by position.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub remove: Vec<RegionConfig>,
+}
+
+/// Generators `[solid.mesh]` accepts (particles at cell centroids, volume = cell volume,
+/// block = region); the others of [`mesh::MeshSpec`] are refused by
+/// [`SolidConfig::validate`] under `mesh.generator`.
+pub const MESH_GENERATORS: &[&str] = &[
+    "rectangle",
+    "layered_rectangle",
+    "box",
+    "layered_box",
+    "gmsh",
+];
+
+/// A material block: its particles and its material.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BlockConfig {
+    /// Unique block name (boundary sets may select it with `block = "name"`).
+    pub name: String,
+    /// Selects the particles inside this box (lattice or mesh).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub region: Option<RegionConfig>,
+    /// Selects the particles of the cells of this mesh region (mesh only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mesh_region: Option<String>,
+    /// The block's material.
+    pub material: MaterialConfig,
+}
+
+/// Linear elastic, brittle, poroelastic (optionally thermoelastic) material.
+///
+/// Fracture: exactly one of `critical_stretch`, `fracture_energy` and
+/// `random_critical_stretch`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialConfig {
+    /// Mass density, kg/m^3.
+    pub density: f64,
+    /// Bulk modulus K, Pa (3D value; the 2D models derive κ' from K and μ).
+    pub bulk_modulus: f64,
+    /// Shear modulus μ, Pa.
+    pub shear_modulus: f64,
+    /// Biot coefficient α, dimensionless, in [0, 1]. Default 0.
+    #[serde(default)]
+    pub biot_coefficient: f64,
+    /// Critical bond stretch s_c, dimensionless, > 0 (`inf` disables fracture).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub critical_stretch: Option<f64>,
+    /// Fracture energy G0, J/m^2: s_c from `fracture::critical_stretch_from_energy`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fracture_energy: Option<f64>,
+    /// Critical stretch from a bounded Karhunen–Loève Gaussian random field.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub random_critical_stretch: Option<RandomStretchConfig>,
+    /// Linear thermal expansion coefficient α_T, 1/K (used with
+    /// `SolidModel::set_temperature_change`). Default 0.
+    #[serde(default)]
+    pub thermal_expansion: f64,
+}
+
+/// Per-particle critical stretch s_c(x) = bounded(g(x), min, max), g a KL-truncated
+/// standard Gaussian random field; a bond takes the smaller of its two end values.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RandomStretchConfig {
+    /// `"exponential"` or `"squared_exponential"`.
+    pub covariance: Covariance,
+    /// Correlation length, m.
+    pub correlation_length: f64,
+    /// Lower bound of s_c (the report's 0.02).
+    pub min: f64,
+    /// Upper bound of s_c (the report's 0.08).
+    pub max: f64,
+    /// Seed of the KL coefficients.
+    pub seed: u64,
+    /// Fraction of the variance the truncated expansion keeps, in (0, 1]. Default 0.95.
+    #[serde(default = "default_captured")]
+    pub captured_variance: f64,
+    /// Coarse grid for the eigenproblem, points per axis (`[nx, ny]` or `[nx, ny, nz]`).
+    pub coarse: Vec<usize>,
+}
+
+fn default_captured() -> f64 {
+    0.95
+}
+
+/// Covariance kernel of the random field.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum Covariance {
+    /// exp(−r/ℓ).
+    Exponential,
+    /// exp(−r²/ℓ²).
+    SquaredExponential,
+}
+
+/// Peridynamic model choices.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelConfig {
+    /// 2D idealisation: `"strain"` or `"stress"` (required in 2D, not allowed in 3D).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plane: Option<Plane>,
+    /// Horizon δ, m, at least one spacing (about 3 spacings is usual).
+    pub horizon: f64,
+    /// Influence function ω(|ξ|): `"one"`, `"inverse_distance"` or `"gaussian"`.
+    pub influence: Influence,
+    /// Partial-volume correction at the horizon edge: `"none"` (default) or `"lammps"`.
+    #[serde(default)]
+    pub partial_volume: PartialVolume,
+    /// Bonds between particles of different blocks: `"weaker"` (default; the bond's
+    /// critical stretch is the smaller end value), `"stronger"` (the larger end value) or
+    /// `"none"` (no bonds across blocks: the blocks only touch). Within a block the smaller
+    /// end value is always used. The force of a cross-block bond is the LPS t_ij + t_ji
+    /// with each end's own material.
+    #[serde(default)]
+    pub interface: Interface,
+}
+
+/// 2D idealisation of the 3D material.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum Plane {
+    /// Plane strain (ε_zz = 0): κ' = K + μ/3.
+    Strain,
+    /// Plane stress (σ_zz = 0): κ' = 9Kμ/(3K + 4μ).
+    Stress,
+}
+
+/// Influence function ω(|ξ|).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum Influence {
+    /// ω = 1.
+    One,
+    /// ω = 1/|ξ| (LAMMPS peri/lps), 1/m.
+    InverseDistance,
+    /// ω = exp(−|ξ|²/δ²).
+    Gaussian,
+}
+
+impl Influence {
+    /// ω for a bond of reference length `r0` (m) and horizon `horizon` (m).
+    pub fn eval(self, r0: f64, horizon: f64) -> f64 {
+        match self {
+            Influence::One => 1.0,
+            Influence::InverseDistance => 1.0 / r0,
+            Influence::Gaussian => (-(r0 * r0) / (horizon * horizon)).exp(),
+        }
+    }
+}
+
+/// Partial-volume correction of the neighbour volume.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum PartialVolume {
+    /// Full volume V_j for every neighbour.
+    #[default]
+    None,
+    /// LAMMPS `vfrac_scale` β: 1 if r0 < δ − a/2, (δ + a/2 − r0)/a otherwise (a = lattice
+    /// spacing, or the mean cell size V^(1/d) of a mesh). Applied in m, θ and the force,
+    /// not in the damage.
+    Lammps,
+}
+
+/// Bonds between blocks (see [`ModelConfig::interface`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum Interface {
+    /// Cross-block bond s_c = min of the end values.
+    #[default]
+    Weaker,
+    /// Cross-block bond s_c = max of the end values.
+    Stronger,
+    /// No bonds across blocks.
+    None,
+}
+
+/// Integrator kind.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum IntegratorKind {
+    /// Explicit velocity Verlet (dynamics).
+    #[default]
+    Verlet,
+    /// Adaptive dynamic relaxation: each window is one quasi-static load step.
+    Adr,
+}
+
+/// Time integration settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IntegratorConfig {
+    /// `"verlet"` (default) or `"adr"`.
+    #[serde(default)]
+    pub kind: IntegratorKind,
+    /// Verlet: fraction of the estimated stable step used when `time_step` is not given,
+    /// in (0, 1]. Default 0.5.
+    #[serde(default = "default_safety")]
+    pub safety_factor: f64,
+    /// Verlet: mass-proportional damping c, 1/s (a = f/ρ − c v), ≥ 0. Default 0.
+    #[serde(default)]
+    pub damping: f64,
+    /// Verlet: fixed sub-step, s; must not exceed the stable step estimate (without the
+    /// safety factor). Windows are then cut into ceil(window/time_step) equal sub-steps.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_step: Option<f64>,
+    /// ADR: iteration limit per load step. Default 100000.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_iterations: Option<u32>,
+    /// ADR: convergence when the residual (|f| over free dofs relative to the force scale)
+    /// drops below this. Default 1e-6.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tolerance: Option<f64>,
+}
+
+fn default_safety() -> f64 {
+    0.5
+}
+
+impl Default for IntegratorConfig {
+    fn default() -> Self {
+        IntegratorConfig {
+            kind: IntegratorKind::Verlet,
+            safety_factor: default_safety(),
+            damping: 0.0,
+            time_step: None,
+            max_iterations: None,
+            tolerance: None,
+        }
+    }
+}
+
+/// Initial displacement u = H (X − c) on every particle (grips included), applied at
+/// construction after the bonds are built (the LAMMPS pre-strain).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InitialConfig {
+    /// H, `dim` rows of `dim` values (`H[r][c]` = ∂u_r/∂X_c).
+    pub displacement_gradient: Vec<Vec<f64>>,
+    /// c, m (`dim` values). Default origin.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub center: Option<Vec<f64>>,
+}
+
+/// A straight pre-notch (2D): every bond whose reference segment meets the closed segment
+/// `from`–`to` is broken at setup.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NotchConfig {
+    /// Start point, m.
+    pub from: [f64; 2],
+    /// End point, m.
+    pub to: [f64; 2],
+}
+
+/// A boundary condition on a particle set: the particles inside a box (`region`) or of a
+/// block (`block`), exactly one of the two.
+///
+/// Kinds: `fixed` (u = 0, v = 0), `roller` (u_c = 0 for `component`), `hold` (every
+/// component keeps the displacement it has at the first `advance`, v = 0: the LAMMPS
+/// grips), `displacement` (u_c = value + rate·t, or u_c(t) from `table` [[t, u], ...]),
+/// `velocity` (v_c = rate or v_c(t) from `table` [[t, v], ...], u_c = u_c(0) + ∫v),
+/// `body_force` (`vector` N/m^3 added to the force density), `initial_velocity` (`vector`
+/// m/s set at construction). Tables are piecewise linear in t, constant beyond their ends.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoundaryConfig {
+    /// Unique name (used in logs and errors).
+    pub name: String,
+    /// Inclusive box selecting the particles (by reference position).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub region: Option<RegionConfig>,
+    /// Block name selecting the particles (`"default"` = block 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub block: Option<String>,
+    /// Condition kind.
+    pub kind: BoundaryKind,
+    /// Component for `roller`, `displacement`, `velocity`: `"x"`, `"y"` or `"z"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub component: Option<Component>,
+    /// `displacement`: u_c(0), m. Default 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub value: Option<f64>,
+    /// `displacement`: du_c/dt, m/s; `velocity`: v_c, m/s. Default 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rate: Option<f64>,
+    /// `displacement` / `velocity`: time table `[[t, value], ...]`, t increasing.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub table: Option<Vec<[f64; 2]>>,
+    /// `body_force` (N/m^3) / `initial_velocity` (m/s): `dim` values.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vector: Option<Vec<f64>>,
+}
+
+/// Inclusive axis-aligned box, m (`z` ignored in 2D; absent = unbounded in 3D).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RegionConfig {
+    /// `[min, max]` along x, m.
+    pub x: [f64; 2],
+    /// `[min, max]` along y, m.
+    pub y: [f64; 2],
+    /// `[min, max]` along z, m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub z: Option<[f64; 2]>,
+}
+
+impl RegionConfig {
+    /// True when `p` (`dim` values) lies in the box widened by `tol`.
+    pub fn contains(&self, p: &[f64], tol: f64) -> bool {
+        let inside = |r: [f64; 2], v: f64| v >= r[0] - tol && v <= r[1] + tol;
+        inside(self.x, p[0])
+            && inside(self.y, p[1])
+            && (p.len() < 3 || self.z.is_none_or(|z| inside(z, p[2])))
+    }
+}
+
+/// Boundary condition kind (see [`BoundaryConfig`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum BoundaryKind {
+    /// u = 0 and v = 0 in every component.
+    Fixed,
+    /// u_c = 0, v_c = 0 for one component.
+    Roller,
+    /// Every component held at its displacement at the first `advance`, v = 0.
+    Hold,
+    /// One component prescribed: value + rate·t or a table.
+    Displacement,
+    /// One component's velocity prescribed: rate or a table.
+    Velocity,
+    /// Body force density `vector`, N/m^3.
+    BodyForce,
+    /// Initial velocity `vector`, m/s.
+    InitialVelocity,
+}
+
+/// Displacement component.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum Component {
+    /// x component (index 0).
+    X,
+    /// y component (index 1).
+    Y,
+    /// z component (index 2, 3D only).
+    Z,
+}
+
+impl Component {
+    /// Index of the component in a particle's `dim` values.
+    pub fn index(self) -> usize {
+        match self {
+            Component::X => 0,
+            Component::Y => 1,
+            Component::Z => 2,
+        }
+    }
+}
+
+/// An extra quantity of interest.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct QoiConfig {
+    /// `"crack_length"` (needs `from`) or `"fragments"`.
+    pub kind: QoiKind,
+    /// Name of the reported value (default `crack_length` / `fragment_count` and
+    /// `largest_fragment_mass`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// crack_length: start point, m (`dim` values).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub from: Option<Vec<f64>>,
+    /// crack_length: damage above which a particle counts as cracked. Default 0.5.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub threshold: Option<f64>,
+}
+
+/// Kind of an extra quantity of interest.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum QoiKind {
+    /// Crack length from a point: extent of the damaged particles connected to it, m.
+    CrackLength,
+    /// Fragments (connected components over intact bonds): count and largest mass.
+    Fragments,
+}
+
+/// Number of cells of size `h` along `[a, b]` (validated to be a whole number).
+pub(crate) fn cell_count(range: [f64; 2], h: f64) -> f64 {
+    ((range[1] - range[0]) / h).round()
+}
+
+impl SolidConfig {
+    /// Parses a `[solid]` table given as a TOML string (the table's contents, without the
+    /// `solid.` prefix). Does not validate.
+    pub fn from_toml_str(s: &str) -> Result<SolidConfig, toml::de::Error> {
+        toml::from_str(s)
+    }
+
+    /// Serialises to a TOML string that [`SolidConfig::from_toml_str`] reads back unchanged.
+    pub fn to_toml_string(&self) -> Result<String, toml::ser::Error> {
+        toml::to_string(self)
+    }
+
+    /// Spatial dimension when the config alone tells it: 3 for a lattice with `z`, 2
+    /// without, the generator's for a generated mesh; `None` for a gmsh mesh (its
+    /// dimension is known once loaded: [`SolidModel::dim`](crate::SolidModel::dim) is the
+    /// truth) or when neither `lattice` nor `mesh` is given.
+    pub fn dim(&self) -> Option<usize> {
+        if let Some(l) = &self.lattice {
+            return Some(if l.z.is_some() { 3 } else { 2 });
+        }
+        self.mesh.as_ref().and_then(|m| m.dim())
+    }
+
+    /// Lattice spacing, or `None` for a mesh.
+    pub fn spacing(&self) -> Option<f64> {
+        self.lattice.as_ref().map(|l| l.spacing)
+    }
+}

@@ -1,0 +1,414 @@
+//! [`SolidConfig::validate`] and the per-table checks it runs, with config-check's
+//! helpers; every error names its key relative to `[solid]`.
+
+use super::*;
+use config_check::{finite, in_range, interval, positive};
+use std::collections::HashSet;
+
+fn region(key: &str, r: &RegionConfig, dim: usize) -> Result<(), ConfigError> {
+    interval(key, r.x, true)?;
+    interval(key, r.y, true)?;
+    if let Some(z) = r.z {
+        if dim < 3 {
+            return Err(ConfigError::new(key, "`z` is only allowed in 3D"));
+        }
+        interval(key, z, true)?;
+    }
+    Ok(())
+}
+
+impl MaterialConfig {
+    fn validate(&self, key: &str, dim: usize) -> Result<(), ConfigError> {
+        let k = |s: &str| format!("{key}.{s}");
+        positive(&k("density"), self.density)?;
+        positive(&k("bulk_modulus"), self.bulk_modulus)?;
+        positive(&k("shear_modulus"), self.shear_modulus)?;
+        in_range(&k("biot_coefficient"), self.biot_coefficient, 0.0, 1.0)?;
+        finite(&k("thermal_expansion"), self.thermal_expansion)?;
+        let given = [
+            self.critical_stretch.is_some(),
+            self.fracture_energy.is_some(),
+            self.random_critical_stretch.is_some(),
+        ]
+        .iter()
+        .filter(|b| **b)
+        .count();
+        if given != 1 {
+            return Err(ConfigError::new(
+                k("critical_stretch"),
+                "exactly one of `critical_stretch`, `fracture_energy`, `random_critical_stretch` is required",
+            ));
+        }
+        if let Some(s) = self.critical_stretch {
+            if s.is_nan() || s <= 0.0 {
+                return Err(ConfigError::new(
+                    k("critical_stretch"),
+                    format!("must be positive (inf disables fracture), got {s}"),
+                ));
+            }
+        }
+        if let Some(g) = self.fracture_energy {
+            positive(&k("fracture_energy"), g)?;
+        }
+        if let Some(r) = &self.random_critical_stretch {
+            let rk = |s: &str| format!("{key}.random_critical_stretch.{s}");
+            positive(&rk("correlation_length"), r.correlation_length)?;
+            positive(&rk("min"), r.min)?;
+            positive(&rk("max"), r.max)?;
+            if r.max < r.min {
+                return Err(ConfigError::new(rk("max"), "must be >= min"));
+            }
+            if !(r.captured_variance > 0.0 && r.captured_variance <= 1.0) {
+                return Err(ConfigError::new(
+                    rk("captured_variance"),
+                    format!("must be in (0, 1], got {}", r.captured_variance),
+                ));
+            }
+            if r.coarse.len() != dim || r.coarse.iter().any(|&n| n < 2) {
+                return Err(ConfigError::new(
+                    rk("coarse"),
+                    format!("needs {dim} point counts, each >= 2"),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+impl SolidConfig {
+    /// Checks ranges and consistency; returns the first offending key.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let dim = match (&self.lattice, &self.mesh) {
+            (Some(_), Some(_)) => {
+                return Err(ConfigError::new(
+                    "mesh",
+                    "give either `lattice` or `mesh`, not both",
+                ))
+            }
+            (None, None) => {
+                return Err(ConfigError::new(
+                    "lattice",
+                    "`lattice` or `mesh` is required",
+                ))
+            }
+            (Some(l), None) => {
+                interval("lattice.x", l.x, false)?;
+                interval("lattice.y", l.y, false)?;
+                if let Some(z) = l.z {
+                    interval("lattice.z", z, false)?;
+                }
+                positive("lattice.spacing", l.spacing)?;
+                let mut count = 1.0;
+                let mut axes = vec![("lattice.x", l.x), ("lattice.y", l.y)];
+                if let Some(z) = l.z {
+                    axes.push(("lattice.z", z));
+                }
+                for (key, range) in axes {
+                    let cells = (range[1] - range[0]) / l.spacing;
+                    let n = cells.round();
+                    if n < 1.0 {
+                        return Err(ConfigError::new(
+                            key,
+                            format!(
+                                "extent {} is shorter than one spacing {}",
+                                range[1] - range[0],
+                                l.spacing
+                            ),
+                        ));
+                    }
+                    if (cells - n).abs() > CELL_COUNT_TOLERANCE {
+                        return Err(ConfigError::new(
+                            key,
+                            format!(
+                                "extent {} is not a whole number of cells of spacing {} ({cells} cells)",
+                                range[1] - range[0],
+                                l.spacing
+                            ),
+                        ));
+                    }
+                    count *= n;
+                }
+                if count > MAX_PARTICLES {
+                    return Err(ConfigError::new(
+                        "lattice.spacing",
+                        format!("gives {count:e} particles, more than the limit {MAX_PARTICLES:e}"),
+                    ));
+                }
+                let dim = if l.z.is_some() { 3 } else { 2 };
+                for (i, r) in l.remove.iter().enumerate() {
+                    region(&format!("lattice.remove[{i}]"), r, dim)?;
+                }
+                if self.model.horizon.is_finite() && self.model.horizon < l.spacing {
+                    return Err(ConfigError::new(
+                        "model.horizon",
+                        format!(
+                            "must be at least one lattice spacing ({}), got {}",
+                            l.spacing, self.model.horizon
+                        ),
+                    ));
+                }
+                dim
+            }
+            (None, Some(m)) => {
+                if !MESH_GENERATORS.contains(&m.generator()) {
+                    return Err(ConfigError::new(
+                        "mesh.generator",
+                        format!(
+                            "`{}` is not supported by the solid (use one of: {})",
+                            m.generator(),
+                            MESH_GENERATORS.join(", ")
+                        ),
+                    ));
+                }
+                m.validate().map_err(|e| e.within("mesh"))?;
+                m.dim().unwrap_or(0)
+            }
+        };
+
+        self.material.validate("material", dim.max(2))?;
+        let mut names: HashSet<&str> = HashSet::new();
+        names.insert("default");
+        for (i, b) in self.block.iter().enumerate() {
+            let key = |k: &str| format!("block[{i}].{k}");
+            if b.name.trim().is_empty() || !names.insert(b.name.as_str()) {
+                return Err(ConfigError::new(
+                    key("name"),
+                    format!(
+                        "must be non-empty and unique (and not `default`), got `{}`",
+                        b.name
+                    ),
+                ));
+            }
+            match (&b.region, &b.mesh_region) {
+                (Some(r), None) => region(&key("region"), r, dim.max(2))?,
+                (None, Some(_)) if self.mesh.is_some() => {}
+                (None, Some(_)) => {
+                    return Err(ConfigError::new(key("mesh_region"), "only with `mesh`"))
+                }
+                _ => {
+                    return Err(ConfigError::new(
+                        key("region"),
+                        "exactly one of `region` and `mesh_region` is required",
+                    ))
+                }
+            }
+            b.material.validate(&key("material"), dim.max(2))?;
+        }
+
+        positive("model.horizon", self.model.horizon)?;
+        match (dim, self.model.plane) {
+            (2, None) => {
+                return Err(ConfigError::new(
+                    "model.plane",
+                    "required in 2D (\"strain\" or \"stress\")",
+                ))
+            }
+            (3, Some(_)) => return Err(ConfigError::new("model.plane", "only allowed in 2D")),
+            _ => {}
+        }
+
+        let it = &self.integrator;
+        if !(it.safety_factor.is_finite() && it.safety_factor > 0.0 && it.safety_factor <= 1.0) {
+            return Err(ConfigError::new(
+                "integrator.safety_factor",
+                format!("must be in (0, 1], got {}", it.safety_factor),
+            ));
+        }
+        if !(it.damping.is_finite() && it.damping >= 0.0) {
+            return Err(ConfigError::new(
+                "integrator.damping",
+                format!("must be finite and >= 0 (1/s), got {}", it.damping),
+            ));
+        }
+        if let Some(dt) = it.time_step {
+            positive("integrator.time_step", dt)?;
+        }
+        if let Some(t) = it.tolerance {
+            positive("integrator.tolerance", t)?;
+        }
+        if it.max_iterations == Some(0) {
+            return Err(ConfigError::new(
+                "integrator.max_iterations",
+                "must be >= 1",
+            ));
+        }
+
+        if let Some(ini) = &self.initial {
+            let d = dim.max(2);
+            if ini.displacement_gradient.len() != d
+                || ini.displacement_gradient.iter().any(|r| r.len() != d)
+                || ini
+                    .displacement_gradient
+                    .iter()
+                    .flatten()
+                    .any(|v| !v.is_finite())
+            {
+                return Err(ConfigError::new(
+                    "initial.displacement_gradient",
+                    format!("needs {d} rows of {d} finite values"),
+                ));
+            }
+            if let Some(c) = &ini.center {
+                if c.len() != d || c.iter().any(|v| !v.is_finite()) {
+                    return Err(ConfigError::new(
+                        "initial.center",
+                        format!("needs {d} finite values"),
+                    ));
+                }
+            }
+        }
+
+        for (i, n) in self.notch.iter().enumerate() {
+            let key = format!("notch[{i}]");
+            if dim == 3 {
+                return Err(ConfigError::new(
+                    key,
+                    "notches are 2D only (remove particles in 3D)",
+                ));
+            }
+            if !n.from.iter().chain(n.to.iter()).all(|c| c.is_finite()) {
+                return Err(ConfigError::new(key, "end points must be finite"));
+            }
+            if n.from == n.to {
+                return Err(ConfigError::new(key, "has zero length (`from` == `to`)"));
+            }
+        }
+
+        let mut bnames = HashSet::new();
+        for (i, b) in self.boundary.iter().enumerate() {
+            let key = |k: &str| format!("boundary[{i}].{k}");
+            if b.name.trim().is_empty() {
+                return Err(ConfigError::new(key("name"), "must not be empty"));
+            }
+            if !bnames.insert(b.name.as_str()) {
+                return Err(ConfigError::new(
+                    key("name"),
+                    format!("`{}` is used by an earlier boundary", b.name),
+                ));
+            }
+            match (&b.region, &b.block) {
+                (Some(r), None) => region(&key("region"), r, dim.max(2))?,
+                (None, Some(name)) => {
+                    if !names.contains(name.as_str()) {
+                        return Err(ConfigError::new(
+                            key("block"),
+                            format!("no block named `{name}`"),
+                        ));
+                    }
+                }
+                _ => {
+                    return Err(ConfigError::new(
+                        key("region"),
+                        "exactly one of `region` and `block` is required",
+                    ))
+                }
+            }
+            let needs_component = matches!(
+                b.kind,
+                BoundaryKind::Roller | BoundaryKind::Displacement | BoundaryKind::Velocity
+            );
+            let allowed: &[&str] = match b.kind {
+                BoundaryKind::Fixed | BoundaryKind::Hold => &[],
+                BoundaryKind::Roller => &["component"],
+                BoundaryKind::Displacement => &["component", "value", "rate", "table"],
+                BoundaryKind::Velocity => &["component", "rate", "table"],
+                BoundaryKind::BodyForce | BoundaryKind::InitialVelocity => &["vector"],
+            };
+            for (k, present) in [
+                ("component", b.component.is_some()),
+                ("value", b.value.is_some()),
+                ("rate", b.rate.is_some()),
+                ("table", b.table.is_some()),
+                ("vector", b.vector.is_some()),
+            ] {
+                if present && !allowed.contains(&k) {
+                    return Err(ConfigError::new(
+                        key(k),
+                        format!("not allowed with kind = \"{:?}\"", b.kind).to_lowercase(),
+                    ));
+                }
+            }
+            if needs_component {
+                match b.component {
+                    None => {
+                        return Err(ConfigError::new(
+                            key("component"),
+                            "required with this kind (\"x\", \"y\" or \"z\")",
+                        ))
+                    }
+                    Some(c) if c.index() >= dim.max(2) => {
+                        return Err(ConfigError::new(key("component"), "`z` is 3D only"))
+                    }
+                    _ => {}
+                }
+            }
+            for (k, v) in [("value", b.value), ("rate", b.rate)] {
+                if let Some(v) = v {
+                    if !v.is_finite() {
+                        return Err(ConfigError::new(key(k), format!("must be finite, got {v}")));
+                    }
+                }
+            }
+            if let Some(t) = &b.table {
+                if b.rate.is_some() || b.value.is_some() {
+                    return Err(ConfigError::new(
+                        key("table"),
+                        "give either `table` or `value`/`rate`",
+                    ));
+                }
+                if t.is_empty()
+                    || t.iter().flatten().any(|v| !v.is_finite())
+                    || t.windows(2).any(|w| w[1][0] <= w[0][0])
+                {
+                    return Err(ConfigError::new(
+                        key("table"),
+                        "needs at least one finite [t, value] row with increasing t",
+                    ));
+                }
+            }
+            if matches!(
+                b.kind,
+                BoundaryKind::BodyForce | BoundaryKind::InitialVelocity
+            ) {
+                match &b.vector {
+                    Some(v) if v.len() == dim.max(2) && v.iter().all(|x| x.is_finite()) => {}
+                    _ => {
+                        return Err(ConfigError::new(
+                            key("vector"),
+                            format!("needs {} finite values", dim.max(2)),
+                        ))
+                    }
+                }
+            }
+        }
+
+        for (i, q) in self.qoi.iter().enumerate() {
+            let key = |k: &str| format!("qoi[{i}].{k}");
+            match q.kind {
+                QoiKind::CrackLength => match &q.from {
+                    Some(p) if p.len() == dim.max(2) && p.iter().all(|x| x.is_finite()) => {}
+                    _ => {
+                        return Err(ConfigError::new(
+                            key("from"),
+                            format!(
+                                "crack_length needs `from` with {} finite values",
+                                dim.max(2)
+                            ),
+                        ))
+                    }
+                },
+                QoiKind::Fragments => {
+                    if q.from.is_some() || q.threshold.is_some() {
+                        return Err(ConfigError::new(key("from"), "not used by `fragments`"));
+                    }
+                }
+            }
+            if let Some(t) = q.threshold {
+                if !(0.0..=1.0).contains(&t) {
+                    return Err(ConfigError::new(key("threshold"), "must be in [0, 1]"));
+                }
+            }
+        }
+        Ok(())
+    }
+}

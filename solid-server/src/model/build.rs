@@ -1,0 +1,367 @@
+//! [`SolidModel::new`]: validation, particles, blocks, bonds, notches, weighted volumes,
+//! critical stretches, constraints and the initial state. Every refusal is a
+//! [`SolidError::Config`] naming the key relative to `[solid]`.
+
+use super::{Caches, Params, SolidModel, SolidState};
+use crate::bond_list::build_bond_list;
+use crate::boundary::build_constraints;
+use crate::config::{Interface, MaterialConfig, PartialVolume, Plane, SolidConfig};
+use crate::damage::apply_notch_list;
+use crate::error::SolidError;
+use crate::integrator::{micromodulus_2d, micromodulus_3d, stable_time_step};
+use crate::kernel::{self, BlockMaterial, Ctx, Soa, StretchRule, WeightFn};
+use crate::lattice::{lattice, locality_order, mesh_particles};
+use crate::lps::{biot_in_plane, kappa_prime, LpsParams};
+use crate::ConfigError;
+use rayon::prelude::*;
+
+/// Relative (to the spacing) widening of boundary boxes against round-off.
+const REGION_REL_TOL: f64 = 1.0e-9;
+
+fn block_material(dim: usize, plane: Option<Plane>, m: &MaterialConfig) -> BlockMaterial {
+    let (k, mu) = (m.bulk_modulus, m.shear_modulus);
+    if dim == 3 {
+        BlockMaterial {
+            kappa: k,
+            mu,
+            alpha: m.biot_coefficient,
+            tau: 3.0 * k * m.thermal_expansion,
+            density: m.density,
+        }
+    } else {
+        let plane = plane.unwrap_or(Plane::Strain);
+        let kp = kappa_prime(plane, k, mu);
+        BlockMaterial {
+            kappa: kp,
+            mu,
+            alpha: biot_in_plane(plane, k, mu, m.biot_coefficient),
+            tau: match plane {
+                Plane::Strain => 3.0 * k * m.thermal_expansion,
+                Plane::Stress => 2.0 * kp * m.thermal_expansion,
+            },
+            density: m.density,
+        }
+    }
+}
+
+impl SolidModel {
+    /// Validates `cfg`, builds particles, families, pre-notches, boundary sets and the
+    /// initial state.
+    ///
+    /// `mesh` is the mesh `cfg.mesh` describes, built by the caller (the library reads no
+    /// file: a generator spec gives it with [`mesh::MeshSpec::generate`], a gmsh spec with
+    /// `mesh::io::load`); it must be `None` for a lattice. Refusals are
+    /// [`SolidError::Config`] with the key relative to `[solid]`: besides
+    /// [`SolidConfig::validate`], a mesh missing or unexpected (`mesh`), a mesh whose
+    /// dimension contradicts `model.plane`, a horizon longer than the body
+    /// (`model.horizon`), a boundary or block selecting no particle
+    /// (`boundary[i].region`), a fixed step above the stable estimate
+    /// (`integrator.time_step`).
+    pub fn new(cfg: &SolidConfig, mesh: Option<mesh::Mesh>) -> Result<SolidModel, SolidError> {
+        cfg.validate()?;
+        // Particles and their mesh regions.
+        let (mut particles, region_names) = match (&cfg.lattice, &cfg.mesh, mesh) {
+            (Some(l), _, None) => (lattice(l), Vec::new()),
+            (Some(_), _, Some(_)) => {
+                return Err(ConfigError::new(
+                    "mesh",
+                    "a mesh was given but the config uses `lattice`",
+                )
+                .into())
+            }
+            (None, Some(_), None) => {
+                return Err(ConfigError::new(
+                    "mesh",
+                    "the mesh must be built by the caller and passed to `SolidModel::new`",
+                )
+                .into())
+            }
+            (None, Some(spec), Some(mesh)) => {
+                if let Some(d) = spec.dim() {
+                    if d != mesh.dim {
+                        return Err(ConfigError::new(
+                            "mesh",
+                            format!("the given mesh is {}D, the spec {d}D", mesh.dim),
+                        )
+                        .into());
+                    }
+                }
+                (mesh_particles(&mesh), mesh.region_names.clone())
+            }
+            (None, None, _) => unreachable!("validated"),
+        };
+        let dim = particles.dim;
+        if particles.is_empty() {
+            let key = if cfg.lattice.is_some() {
+                "lattice"
+            } else {
+                "mesh"
+            };
+            return Err(ConfigError::new(key, "no particles").into());
+        }
+        if dim == 2 && cfg.model.plane.is_none() {
+            return Err(ConfigError::new("model.plane", "required in 2D").into());
+        }
+        if dim == 3 && cfg.model.plane.is_some() {
+            return Err(ConfigError::new("model.plane", "only allowed in 2D").into());
+        }
+        let n = particles.len();
+        let spacing = cfg.spacing().unwrap_or_else(|| {
+            (particles.volumes.iter().sum::<f64>() / n as f64).powf(1.0 / dim as f64)
+        });
+        let tol = REGION_REL_TOL * spacing;
+        check_horizon_fits(dim, &particles.positions, spacing, cfg.model.horizon)?;
+
+        // Blocks: 0 = `[material]`, k = block[k − 1]; later entries win.
+        let mut block_names = vec!["default".to_string()];
+        let mut mats = vec![&cfg.material];
+        let mut block_ids = vec![0u32; n];
+        for (k, b) in cfg.block.iter().enumerate() {
+            block_names.push(b.name.clone());
+            mats.push(&b.material);
+            let id = (k + 1) as u32;
+            let region_id = match &b.mesh_region {
+                Some(name) => Some(region_names.iter().position(|r| r == name).ok_or_else(|| {
+                    ConfigError::new(
+                        format!("block[{k}].mesh_region"),
+                        format!("the mesh has no region `{name}` ({region_names:?})"),
+                    )
+                })? as u32),
+                None => None,
+            };
+            let mut hits = 0usize;
+            for (i, bid) in block_ids.iter_mut().enumerate() {
+                let hit = match (&b.region, region_id) {
+                    (Some(r), _) => r.contains(&particles.positions[i * dim..(i + 1) * dim], tol),
+                    (None, Some(rid)) => particles.regions[i] == rid,
+                    _ => false,
+                };
+                if hit {
+                    *bid = id;
+                    hits += 1;
+                }
+            }
+            if hits == 0 {
+                let key = if b.region.is_some() {
+                    "region"
+                } else {
+                    "mesh_region"
+                };
+                return Err(ConfigError::new(
+                    format!("block[{k}].{key}"),
+                    format!("selects no particle (block `{}`)", b.name),
+                )
+                .into());
+            }
+        }
+        particles.regions = block_ids;
+
+        // Locality order, then bonds. A lattice keeps its raster order (x fastest): a
+        // lattice translation is then an index shift, so the bonds of a block of
+        // consecutive sites share slots and the kernels read neighbours contiguously
+        // (`bond_list`). Mesh particles go into Morton-of-cells order.
+        if cfg.lattice.is_none() {
+            let order = locality_order(dim, &particles.positions, cfg.model.horizon);
+            particles.permute(&order);
+        }
+        let block_ids = std::mem::take(&mut particles.regions);
+        let keep_all = |_: usize, _: usize| true;
+        let same_block = |i: usize, j: usize| block_ids[i] == block_ids[j];
+        let keep: &(dyn Fn(usize, usize) -> bool + Sync) = match cfg.model.interface {
+            Interface::None => &same_block,
+            _ => &keep_all,
+        };
+        let mut bonds = build_bond_list(dim, &particles.positions, cfg.model.horizon, keep);
+        let mut notch_broken = 0;
+        for notch in &cfg.notch {
+            notch_broken +=
+                apply_notch_list(&particles.positions, &mut bonds, notch.from, notch.to);
+        }
+
+        let weight = WeightFn {
+            influence: cfg.model.influence,
+            horizon: cfg.model.horizon,
+            beta_spacing: match cfg.model.partial_volume {
+                PartialVolume::None => None,
+                PartialVolume::Lammps => Some(spacing),
+            },
+        };
+        let materials: Vec<BlockMaterial> = mats
+            .iter()
+            .map(|m| block_material(dim, cfg.model.plane, m))
+            .collect();
+        let inv_rho: Vec<f64> = materials.iter().map(|m| 1.0 / m.density).collect();
+        let m0 = &cfg.material;
+        let params0 = LpsParams {
+            dim,
+            kappa: materials[0].kappa,
+            mu: m0.shear_modulus,
+            alpha: materials[0].alpha,
+        };
+
+        let positions_soa = Soa::from_aos(dim, &particles.positions);
+        let mut m = vec![0.0; n];
+        {
+            let ctx = Ctx {
+                dim,
+                positions: &particles.positions,
+                positions_soa: &positions_soa,
+                volumes: &particles.volumes,
+                block: &block_ids,
+                weight,
+                materials: &materials,
+                m: &[],
+            };
+            kernel::weighted_volume(&ctx, &bonds, &mut m);
+        }
+
+        // Critical stretch per particle.
+        let mut sc = vec![0f32; n];
+        for (k, mat) in mats.iter().enumerate() {
+            let key = if k == 0 {
+                "material".to_string()
+            } else {
+                format!("block[{}].material", k - 1)
+            };
+            let values = crate::wiring::critical_stretch(
+                &key,
+                dim,
+                cfg.model.plane,
+                cfg.model.horizon,
+                mat,
+                &particles.positions,
+                &block_ids,
+                k as u32,
+            )?;
+            for (i, s) in values {
+                sc[i] = s as f32;
+            }
+        }
+
+        let setup = build_constraints(
+            dim,
+            &particles.positions,
+            &block_ids,
+            &block_names,
+            &cfg.boundary,
+            tol,
+        )?;
+
+        let mut u = vec![0.0; n * dim];
+        if let Some(ini) = &cfg.initial {
+            let h = &ini.displacement_gradient;
+            let c = ini.center.clone().unwrap_or_else(|| vec![0.0; dim]);
+            u.par_chunks_mut(dim)
+                .zip(particles.positions.par_chunks(dim))
+                .for_each(|(ui, x)| {
+                    for r in 0..dim {
+                        ui[r] = (0..dim).map(|cc| h[r][cc] * (x[cc] - c[cc])).sum();
+                    }
+                });
+        }
+        let mut v = vec![0.0; n * dim];
+        for (i, vec) in &setup.initial_velocity {
+            v[i * dim..(i + 1) * dim].copy_from_slice(&vec[..dim]);
+        }
+
+        let it = &cfg.integrator;
+        let dt_estimate = stable_time_step(&bonds, &particles.volumes, &|i| {
+            let mat = &materials[block_ids[i] as usize];
+            let c = if dim == 3 {
+                micromodulus_3d(mat.kappa, cfg.model.horizon)
+            } else {
+                micromodulus_2d(mat.kappa, cfg.model.horizon)
+            };
+            (mat.density, c)
+        });
+        let dt_stable = match it.time_step {
+            Some(dt) => {
+                if dt > dt_estimate {
+                    return Err(ConfigError::new(
+                        "integrator.time_step",
+                        format!("{dt} s exceeds the stable step estimate {dt_estimate} s"),
+                    )
+                    .into());
+                }
+                dt
+            }
+            None => it.safety_factor * dt_estimate,
+        };
+
+        let params = Params {
+            dim,
+            positions: particles.positions,
+            positions_soa,
+            volumes: particles.volumes,
+            block_ids,
+            block_names,
+            m,
+            materials,
+            inv_rho,
+            params0,
+            weight,
+            rule: match cfg.model.interface {
+                Interface::Stronger => StretchRule::MaxAcross,
+                _ => StretchRule::Min,
+            },
+            sc,
+            body: setup.body_force,
+            constraints: setup.constraints,
+            damping: it.damping,
+            kind: it.kind,
+            adr_max_iterations: it.max_iterations.unwrap_or(100_000),
+            adr_tolerance: it.tolerance.unwrap_or(1.0e-6),
+            qoi: cfg.qoi.clone(),
+            dt_estimate,
+            dt_stable,
+        };
+        let state = SolidState {
+            displacement: u,
+            velocity: v,
+            force: vec![0.0; n * dim],
+            force_current: false,
+            regular_intact: bonds.reg_intact.clone(),
+            irregular_intact: bonds.irr_intact.clone(),
+            damage: vec![0.0; n],
+            broken_bonds: notch_broken / 2,
+            capture_time: None,
+            captured: vec![0.0; params.constraints.list.len()],
+            pore_pressure: vec![0.0; n],
+            temperature_change: None,
+        };
+        let mut model = SolidModel {
+            params,
+            bonds,
+            state,
+            cache: Caches::new(n),
+        };
+        model.update_damage();
+        Ok(model)
+    }
+}
+
+/// `model.horizon` must not exceed the body: longer than every extent of the body (the
+/// particles' bounding box plus one `spacing`), one family would be the whole body.
+fn check_horizon_fits(
+    dim: usize,
+    positions: &[f64],
+    spacing: f64,
+    horizon: f64,
+) -> Result<(), ConfigError> {
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for x in positions.chunks_exact(dim) {
+        for k in 0..dim {
+            lo[k] = lo[k].min(x[k]);
+            hi[k] = hi[k].max(x[k]);
+        }
+    }
+    let longest = (0..dim).map(|k| hi[k] - lo[k]).fold(0.0, f64::max) + spacing;
+    if horizon > longest {
+        return Err(ConfigError::new(
+            "model.horizon",
+            format!("{horizon} m is longer than the body (largest extent {longest} m)"),
+        ));
+    }
+    Ok(())
+}
