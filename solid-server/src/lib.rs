@@ -68,3 +68,6 @@ mod tests3d;
 
 #[cfg(test)]
 mod tests_state;
+
+#[cfg(test)]
+mod tests_validation;

@@ -3,6 +3,7 @@
 use crate::config::SolidConfig;
 use crate::test_support::on_threads;
 use crate::SolidModel;
+use nalgebra::{Matrix3, Vector3};
 
 use crate::anchor::lammps_plate;
 
@@ -47,40 +48,40 @@ fn nearest(m: &SolidModel, p: &[f64]) -> usize {
         .expect("particles")
 }
 
-/// Site stress σ_ab = Σ_j V_j t_ij (Y_a/|Y|) ξ_b, t_ij = β ω (A_i r0 + B_i e) (the
-/// force-state moment of i's own bonds), from the last force pass.
-fn site_stress(m: &SolidModel, i: usize) -> [[f64; 3]; 3] {
+/// Site stress σ = Σ_j V_j t_ij (Y/|Y|) ⊗ ξ, t_ij = β ω (A_i r0 + B_i e) (the force-state
+/// moment of i's own bonds), from the last force pass; in 2D the third row and column
+/// are zero.
+fn site_stress(m: &SolidModel, i: usize) -> Matrix3<f64> {
     let d = m.dim();
-    let (x, u, b) = (m.positions(), m.displacement(), m.bonds());
+    let (x, u) = (m.positions(), m.displacement());
+    // The vector of particle p in a flat field, zero beyond `d`.
+    let at = |v: &[f64], p: usize| Vector3::from_fn(|k, _| if k < d { v[p * d + k] } else { 0.0 });
     let [ai, bi] = m.coefficients()[i];
     let wf = m.weight_fn();
-    let mut s = [[0.0; 3]; 3];
-    for bd in b.family(i) {
+    let mut s = Matrix3::zeros();
+    for bd in m.bonds().family(i) {
         if !bd.intact {
             continue;
         }
         let (j, r0) = (bd.j, bd.r0);
-        let xi: Vec<f64> = (0..d).map(|k| x[j * d + k] - x[i * d + k]).collect();
-        let y: Vec<f64> = (0..d)
-            .map(|k| xi[k] + u[j * d + k] - u[i * d + k])
-            .collect();
-        let ylen = y.iter().map(|v| v * v).sum::<f64>().sqrt();
-        let r = xi.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let xi = at(x, j) - at(x, i);
+        let y = xi + at(u, j) - at(u, i);
+        let (ylen, r) = (y.norm(), xi.norm());
         let e = ylen - r;
         let t = wf.wr0(r0) / r0 * (ai * r0 + bi * e) * m.volumes()[j];
-        for p in 0..d {
-            for q in 0..d {
-                s[p][q] += t * y[p] / ylen * xi[q];
-            }
-        }
+        s += (y * t / ylen) * xi.transpose();
     }
     s
 }
 
-fn with_gradient(cfg: &mut SolidConfig, h: [[f64; 3]; 3], c: [f64; 3]) {
+/// u = H (X − c) on every particle at construction (the leading `dim` × `dim` block of
+/// `h` used).
+fn with_gradient(cfg: &mut SolidConfig, h: Matrix3<f64>, c: [f64; 3]) {
     let d = cfg.dim().expect("a lattice");
     cfg.initial = Some(crate::config::InitialConfig {
-        displacement_gradient: (0..d).map(|r| h[r][..d].to_vec()).collect(),
+        displacement_gradient: (0..d)
+            .map(|r| (0..d).map(|q| h[(r, q)]).collect())
+            .collect(),
         center: Some(c[..d].to_vec()),
     });
 }
@@ -93,11 +94,12 @@ fn lammps_interior_anchors_and_exact_dilatation() {
     for (pv, m_anchor) in [("lammps", 230.93), ("none", 285.22)] {
         let mut cfg = cube(13, "inverse_distance", pv, "");
         // An arbitrary small homogeneous deformation: θ = tr H exactly in the bulk.
-        let h = [
-            [3e-7, 1e-7, -2e-7],
-            [0.5e-7, -1e-7, 0.7e-7],
-            [-1e-7, 2e-7, 4e-7],
-        ];
+        #[rustfmt::skip]
+        let h = Matrix3::new(
+            3e-7, 1e-7, -2e-7,
+            0.5e-7, -1e-7, 0.7e-7,
+            -1e-7, 2e-7, 4e-7,
+        );
         with_gradient(&mut cfg, h, centre);
         let mut m = crate::test_support::model(&cfg).expect("model");
         let c = nearest(&m, &centre);
@@ -105,7 +107,7 @@ fn lammps_interior_anchors_and_exact_dilatation() {
         let ma4 = m.weighted_volume()[c] / a.powi(4);
         assert!((ma4 - m_anchor).abs() < 0.005, "{pv}: m = {ma4} a^4");
         m.evaluate_forces();
-        let tr = h[0][0] + h[1][1] + h[2][2];
+        let tr = h.trace();
         let mut checked = 0;
         for i in 0..m.num_particles() {
             let p = &m.positions()[3 * i..3 * i + 3];
@@ -138,49 +140,39 @@ fn bulk_stress_3d_matches_continuum() {
     for (pv, shear_anchor, axes_anchor) in [("lammps", 1.060, 0.910), ("none", 1.086, 0.871)] {
         // Isotropic expansion: σ = 3Kε I (exact: e_d = 0).
         let mut cfg = cube(13, "inverse_distance", pv, "");
-        with_gradient(
-            &mut cfg,
-            [[eps, 0.0, 0.0], [0.0, eps, 0.0], [0.0, 0.0, eps]],
-            centre,
-        );
+        with_gradient(&mut cfg, Matrix3::from_diagonal_element(eps), centre);
         let mut m = crate::test_support::model(&cfg).expect("model");
         m.evaluate_forces();
         let c = nearest(&m, &centre);
         let s = site_stress(&m, c);
         for p in 0..3 {
             assert!(
-                (s[p][p] - 3.0 * k * eps).abs() < 1e-6 * 3.0 * k * eps,
+                (s[(p, p)] - 3.0 * k * eps).abs() < 1e-6 * 3.0 * k * eps,
                 "{s:?}"
             );
             for q in 0..3 {
                 if p != q {
-                    assert!(s[p][q].abs() < 1e-6 * k * eps, "{s:?}");
+                    assert!(s[(p, q)].abs() < 1e-6 * k * eps, "{s:?}");
                 }
             }
         }
         // Simple shear ε_xy = ε (u = ε(y, x, 0)): σ_xy = 2 μ_eff ε; the cubic lattice gives
         // μ_eff/μ = 1.086 (1.060 with β) by direct summation (bench/lammps/README.md).
         let mut cfg = cube(13, "inverse_distance", pv, "");
-        with_gradient(
-            &mut cfg,
-            [[0.0, eps, 0.0], [eps, 0.0, 0.0], [0.0; 3]],
-            centre,
-        );
+        let shear = Matrix3::new(0.0, eps, 0.0, eps, 0.0, 0.0, 0.0, 0.0, 0.0);
+        with_gradient(&mut cfg, shear, centre);
         let mut m = crate::test_support::model(&cfg).expect("model");
         m.evaluate_forces();
         let s = site_stress(&m, c);
-        let r_xy = s[0][1] / (2.0 * mu * eps);
+        let r_xy = s[(0, 1)] / (2.0 * mu * eps);
         // Pure shear along the axes (u = ε(x, −y, 0)): (σ_xx − σ_yy)/2 = 2 μ_eff' ε.
         let mut cfg = cube(13, "inverse_distance", pv, "");
-        with_gradient(
-            &mut cfg,
-            [[eps, 0.0, 0.0], [0.0, -eps, 0.0], [0.0; 3]],
-            centre,
-        );
+        let pure = Matrix3::from_diagonal(&Vector3::new(eps, -eps, 0.0));
+        with_gradient(&mut cfg, pure, centre);
         let mut m = crate::test_support::model(&cfg).expect("model");
         m.evaluate_forces();
         let s2 = site_stress(&m, c);
-        let r_axes = (s2[0][0] - s2[1][1]) / 2.0 / (2.0 * mu * eps);
+        let r_axes = (s2[(0, 0)] - s2[(1, 1)]) / 2.0 / (2.0 * mu * eps);
         eprintln!("{pv}: μ_eff/μ xy shear {r_xy:.4}, axis-aligned pure shear {r_axes:.4}");
         // README: 1.086 / 1.060 for xy shear, 0.871 / 0.910 "along the cube diagonal"
         // (the axis-aligned pure shear x − y, whose principal axes are the face diagonals).
@@ -235,40 +227,42 @@ fn plane_strain_and_stress_uniaxial_states_match_e_nu() {
     let centre = [10.5e-3, 10.5e-3, 0.0];
     // Plane strain, uniaxial strain ε_xx = ε: σ_xx = (λ + 2μ)ε = E(1−ν)/((1+ν)(1−2ν)) ε.
     let mut cfg = square(21, "strain");
-    with_gradient(&mut cfg, [[eps, 0.0, 0.0], [0.0; 3], [0.0; 3]], centre);
+    let uniaxial = Matrix3::from_diagonal(&Vector3::new(eps, 0.0, 0.0));
+    with_gradient(&mut cfg, uniaxial, centre);
     let mut m = crate::test_support::model(&cfg).expect("model");
     m.evaluate_forces();
     let c = nearest(&m, &centre);
     let s = site_stress(&m, c);
     let kp = lambda + mu;
     assert!(
-        (s[0][0] - (kp + mu_a) * eps).abs() < 1e-6 * s[0][0],
+        (s[(0, 0)] - (kp + mu_a) * eps).abs() < 1e-6 * s[(0, 0)],
         "{s:?}"
     );
     assert!(
-        (s[1][1] - (kp - mu_a) * eps).abs() < 1e-6 * s[0][0],
+        (s[(1, 1)] - (kp - mu_a) * eps).abs() < 1e-6 * s[(0, 0)],
         "{s:?}"
     );
     let cont = e_mod * (1.0 - nu) / ((1.0 + nu) * (1.0 - 2.0 * nu)) * eps;
-    assert!((s[0][0] / cont - 1.0).abs() < 0.02, "{} vs {cont}", s[0][0]);
-    assert!((s[1][1] / (lambda * eps) - 1.0).abs() < 0.05);
+    assert!(
+        (s[(0, 0)] / cont - 1.0).abs() < 0.02,
+        "{} vs {cont}",
+        s[(0, 0)]
+    );
+    assert!((s[(1, 1)] / (lambda * eps) - 1.0).abs() < 0.05);
     // Plane stress, uniaxial stress: u = ε(x, −ν y): σ_xx = Eε, σ_yy = 0.
     let mut cfg = square(21, "stress");
-    with_gradient(
-        &mut cfg,
-        [[eps, 0.0, 0.0], [0.0, -nu * eps, 0.0], [0.0; 3]],
-        centre,
-    );
+    let uniaxial_stress = Matrix3::from_diagonal(&Vector3::new(eps, -nu * eps, 0.0));
+    with_gradient(&mut cfg, uniaxial_stress, centre);
     let mut m = crate::test_support::model(&cfg).expect("model");
     m.evaluate_forces();
     let s = site_stress(&m, c);
     let half = 0.5 * e_mod * eps;
     assert!(
-        (s[0][0] - half * (1.0 + 88.0 / 85.0)).abs() < 1e-6 * s[0][0],
+        (s[(0, 0)] - half * (1.0 + 88.0 / 85.0)).abs() < 1e-6 * s[(0, 0)],
         "{s:?}"
     );
-    assert!((s[0][0] / (e_mod * eps) - 1.0).abs() < 0.02, "{s:?}");
-    assert!(s[1][1].abs() < 0.02 * e_mod * eps, "{s:?}");
+    assert!((s[(0, 0)] / (e_mod * eps) - 1.0).abs() < 0.02, "{s:?}");
+    assert!(s[(1, 1)].abs() < 0.02 * e_mod * eps, "{s:?}");
 }
 
 #[test]
