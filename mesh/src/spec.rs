@@ -236,6 +236,15 @@ impl MeshSpec {
         }
     }
 
+    /// The key, relative to the table holding the spec, that a failure to build the mesh
+    /// is reported under: `mesh.file` for a Gmsh file, `mesh` for a generator.
+    pub fn source_key(&self) -> &'static str {
+        match self {
+            MeshSpec::Gmsh { .. } => "mesh.file",
+            _ => "mesh",
+        }
+    }
+
     /// Spatial dimension (`None` for a Gmsh file: known once read).
     pub fn dim(&self) -> Option<usize> {
         match self {

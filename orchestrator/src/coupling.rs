@@ -264,6 +264,14 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
     for id in FieldId::ALL {
         fields.insert(id, FieldChannel::create(&node, &names, id)?);
     }
+    // Subscribe to every configured source before the servers start: field services keep
+    // no history, and the servers publish their initial state (window 0) at setup.
+    let mut sources: std::collections::HashMap<FieldId, FieldReader> = Default::default();
+    for (source, _) in &cfg.exchanges {
+        if !sources.contains_key(source) {
+            sources.insert(*source, fields[source].reader()?);
+        }
+    }
     let geometry_readers: Vec<(Role, GeometryReader)> = Role::ALL
         .into_iter()
         .map(|role| Ok((role, GeometryChannel::create(&node, &names, role)?.subscriber()?)))
@@ -355,7 +363,9 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
         routes.push(Route {
             from: e.from,
             to: e.to,
-            reader: fields[&e.source].reader()?,
+            reader: sources
+                .remove(&e.source)
+                .ok_or_else(|| anyhow!("`{}` feeds two exchanges", e.source.key()))?,
             source_len,
             mapper: disc.mapper(e.mapping, &locator, cfg)?,
             writer: fields[&e.target].writer(target_len, 1)?,
