@@ -106,7 +106,10 @@ pub fn interval(key: &str, v: [f64; 2], allow_empty: bool) -> Result<(), ConfigE
 /// A list of `(time, value)` points must have finite entries and strictly increasing times.
 pub fn time_table(key: &str, points: &[(f64, f64)]) -> Result<(), ConfigError> {
     if points.is_empty() {
-        return Err(ConfigError::new(key, "needs at least one (time, value) point"));
+        return Err(ConfigError::new(
+            key,
+            "needs at least one (time, value) point",
+        ));
     }
     for (i, (t, v)) in points.iter().enumerate() {
         if !(t.is_finite() && v.is_finite()) {
@@ -118,7 +121,10 @@ pub fn time_table(key: &str, points: &[(f64, f64)]) -> Result<(), ConfigError> {
         if i > 0 && (*t <= points[i - 1].0 || t.is_nan()) {
             return Err(ConfigError::new(
                 format!("{key}[{i}]"),
-                format!("times must increase strictly, got {} then {t}", points[i - 1].0),
+                format!(
+                    "times must increase strictly, got {} then {t}",
+                    points[i - 1].0
+                ),
             ));
         }
     }

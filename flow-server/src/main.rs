@@ -30,7 +30,8 @@ fn build(table: &ServerTable) -> Result<FlowModel, String> {
     let cfg: FlowConfig =
         toml::from_str(table.toml).map_err(|e| format!("`flow`: {}", e.message()))?;
     cfg.validate().map_err(|e| e.within("flow").to_string())?;
-    let mesh = mesh::io::load(&cfg.mesh, table.base_dir).map_err(|e| format!("`flow.{}`: {e}", cfg.mesh.source_key()))?;
+    let mesh = mesh::io::load(&cfg.mesh, table.base_dir)
+        .map_err(|e| format!("`flow.{}`: {e}", cfg.mesh.source_key()))?;
     FlowModel::new(&cfg, mesh).map_err(named)
 }
 

@@ -291,7 +291,12 @@ fn validate(path: &Path, config: RunConfig, beside: &Path) -> Result<ValidatedCo
 
 /// Runs `EXE check CONFIG`: the server judges its own table. A refusal (exit code 2)
 /// carries the server's message, which names the file and the key.
-fn server_check(role: Role, exe: &Path, config: &Path, limit: Duration) -> Result<CheckReport, String> {
+fn server_check(
+    role: Role,
+    exe: &Path,
+    config: &Path,
+    limit: Duration,
+) -> Result<CheckReport, String> {
     let child = Command::new(exe)
         .arg("check")
         .arg(config)
@@ -300,7 +305,12 @@ fn server_check(role: Role, exe: &Path, config: &Path, limit: Duration) -> Resul
         .stderr(Stdio::piped())
         .env("RUST_LOG", "error")
         .spawn()
-        .map_err(|e| format!("{role} ({}) cannot be started to check its table: {e}", exe.display()))?;
+        .map_err(|e| {
+            format!(
+                "{role} ({}) cannot be started to check its table: {e}",
+                exe.display()
+            )
+        })?;
     let pid = child.id();
     let (tx, rx) = std::sync::mpsc::channel();
     std::thread::spawn(move || {

@@ -148,7 +148,11 @@ impl Discretizations {
             bail!("solid-server published a mesh, expected particles");
         };
         if pg.dim != mg.dim {
-            bail!("flow-server runs in {}D, solid-server in {}D", mg.dim, pg.dim);
+            bail!(
+                "flow-server runs in {}D, solid-server in {}D",
+                mg.dim,
+                pg.dim
+            );
         }
         let n = pg.volumes.len();
         if pg.positions.len() != n * pg.dim as usize {
@@ -175,7 +179,12 @@ impl Discretizations {
         }
     }
 
-    fn mapper(&self, kind: MappingKind, locator: &mesh::PointLocator, cfg: &ValidatedConfig) -> Result<Mapper> {
+    fn mapper(
+        &self,
+        kind: MappingKind,
+        locator: &mesh::PointLocator,
+        cfg: &ValidatedConfig,
+    ) -> Result<Mapper> {
         Ok(match kind {
             MappingKind::NodesToParticles => Mapper::NodesToParticles(NodalToParticles::build(
                 &self.mesh,
@@ -274,7 +283,12 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
     }
     let geometry_readers: Vec<(Role, GeometryReader)> = Role::ALL
         .into_iter()
-        .map(|role| Ok((role, GeometryChannel::create(&node, &names, role)?.subscriber()?)))
+        .map(|role| {
+            Ok((
+                role,
+                GeometryChannel::create(&node, &names, role)?.subscriber()?,
+            ))
+        })
         .collect::<Result<_>>()?;
 
     let mut s = Session {
@@ -356,7 +370,10 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
     let locator = mesh::PointLocator::new(&disc.mesh);
     let mut routes = Vec::new();
     for e in &plan.exchanges {
-        let (_, giver) = ready.iter().find(|(r, _)| *r == e.from).expect("both ready");
+        let (_, giver) = ready
+            .iter()
+            .find(|(r, _)| *r == e.from)
+            .expect("both ready");
         let source_len = disc.entities(e.source.location());
         check_output(giver, e.from, e.source, source_len)?;
         let target_len = disc.entities(e.target.location());
@@ -444,8 +461,10 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
         }
 
         let time = end_tick as f64 * tick;
-        let qois: Vec<(&str, &[QoiValue])> =
-            results.iter().map(|(k, r)| (*k, r.qois.as_slice())).collect();
+        let qois: Vec<(&str, &[QoiValue])> = results
+            .iter()
+            .map(|(k, r)| (*k, r.qois.as_slice()))
+            .collect();
         csv.write_row(window, time, &qois)
             .with_context(|| format!("cannot write {}", csv.path().display()))?;
         summary.windows_completed = window;

@@ -47,8 +47,18 @@ impl CouplingPlan {
     /// a source must be given by one server, a target taken by the other, a mapping must
     /// exist between their locations, and every field a server takes must be fed once.
     pub fn build(pairs: &[(FieldId, FieldId)], hellos: &[(Role, &Hello)]) -> Result<CouplingPlan> {
-        let giver = |f: FieldId| hellos.iter().find(|(_, h)| h.gives.contains(&f)).map(|(r, _)| *r);
-        let taker = |f: FieldId| hellos.iter().find(|(_, h)| h.takes.contains(&f)).map(|(r, _)| *r);
+        let giver = |f: FieldId| {
+            hellos
+                .iter()
+                .find(|(_, h)| h.gives.contains(&f))
+                .map(|(r, _)| *r)
+        };
+        let taker = |f: FieldId| {
+            hellos
+                .iter()
+                .find(|(_, h)| h.takes.contains(&f))
+                .map(|(r, _)| *r)
+        };
         let mut exchanges = Vec::new();
         for (i, &(source, target)) in pairs.iter().enumerate() {
             let key = format!("coupling.exchange[{i}]");
@@ -151,15 +161,28 @@ mod tests {
         assert_eq!(into_solid.len(), 1);
         assert_eq!(into_solid[0].from, Role::Flow);
         assert_eq!(into_solid[0].mapping, MappingKind::NodesToParticles);
-        let e = CouplingPlan::build(&pairs[..1], &hellos).unwrap_err().to_string();
-        assert!(e.contains("reads `damage_on_cells`, but no `coupling.exchange` feeds it"), "{e}");
+        let e = CouplingPlan::build(&pairs[..1], &hellos)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("reads `damage_on_cells`, but no `coupling.exchange` feeds it"),
+            "{e}"
+        );
         let e = CouplingPlan::build(&[(FieldId::Pressure, FieldId::DamageOnCells)], &hellos)
             .unwrap_err()
             .to_string();
-        assert!(e.contains("`coupling.exchange[0]`: flow-server would feed itself"), "{e}");
+        assert!(
+            e.contains("`coupling.exchange[0]`: flow-server would feed itself"),
+            "{e}"
+        );
         let twice = [pairs[0], pairs[1], pairs[0]];
-        let e = CouplingPlan::build(&twice, &hellos).unwrap_err().to_string();
-        assert!(e.contains("`coupling.exchange[2].target`: `pressure_on_particles` is fed twice"), "{e}");
+        let e = CouplingPlan::build(&twice, &hellos)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("`coupling.exchange[2].target`: `pressure_on_particles` is fed twice"),
+            "{e}"
+        );
         assert_eq!(MappingKind::between(Location::Nodes, Location::Cells), None);
         assert_eq!(
             MappingKind::between(Location::Particles, Location::Cells),

@@ -551,11 +551,8 @@ impl FieldReader {
 /// The geometry service of one server: published once at setup, kept as history (one
 /// sample) so that a subscriber that opens it later still receives it.
 pub struct GeometryChannel {
-    factory: iceoryx2::service::port_factory::publish_subscribe::PortFactory<
-        Svc,
-        [u8],
-        GeometryHeader,
-    >,
+    factory:
+        iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, [u8], GeometryHeader>,
     role: Role,
     run_id_hash: u64,
     service: String,
@@ -786,9 +783,24 @@ mod tests {
             e.contains("window is 2 iteration 0, expected 3 iteration 0"),
             "{e}"
         );
-        let e = refused(good, Expect { iteration: 1, ..expect });
-        assert!(e.contains("window is 3 iteration 0, expected 3 iteration 1"), "{e}");
-        let e = refused(good, Expect { len: Some(5), ..expect });
+        let e = refused(
+            good,
+            Expect {
+                iteration: 1,
+                ..expect
+            },
+        );
+        assert!(
+            e.contains("window is 3 iteration 0, expected 3 iteration 1"),
+            "{e}"
+        );
+        let e = refused(
+            good,
+            Expect {
+                len: Some(5),
+                ..expect
+            },
+        );
         assert!(e.contains("length is 4 values"), "{e}");
         let e = refused(
             FieldHeader {

@@ -10,7 +10,11 @@ use crate::{CellKind, FieldId};
 /// Header of every control sample. Its layout and type name never change, so a
 /// peer of another protocol version is still understood well enough to be refused.
 #[derive(Debug, Default, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "ipc", derive(ZeroCopySend), type_name("continua.ControlHeader"))]
+#[cfg_attr(
+    feature = "ipc",
+    derive(ZeroCopySend),
+    type_name("continua.ControlHeader")
+)]
 #[repr(C)]
 pub struct ControlHeader {
     pub protocol_version: u32,

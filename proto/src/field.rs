@@ -64,7 +64,11 @@ pub enum Location {
 
 /// Header of a geometry sample (payload: the bincode of a [`crate::Geometry`]).
 #[derive(Debug, Default, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "ipc", derive(ZeroCopySend), type_name("continua.GeometryHeader.v1"))]
+#[cfg_attr(
+    feature = "ipc",
+    derive(ZeroCopySend),
+    type_name("continua.GeometryHeader.v1")
+)]
 #[repr(C)]
 pub struct GeometryHeader {
     pub protocol_version: u32,
@@ -78,7 +82,11 @@ pub struct GeometryHeader {
 /// Header of every field sample. Time on the wire is integer: the window index
 /// and the tick at the window's end; `time` is informative only.
 #[derive(Debug, Default, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "ipc", derive(ZeroCopySend), type_name("continua.FieldHeader.v1"))]
+#[cfg_attr(
+    feature = "ipc",
+    derive(ZeroCopySend),
+    type_name("continua.FieldHeader.v1")
+)]
 #[repr(C)]
 pub struct FieldHeader {
     pub protocol_version: u32,

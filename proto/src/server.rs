@@ -283,7 +283,9 @@ fn restore<S: Solver>(
     let (window, tick) = match from {
         RestoreFrom::Committed => {
             let Some((window, tick, state)) = &r.committed else {
-                return Err("restore asked for the committed state, but nothing was committed".into());
+                return Err(
+                    "restore asked for the committed state, but nothing was committed".into(),
+                );
             };
             solver.restore(state)?;
             (*window, *tick)
@@ -422,11 +424,17 @@ pub enum ServerCommand {
 pub const CHECK_REFUSED: u8 = 2;
 
 /// `EXE check CONFIG`: reads the file, takes the server's table, sets the solver up.
-fn check<S: Solver>(role: Role, build_id: String, solver: &mut S, config: &Path) -> Result<CheckReport, String> {
+fn check<S: Solver>(
+    role: Role,
+    build_id: String,
+    solver: &mut S,
+    config: &Path,
+) -> Result<CheckReport, String> {
     let file = config.display();
-    let text =
-        std::fs::read_to_string(config).map_err(|e| format!("{file}: cannot read the file: {e}"))?;
-    let root: toml::Table = toml::from_str(&text).map_err(|e| format!("{file}: {}", e.to_string().trim_end()))?;
+    let text = std::fs::read_to_string(config)
+        .map_err(|e| format!("{file}: cannot read the file: {e}"))?;
+    let root: toml::Table =
+        toml::from_str(&text).map_err(|e| format!("{file}: {}", e.to_string().trim_end()))?;
     let key = role.key();
     let table = match root.get(key) {
         Some(toml::Value::Table(t)) => t,

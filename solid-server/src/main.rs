@@ -32,7 +32,8 @@ fn build(table: &ServerTable) -> Result<SolidModel, String> {
     cfg.validate().map_err(|e| e.within("solid").to_string())?;
     let mesh = match &cfg.mesh {
         Some(spec) => Some(
-            mesh::io::load(spec, table.base_dir).map_err(|e| format!("`solid.{}`: {e}", spec.source_key()))?,
+            mesh::io::load(spec, table.base_dir)
+                .map_err(|e| format!("`solid.{}`: {e}", spec.source_key()))?,
         ),
         None => None,
     };

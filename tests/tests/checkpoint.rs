@@ -24,7 +24,11 @@ fn bin(name: &str) -> PathBuf {
     let exe = std::env::current_exe().expect("test executable path");
     let dir = exe.parent().and_then(Path::parent).expect("target dir");
     let path = dir.join(name);
-    assert!(path.exists(), "{} is not built: run `cargo build --workspace` first", path.display());
+    assert!(
+        path.exists(),
+        "{} is not built: run `cargo build --workspace` first",
+        path.display()
+    );
     path
 }
 
@@ -63,7 +67,8 @@ impl Driven {
         let start = Instant::now();
         loop {
             if let Some(raw) = self.link.rx.try_recv().unwrap() {
-                let msg: ToOrchestrator = codec::decode(&raw.bytes, raw.header.protocol_version).unwrap();
+                let msg: ToOrchestrator =
+                    codec::decode(&raw.bytes, raw.header.protocol_version).unwrap();
                 if let ToOrchestrator::Error(e) = &msg {
                     panic!("{} failed while {what}: {}", self.role, e.message);
                 }
@@ -72,7 +77,11 @@ impl Driven {
             if let Some(status) = self.child.try_wait().unwrap() {
                 panic!("{} exited ({status}) while {what}", self.role);
             }
-            assert!(start.elapsed() < LIMIT, "{} did not answer while {what}", self.role);
+            assert!(
+                start.elapsed() < LIMIT,
+                "{} did not answer while {what}",
+                self.role
+            );
             self.link.rx.wait(Duration::from_millis(50)).unwrap();
         }
     }
@@ -92,12 +101,21 @@ impl Driven {
             .map(|id| (id, FieldChannel::create(&node, &names, id).unwrap()))
             .collect();
         let channel = |id: FieldId| &fields.iter().find(|(f, _)| *f == id).unwrap().1;
-        let geometry = GeometryChannel::create(&node, &names, role).unwrap().subscriber().unwrap();
+        let geometry = GeometryChannel::create(&node, &names, role)
+            .unwrap()
+            .subscriber()
+            .unwrap();
         let (input_id, output_ids) = match role {
             Role::Flow => (FieldId::DamageOnCells, vec![FieldId::Pressure]),
-            Role::Solid => (FieldId::PressureOnParticles, vec![FieldId::Damage, FieldId::Displacement]),
+            Role::Solid => (
+                FieldId::PressureOnParticles,
+                vec![FieldId::Damage, FieldId::Displacement],
+            ),
         };
-        let outputs = output_ids.iter().map(|id| channel(*id).reader().unwrap()).collect();
+        let outputs = output_ids
+            .iter()
+            .map(|id| channel(*id).reader().unwrap())
+            .collect();
         let child = Command::new(bin(role.process_name()))
             .args(["serve", "--run-id", &run_id])
             .env("RUST_LOG", "warn")
@@ -116,7 +134,13 @@ impl Driven {
         let ToOrchestrator::Hello(hello) = d.receive("starting") else {
             panic!("no hello");
         };
-        assert!(hello.capabilities.iter().any(|c| c == CAPABILITY_CHECKPOINT), "{hello:?}");
+        assert!(
+            hello
+                .capabilities
+                .iter()
+                .any(|c| c == CAPABILITY_CHECKPOINT),
+            "{hello:?}"
+        );
         d.send(&ToServer::Setup(Setup {
             run_id: run_id.clone(),
             config_toml: example_table(role),
@@ -169,7 +193,13 @@ impl Driven {
         let input = self.input.as_ref().expect("set up");
         match self.role {
             // damage spreading over the cells, window by window
-            Role::Flow => input.publish_from_fn(stamp, n, |c| if c < n * window as usize / 8 { 0.1 * w } else { 0.0 }),
+            Role::Flow => input.publish_from_fn(stamp, n, |c| {
+                if c < n * window as usize / 8 {
+                    0.1 * w
+                } else {
+                    0.0
+                }
+            }),
             // a pore pressure rising by 1 MPa per window
             Role::Solid => input.publish_from_fn(stamp, n, |_| 1.0e6 * w),
         }
@@ -184,7 +214,10 @@ impl Driven {
             panic!("no StepDone");
         };
         assert_eq!(r.window, window);
-        (r.qois.iter().map(|q| q.value.to_bits()).collect(), self.outputs(window))
+        (
+            r.qois.iter().map(|q| q.value.to_bits()).collect(),
+            self.outputs(window),
+        )
     }
 
     fn steps(&mut self, windows: std::ops::RangeInclusive<u64>) -> Vec<(Vec<u64>, Vec<Vec<u64>>)> {
@@ -194,31 +227,58 @@ impl Driven {
 
 fn snapshot_restore_replays_bit_for_bit(role: Role) {
     let (mut d, _) = Driven::start(role, &format!("checkpoint-{}", role.key()));
-    d.steps(1..=2);
-    let after_two = d.outputs(2);
+    // (a read takes the sample: keep the fields of window 2 as step 2 returned them)
+    let after_two = d.steps(1..=2).pop().unwrap().1;
     d.send(&ToServer::Commit);
-    assert!(matches!(d.receive("committing"), ToOrchestrator::Committed { window: 2 }));
+    assert!(matches!(
+        d.receive("committing"),
+        ToOrchestrator::Committed { window: 2 }
+    ));
     d.send(&ToServer::Snapshot);
     let ToOrchestrator::Snapshot(checkpoint) = d.receive("snapshotting") else {
         panic!("no snapshot");
     };
-    assert_eq!((checkpoint.window, checkpoint.end_tick), (2, 2 * TICKS_PER_WINDOW));
+    assert_eq!(
+        (checkpoint.window, checkpoint.end_tick),
+        (2, 2 * TICKS_PER_WINDOW)
+    );
     assert_eq!(checkpoint.server, role.process_name());
     let first = d.steps(3..=5);
 
     // back to the committed (in-memory) state: the fields of window 2 are republished
     d.send(&ToServer::Restore(RestoreFrom::Committed));
-    assert!(matches!(d.receive("restoring"), ToOrchestrator::Restored { window: 2 }));
-    assert_eq!(d.outputs(2), after_two, "{role}: the restored fields differ");
+    assert!(matches!(
+        d.receive("restoring"),
+        ToOrchestrator::Restored { window: 2 }
+    ));
+    assert_eq!(
+        d.outputs(2),
+        after_two,
+        "{role}: the restored fields differ"
+    );
     let again = d.steps(3..=5);
-    assert_eq!(first, again, "{role}: windows 3-5 after Restore(Committed) differ");
+    assert_eq!(
+        first, again,
+        "{role}: windows 3-5 after Restore(Committed) differ"
+    );
 
     // and from the bytes a Snapshot sent (a restart)
-    d.send(&ToServer::Restore(RestoreFrom::Checkpoint(checkpoint.clone())));
-    assert!(matches!(d.receive("restoring"), ToOrchestrator::Restored { window: 2 }));
+    d.send(&ToServer::Restore(RestoreFrom::Checkpoint(
+        checkpoint.clone(),
+    )));
+    assert!(matches!(
+        d.receive("restoring"),
+        ToOrchestrator::Restored { window: 2 }
+    ));
     let restarted = d.steps(3..=5);
-    assert_eq!(first, restarted, "{role}: windows 3-5 after a restart differ");
-    assert_ne!(first[0], first[2], "{role}: the windows do not evolve, the test proves nothing");
+    assert_eq!(
+        first, restarted,
+        "{role}: windows 3-5 after a restart differ"
+    );
+    assert_ne!(
+        first[0], first[2],
+        "{role}: the windows do not evolve, the test proves nothing"
+    );
 
     // a checkpoint of the other server is refused, naming both
     d.send(&ToServer::Restore(RestoreFrom::Checkpoint(Checkpoint {
@@ -228,7 +288,8 @@ fn snapshot_restore_replays_bit_for_bit(role: Role) {
     let start = Instant::now();
     loop {
         if let Some(raw) = d.link.rx.try_recv().unwrap() {
-            let msg: ToOrchestrator = codec::decode(&raw.bytes, raw.header.protocol_version).unwrap();
+            let msg: ToOrchestrator =
+                codec::decode(&raw.bytes, raw.header.protocol_version).unwrap();
             let ToOrchestrator::Error(e) = msg else {
                 panic!("a foreign checkpoint was accepted: {msg:?}");
             };

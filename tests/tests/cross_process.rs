@@ -450,7 +450,7 @@ fn a_killed_solid_server_stops_the_run_naming_it() {
 /// Starts a long run and waits until `rows` windows are in its qoi.csv.
 fn start_long_run(case: &Case, text: &str, rows: usize) -> Child {
     let config = case.write_config(text);
-    let child = case
+    let mut child = case
         .run_command(&config)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -464,10 +464,11 @@ fn start_long_run(case: &Case, text: &str, rows: usize) -> Child {
         if done >= rows {
             return child;
         }
-        assert!(
-            start.elapsed() < Duration::from_secs(120),
-            "the run never got going"
-        );
+        if start.elapsed() > Duration::from_secs(120) || child.try_wait().unwrap().is_some() {
+            let _ = child.kill();
+            let out = child.wait_with_output().unwrap();
+            panic!("the run never got going:\n{}", stderr(&out));
+        }
         std::thread::sleep(Duration::from_millis(20));
     }
 }
@@ -488,7 +489,10 @@ fn a_server_that_misses_its_step_deadline_stops_the_run() {
     unsafe { libc::kill(solid as i32, libc::SIGKILL) };
     let err = stderr(&out);
     assert!(!out.status.success(), "{err}");
-    assert!(err.contains("solid-server did not answer within 10.0 s"), "{err}");
+    assert!(
+        err.contains("solid-server did not answer within 10.0 s"),
+        "{err}"
+    );
     assert!(err.contains("coupling.step_timeout"), "{err}");
 }
 
@@ -515,7 +519,10 @@ fn a_late_subscriber_receives_both_geometries() {
             assert_eq!(m.points.len(), 2 * 861);
             assert_eq!(m.blocks[0].cells.len(), 4 * 800);
             let tags: Vec<&str> = m.boundaries.iter().map(|b| b.tag.as_str()).collect();
-            assert!(tags.contains(&"top") && tags.contains(&"bottom"), "{tags:?}");
+            assert!(
+                tags.contains(&"top") && tags.contains(&"bottom"),
+                "{tags:?}"
+            );
         }
         other => panic!("the flow geometry is {other:?}"),
     }
@@ -532,11 +539,12 @@ fn a_late_subscriber_receives_both_geometries() {
 #[test]
 fn check_asks_the_configured_server_build_to_judge_its_table() {
     // A key only a newer solid-server knows: today's build refuses it, naming it...
-    let text = example_config().replace(
-        "[solid.material]\n",
-        "[solid.material]\nfuture_key = 1.0\n",
+    let text =
+        example_config().replace("[solid.material]\n", "[solid.material]\nfuture_key = 1.0\n");
+    assert!(
+        text.contains("future_key"),
+        "the example's [solid.material] moved"
     );
-    assert!(text.contains("future_key"), "the example's [solid.material] moved");
     let (out, _) = check(&text, "check-future-key");
     let err = stderr(&out);
     assert!(!out.status.success(), "{err}");
