@@ -8,7 +8,7 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 
-use super::{service_name, Svc};
+use super::{create_or_open, service_name, Svc};
 use crate::names::run_id_hash;
 use crate::{codec, ipc_err, Geometry, GeometryHeader, ProtoError, Role, ServiceNames};
 
@@ -42,11 +42,7 @@ impl GeometryChannel {
             .subscriber_max_buffer_size(1)
             .subscriber_max_borrowed_samples(1)
             .history_size(1);
-        let factory = if create {
-            builder.create().map_err(|e| ipc_err("create", &name, e))?
-        } else {
-            builder.open().map_err(|e| ipc_err("open", &name, e))?
-        };
+        let factory = create_or_open!(builder, create, &name)?;
         Ok(Self {
             factory,
             role,

@@ -53,6 +53,23 @@ pub fn quiet_iceoryx_logs() {
     set_log_level_from_env_or(LogLevel::Error);
 }
 
+/// `builder.create()` (the orchestrator) or `builder.open()` (everyone else), with the
+/// error naming the service.
+macro_rules! create_or_open {
+    ($builder:expr, $create:expr, $name:expr) => {
+        if $create {
+            $builder
+                .create()
+                .map_err(|e| $crate::ipc_err("create", $name, e))
+        } else {
+            $builder
+                .open()
+                .map_err(|e| $crate::ipc_err("open", $name, e))
+        }
+    };
+}
+use create_or_open;
+
 fn service_name(name: &str) -> Result<ServiceName, ProtoError> {
     ServiceName::new(name).map_err(|e| ipc_err("service name", name, e))
 }
@@ -171,11 +188,7 @@ fn control_service(
         .subscriber_max_borrowed_samples(1)
         .history_size(0)
         .enable_safe_overflow(false);
-    if create {
-        builder.create().map_err(|e| ipc_err("create", name, e))
-    } else {
-        builder.open().map_err(|e| ipc_err("open", name, e))
-    }
+    create_or_open!(builder, create, name)
 }
 
 fn event_service(
@@ -188,11 +201,7 @@ fn event_service(
         .event()
         .max_notifiers(1)
         .max_listeners(1);
-    if create {
-        builder.create().map_err(|e| ipc_err("create", name, e))
-    } else {
-        builder.open().map_err(|e| ipc_err("open", name, e))
-    }
+    create_or_open!(builder, create, name)
 }
 
 fn sender(
@@ -301,11 +310,7 @@ impl FieldChannel {
             .subscriber_max_buffer_size(1)
             .subscriber_max_borrowed_samples(1)
             .history_size(0);
-        let factory = if create {
-            builder.create().map_err(|e| ipc_err("create", &name, e))?
-        } else {
-            builder.open().map_err(|e| ipc_err("open", &name, e))?
-        };
+        let factory = create_or_open!(builder, create, &name)?;
         Ok(Self {
             factory,
             id,
