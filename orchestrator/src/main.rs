@@ -121,12 +121,17 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Check { config } => load(&config).map(|cfg| {
             println!(
-                "{}: ok ({} windows of {} s, flow-server {}, solid-server {})",
+                "{}: ok ({}D; {} windows of {} s; {} {} judged its table: {} nodes; {} {} judged its table: {} particles)",
                 config.display(),
+                cfg.dim,
                 cfg.config.coupling.windows,
                 cfg.config.coupling.window,
                 cfg.flow_executable.display(),
-                cfg.solid_executable.display()
+                cfg.flow_check.build_id,
+                cfg.flow_check.entities,
+                cfg.solid_executable.display(),
+                cfg.solid_check.build_id,
+                cfg.solid_check.entities,
             );
         }),
         Command::Run {

@@ -156,15 +156,46 @@ fn stderr(o: &Output) -> String {
 
 #[test]
 fn example_runs_and_the_top_flux_rises_once_damage_appears() {
-    assert_flux_rises_once_damage_appears("example", &example_config());
+    let out = assert_flux_rises_once_damage_appears("example", &example_config());
+    assert_matches_gold(&out, "caprock_tension_qoi.csv");
+    std::fs::remove_dir_all(out.parent().unwrap()).unwrap();
+}
+
+/// Compares a run's qoi.csv with the gold file kept in tests/gold/: the same header and
+/// rows, every value within 1e-9 relative (a few ulps of machine dependence allowed, see
+/// the README: the AVX-512 and portable kernels differ by ulps), so a change in results is
+/// seen, not guessed. Regenerate the gold file only for a change meant to move results.
+fn assert_matches_gold(out_dir: &Path, gold: &str) {
+    let gold_path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("gold")
+        .join(gold);
+    let want = std::fs::read_to_string(&gold_path).unwrap();
+    let got = std::fs::read_to_string(out_dir.join("qoi.csv")).unwrap();
+    let (want, got): (Vec<&str>, Vec<&str>) = (want.lines().collect(), got.lines().collect());
+    assert_eq!(want[0], got[0], "the qoi.csv header changed");
+    assert_eq!(want.len(), got.len(), "the number of windows changed");
+    for (row, (w, g)) in want.iter().zip(&got).enumerate().skip(1) {
+        for (col, (a, b)) in w.split(',').zip(g.split(',')).enumerate() {
+            let (a, b): (f64, f64) = (a.parse().unwrap(), b.parse().unwrap());
+            assert!(
+                (a - b).abs() <= 1e-9 * a.abs().max(b.abs()),
+                "row {row}, column {} ({}): gold {a}, got {b} ({})",
+                col,
+                want[0].split(',').nth(col).unwrap_or("?"),
+                gold_path.display()
+            );
+        }
+    }
 }
 
 #[test]
 fn the_example_on_a_gmsh_mesh_runs_and_the_top_flux_rises() {
-    assert_flux_rises_once_damage_appears("gmsh-example", &gmsh_example_config());
+    let out = assert_flux_rises_once_damage_appears("gmsh-example", &gmsh_example_config());
+    std::fs::remove_dir_all(out.parent().unwrap()).unwrap();
 }
 
-fn assert_flux_rises_once_damage_appears(name: &str, text: &str) {
+/// Runs `text` and checks the crack and the flux; returns the output directory (kept).
+fn assert_flux_rises_once_damage_appears(name: &str, text: &str) -> PathBuf {
     let case = Case::new(name);
     let config = case.write_config(text);
     let out = case.run(&config);
@@ -230,6 +261,7 @@ fn assert_flux_rises_once_damage_appears(name: &str, text: &str) {
         summary["final_qois"]["flow.flux_top"].as_f64().unwrap(),
         last
     );
+    case.dir.keep().join("out")
 }
 
 #[test]
