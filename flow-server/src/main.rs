@@ -27,8 +27,7 @@ fn named(e: FlowError) -> String {
 
 /// Parses, validates and builds the model of the `[flow]` table.
 fn build(table: &ServerTable) -> Result<FlowModel, String> {
-    let cfg: FlowConfig =
-        toml::from_str(table.toml).map_err(|e| format!("`flow`: {}", e.message()))?;
+    let cfg: FlowConfig = table.parse("flow")?;
     cfg.validate().map_err(|e| e.within("flow").to_string())?;
     let mesh = mesh::io::load(&cfg.mesh, table.base_dir)
         .map_err(|e| format!("`flow.{}`: {e}", cfg.mesh.source_key()))?;

@@ -122,7 +122,8 @@ pub struct ServerProcess {
     /// Path of the executable; relative paths are relative to the config file.
     #[serde(default)]
     pub executable: Option<PathBuf>,
-    /// Extra command-line arguments.
+    /// Extra command-line arguments, passed after `serve --run-id ID`. Today's servers
+    /// take no options there (an unknown one makes the server exit at start-up).
     #[serde(default)]
     pub args: Vec<String>,
 }
@@ -217,12 +218,28 @@ fn positive(key: &str, v: f64) -> Result<(), String> {
     }
 }
 
+/// Longest `run.name`: the default run id `NAME-PID-HEX` must stay a valid run id.
+pub const MAX_RUN_NAME_LEN: usize = proto::names::MAX_RUN_ID_LEN - 20;
+
+/// Longest timeout accepted, s (a year; a longer one is a typo, and would overflow clocks).
+const MAX_TIMEOUT: f64 = 3.2e7;
+
+fn timeout(key: &str, v: f64) -> Result<(), String> {
+    positive(key, v)?;
+    if v > MAX_TIMEOUT {
+        return Err(format!(
+            "`{key}`: at most {MAX_TIMEOUT} s (a year), got {v}"
+        ));
+    }
+    Ok(())
+}
+
 fn validate(path: &Path, config: RunConfig, beside: &Path) -> Result<ValidatedConfig, String> {
     let c = &config.coupling;
     positive("coupling.window", c.window)?;
     positive("coupling.tick", c.tick)?;
-    positive("coupling.step_timeout", c.step_timeout)?;
-    positive("coupling.setup_timeout", c.setup_timeout)?;
+    timeout("coupling.step_timeout", c.step_timeout)?;
+    timeout("coupling.setup_timeout", c.setup_timeout)?;
     if c.windows == 0 {
         return Err("`coupling.windows`: must be at least 1".into());
     }
@@ -246,6 +263,12 @@ fn validate(path: &Path, config: RunConfig, beside: &Path) -> Result<ValidatedCo
     }
     if let Some(name) = &config.run.name {
         proto::names::validate_run_id(name).map_err(|e| format!("`run.name`: {e}"))?;
+        if name.len() > MAX_RUN_NAME_LEN {
+            return Err(format!(
+                "`run.name`: at most {MAX_RUN_NAME_LEN} bytes (the default run id adds the pid and a time stamp), got {}",
+                name.len()
+            ));
+        }
     }
     let exchanges = config
         .coupling
@@ -270,6 +293,15 @@ fn validate(path: &Path, config: RunConfig, beside: &Path) -> Result<ValidatedCo
     let limit = Duration::from_secs_f64(config.coupling.setup_timeout);
     let flow_check = server_check(Role::Flow, &flow_executable, path, limit)?;
     let solid_check = server_check(Role::Solid, &solid_executable, path, limit)?;
+    // The plan as the checked builds describe it (the handshake checks it again).
+    crate::plan::CouplingPlan::build(
+        &exchanges,
+        &[
+            (Role::Flow, (&flow_check).into()),
+            (Role::Solid, (&solid_check).into()),
+        ],
+    )
+    .map_err(|e| e.to_string())?;
     if flow_check.dim != solid_check.dim {
         return Err(format!(
             "`flow` describes a {}D discretization but `solid` a {}D one: both servers must run in the same dimension",

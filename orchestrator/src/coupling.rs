@@ -51,6 +51,8 @@ struct Session<'a> {
     servers: Servers,
     flow: Peer,
     solid: Peer,
+    /// Servers that said goodbye (their exit is no failure).
+    said_bye: Vec<Role>,
 }
 
 impl Session<'_> {
@@ -67,6 +69,18 @@ impl Session<'_> {
             .tx
             .send(msg)
             .with_context(|| format!("cannot send to {role}"))
+    }
+
+    /// The message of an `Error` `role` left unread, if any (reads its queue).
+    fn last_error(&mut self, role: Role) -> Option<String> {
+        while let Ok(Some(raw)) = self.peer(role).link.rx.try_recv() {
+            if let Ok(ToOrchestrator::Error(e)) =
+                codec::decode(&raw.bytes, raw.header.protocol_version)
+            {
+                return Some(e.message);
+            }
+        }
+        None
     }
 
     /// Waits for `role`'s next message, watching every child and the deadline.
@@ -93,11 +107,20 @@ impl Session<'_> {
                 if let ToOrchestrator::Error(e) = &msg {
                     bail!("{role} failed while {what}: {}", e.message);
                 }
+                if let ToOrchestrator::Bye = &msg {
+                    self.said_bye.push(role);
+                }
                 return Ok(msg);
             }
-            self.servers
-                .check_alive()
-                .with_context(|| format!("while {what}"))?;
+            if let Err(exited) = self.servers.check_alive(&self.said_bye) {
+                // A server that failed says why before it exits: report its words.
+                for other in Role::ALL {
+                    if let Some(why) = self.last_error(other) {
+                        bail!("{other} failed while {what}: {why} ({exited})");
+                    }
+                }
+                return Err(exited).with_context(|| format!("while {what}"));
+            }
             if self.node.wait(Duration::ZERO).is_err() {
                 bail!("interrupted by a signal while {what}");
             }
@@ -214,13 +237,21 @@ struct Route {
 }
 
 impl Route {
-    /// Maps the source sample of `source_window` and publishes it stamped `stamp`.
-    fn run(&self, source_window: u64, stamp: Stamp) -> Result<()> {
+    /// Maps the source sample of `source_window` and publishes it for `window`, stamped
+    /// with the source's tick and time (the state it describes).
+    fn run(&self, source_window: u64, window: u64) -> Result<()> {
         let sample = self.reader.read(Expect {
             window: source_window,
             iteration: 0,
             len: Some(self.source_len),
         })?;
+        let h = *sample.user_header();
+        let stamp = Stamp {
+            window,
+            iteration: 0,
+            tick: h.tick,
+            time: h.time,
+        };
         let source = sample.payload();
         self.writer
             .publish_from_fn(stamp, self.target_len, |i| self.mapper.value(source, i))?;
@@ -297,6 +328,7 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
         servers: Servers::default(),
         flow,
         solid,
+        said_bye: Vec::new(),
     };
     for role in Role::ALL {
         let pid = s
@@ -332,7 +364,10 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
     }
     let plan = CouplingPlan::build(
         &cfg.exchanges,
-        &hellos.iter().map(|(r, h)| (*r, h)).collect::<Vec<_>>(),
+        &hellos
+            .iter()
+            .map(|(r, h)| (*r, h.into()))
+            .collect::<Vec<_>>(),
     )?;
     let tick = cfg.config.coupling.tick;
     for role in Role::ALL {
@@ -413,12 +448,6 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
     for window in 1..=coupling.windows {
         let start_tick = (window - 1) * cfg.ticks_per_window;
         let end_tick = window * cfg.ticks_per_window;
-        let stamp = Stamp {
-            window,
-            iteration: 0,
-            tick: start_tick,
-            time: start_tick as f64 * tick,
-        };
         let cmd = StepCommand {
             window,
             iteration: 0,
@@ -431,7 +460,7 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
             let t = Instant::now();
             for route in routes.iter().filter(|r| r.to == role) {
                 route
-                    .run(finished[index(route.from)], stamp)
+                    .run(finished[index(route.from)], window)
                     .with_context(|| format!("while feeding {role} for window {window}"))?;
             }
             timing.mapping_seconds += t.elapsed().as_secs_f64();

@@ -93,9 +93,9 @@ impl Servers {
         Ok(pid)
     }
 
-    /// Fails if any server has exited.
-    pub fn check_alive(&mut self) -> Result<(), LaunchError> {
-        for s in &mut self.servers {
+    /// Fails if any server has exited, except those in `done` (they said goodbye).
+    pub fn check_alive(&mut self, done: &[Role]) -> Result<(), LaunchError> {
+        for s in self.servers.iter_mut().filter(|s| !done.contains(&s.role)) {
             if let Ok(Some(status)) = s.child.try_wait() {
                 return Err(LaunchError::Exited {
                     role: s.role,

@@ -3,7 +3,7 @@
 //! coupling loop runs it and has no per-field code.
 
 use anyhow::{bail, Result};
-use proto::{FieldId, Hello, Location, Role};
+use proto::{CheckReport, FieldId, Hello, Location, Role};
 
 use crate::mapping::{CellsFromParticles, NodalToParticles};
 
@@ -42,11 +42,39 @@ pub struct CouplingPlan {
     pub exchanges: Vec<Exchange>,
 }
 
+/// What one server said it gives and takes (at `check` and again at the handshake).
+#[derive(Debug, Clone, Copy)]
+pub struct Offer<'a> {
+    pub build_id: &'a str,
+    pub gives: &'a [FieldId],
+    pub takes: &'a [FieldId],
+}
+
+impl<'a> From<&'a Hello> for Offer<'a> {
+    fn from(h: &'a Hello) -> Offer<'a> {
+        Offer {
+            build_id: &h.build_id,
+            gives: &h.gives,
+            takes: &h.takes,
+        }
+    }
+}
+
+impl<'a> From<&'a CheckReport> for Offer<'a> {
+    fn from(c: &'a CheckReport) -> Offer<'a> {
+        Offer {
+            build_id: &c.build_id,
+            gives: &c.gives,
+            takes: &c.takes,
+        }
+    }
+}
+
 impl CouplingPlan {
     /// Checks every configured exchange against what the servers said they give and take:
     /// a source must be given by one server, a target taken by the other, a mapping must
     /// exist between their locations, and every field a server takes must be fed once.
-    pub fn build(pairs: &[(FieldId, FieldId)], hellos: &[(Role, &Hello)]) -> Result<CouplingPlan> {
+    pub fn build(pairs: &[(FieldId, FieldId)], hellos: &[(Role, Offer)]) -> Result<CouplingPlan> {
         let giver = |f: FieldId| {
             hellos
                 .iter()
@@ -71,6 +99,13 @@ impl CouplingPlan {
             if from == to {
                 bail!("`{key}`: {from} would feed itself `{}`", target.key());
             }
+            if !source.is_scalar() || !target.is_scalar() {
+                bail!(
+                    "`{key}`: `{}` → `{}`: only scalar fields can be mapped yet",
+                    source.key(),
+                    target.key()
+                );
+            }
             let Some(mapping) = MappingKind::between(source.location(), target.location()) else {
                 bail!(
                     "`{key}`: no mapping from `{}` ({:?}) to `{}` ({:?})",
@@ -92,7 +127,7 @@ impl CouplingPlan {
             });
         }
         for (role, hello) in hellos {
-            for t in &hello.takes {
+            for t in hello.takes {
                 if !exchanges.iter().any(|e| e.target == *t) {
                     bail!(
                         "{role} ({}) reads `{}`, but no `coupling.exchange` feeds it",
@@ -151,7 +186,10 @@ mod tests {
             vec![FieldId::Damage, FieldId::Displacement],
             vec![FieldId::PressureOnParticles],
         );
-        let hellos = [(Role::Flow, &flow), (Role::Solid, &solid)];
+        let hellos = [
+            (Role::Flow, Offer::from(&flow)),
+            (Role::Solid, Offer::from(&solid)),
+        ];
         let pairs = [
             (FieldId::Pressure, FieldId::PressureOnParticles),
             (FieldId::Damage, FieldId::DamageOnCells),
@@ -168,6 +206,10 @@ mod tests {
             e.contains("reads `damage_on_cells`, but no `coupling.exchange` feeds it"),
             "{e}"
         );
+        let e = CouplingPlan::build(&[(FieldId::Displacement, FieldId::DamageOnCells)], &hellos)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("only scalar fields"), "{e}");
         let e = CouplingPlan::build(&[(FieldId::Pressure, FieldId::DamageOnCells)], &hellos)
             .unwrap_err()
             .to_string();

@@ -139,6 +139,10 @@ pub struct CheckReport {
     pub dim: u32,
     /// Entities of the discretization (FE nodes or particles).
     pub entities: u64,
+    /// Fields it publishes.
+    pub gives: Vec<FieldId>,
+    /// Fields it reads.
+    pub takes: Vec<FieldId>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -42,6 +42,10 @@ impl FieldId {
     pub fn from_wire(v: u32) -> Option<FieldId> {
         FieldId::ALL.into_iter().find(|f| *f as u32 == v)
     }
+    /// One value per entity (all but the displacement, which has `dim`).
+    pub fn is_scalar(self) -> bool {
+        self != FieldId::Displacement
+    }
     /// The entities the field's values belong to.
     pub fn location(self) -> Location {
         match self {

@@ -22,8 +22,10 @@ use crate::{
     ToServer,
 };
 
-/// How long a server waits for the first command before it gives up.
-const FIRST_COMMAND_TIMEOUT: Duration = Duration::from_secs(30);
+/// How long a server waits for the first command before it gives up. The orchestrator
+/// sends it only once every server said hello (within its `coupling.setup_timeout`), so
+/// this is a last resort for a server nobody drives, far above any setup timeout in use.
+const FIRST_COMMAND_TIMEOUT: Duration = Duration::from_secs(600);
 /// Longest single blocking wait; between waits the server checks its parent and serves
 /// late geometry subscribers.
 const POLL: Duration = Duration::from_millis(200);
@@ -37,6 +39,30 @@ pub struct ServerTable<'a> {
     pub config_file: &'a Path,
     /// The directory relative file names in the table are relative to.
     pub base_dir: &'a Path,
+}
+
+impl ServerTable<'_> {
+    /// Deserialises the table as `T`; an error names the full key (`` `flow.rock.permeability` ``
+    /// under `table_key` = `flow`) and the reason.
+    pub fn parse<T: serde::de::DeserializeOwned>(&self, table_key: &str) -> Result<T, String> {
+        let table: toml::Table =
+            toml::from_str(self.toml).map_err(|e| format!("`{table_key}`: {}", e.message()))?;
+        toml::Value::Table(table)
+            .try_into()
+            .map_err(|e: toml::de::Error| {
+                // Without a source text, toml names the key as "in `a.b`".
+                let text = e.to_string();
+                let text = text.trim_end();
+                match text.rsplit_once("\nin `") {
+                    Some((reason, key)) => format!(
+                        "`{table_key}.{}`: {}",
+                        key.trim_end_matches('`'),
+                        reason.trim()
+                    ),
+                    None => format!("`{table_key}`: {text}"),
+                }
+            })
+    }
 }
 
 /// What [`Solver::setup`] built.
@@ -198,13 +224,17 @@ pub fn run<S: Solver>(
                     config_file: Path::new(&setup.config_file),
                     base_dir: Path::new(&setup.base_dir),
                 };
-                solver.setup(&table).and_then(|built| {
-                    let r = start(&node, &names, role, solver, built, setup.tick_seconds)
-                        .map_err(|e| e.to_string())?;
-                    let outputs = r.specs.clone();
-                    running = Some(r);
-                    Ok(ToOrchestrator::Ready(Ready { outputs }))
-                })
+                let file = setup.config_file.clone();
+                solver
+                    .setup(&table)
+                    .map_err(|e| format!("{file}: {e}"))
+                    .and_then(|built| {
+                        let r = start(&node, &names, role, solver, built, setup.tick_seconds)
+                            .map_err(|e| e.to_string())?;
+                        let outputs = r.specs.clone();
+                        running = Some(r);
+                        Ok(ToOrchestrator::Ready(Ready { outputs }))
+                    })
             }
             (ToServer::Setup(_), Some(_)) => Err("a second setup command came".to_string()),
             (_, None) => Err("a command came before setup".to_string()),
@@ -460,6 +490,8 @@ fn check<S: Solver>(
         protocol_version: crate::PROTOCOL_VERSION,
         dim: built.geometry.dim(),
         entities,
+        gives: solver.gives(),
+        takes: solver.inputs(),
     })
 }
 
@@ -503,5 +535,47 @@ pub fn main<S: Solver>(role: Role, build_id: String, solver: &mut S) -> std::pro
                 }
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, serde::Deserialize)]
+    #[serde(deny_unknown_fields)]
+    #[allow(dead_code)]
+    struct Rock {
+        permeability: f64,
+    }
+
+    #[derive(Debug, serde::Deserialize)]
+    #[serde(deny_unknown_fields)]
+    #[allow(dead_code)]
+    struct Table {
+        rock: Rock,
+    }
+
+    fn parse(text: &str) -> Result<Table, String> {
+        ServerTable {
+            toml: text,
+            config_file: Path::new("run.toml"),
+            base_dir: Path::new("."),
+        }
+        .parse("flow")
+    }
+
+    #[test]
+    fn a_bad_value_in_a_server_table_names_the_full_key() {
+        assert!(parse("[rock]\npermeability = 1e-15\n").is_ok());
+        let e = parse("[rock]\npermeability = \"abc\"\n").unwrap_err();
+        assert!(e.starts_with("`flow.rock.permeability`: "), "{e}");
+        let e = parse("[rock]\npermeability = 1.0\nporosity = 0.1\n").unwrap_err();
+        assert!(
+            e.starts_with("`flow.rock`: ") && e.contains("porosity"),
+            "{e}"
+        );
+        let e = parse("").unwrap_err();
+        assert!(e.contains("rock"), "{e}");
     }
 }

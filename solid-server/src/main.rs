@@ -27,8 +27,7 @@ fn named(e: SolidError) -> String {
 
 /// Parses, validates and builds the model of the `[solid]` table.
 fn build(table: &ServerTable) -> Result<SolidModel, String> {
-    let cfg: SolidConfig =
-        toml::from_str(table.toml).map_err(|e| format!("`solid`: {}", e.message()))?;
+    let cfg: SolidConfig = table.parse("solid")?;
     cfg.validate().map_err(|e| e.within("solid").to_string())?;
     let mesh = match &cfg.mesh {
         Some(spec) => Some(

@@ -338,6 +338,24 @@ fn check_rejects_a_bad_config_naming_the_file_and_key() {
             gmsh_example_config().replace("tag = \"top\"\nkind", "tag = \"roof\"\nkind"),
             "flow.boundary[1].tag",
         ),
+        // wrong type inside a server table: the server names the full key
+        (
+            example_config().replace("bulk_modulus = 1.0e10", "bulk_modulus = \"stiff\""),
+            "solid.material.bulk_modulus",
+        ),
+        // a coupling plan that leaves a field unfed, judged at check time
+        (
+            format!(
+                "{}\n[[coupling.exchange]]\nsource = \"pressure\"\ntarget = \"pressure_on_particles\"\n",
+                example_config()
+            ),
+            "damage_on_cells",
+        ),
+        // a timeout that would overflow the clocks
+        (
+            example_config().replace("step_timeout = 120.0", "step_timeout = 1.0e20"),
+            "coupling.step_timeout",
+        ),
         // a missing executable
         (
             format!(
@@ -401,29 +419,9 @@ fn alive(pid: u32) -> bool {
 #[test]
 fn a_killed_solid_server_stops_the_run_naming_it() {
     let case = Case::new("kill-solid");
-    let config = case.write_config(&variant(100_000, ""));
-    let child = case
-        .run_command(&config)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let orch = child.id();
-    // Wait until two windows are in qoi.csv, so the run is well under way.
-    let start = Instant::now();
-    loop {
-        let rows = std::fs::read_to_string(case.out().join("qoi.csv"))
-            .map(|t| t.lines().count())
-            .unwrap_or(0);
-        if rows >= 3 {
-            break;
-        }
-        assert!(
-            start.elapsed() < Duration::from_secs(120),
-            "the run never got going"
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    // two windows done: the run is well under way
+    let run = start_long_run(&case, &variant(100_000, ""), 2);
+    let orch = run.id();
     let kids = children(orch);
     let solid = kids
         .iter()
@@ -441,7 +439,7 @@ fn a_killed_solid_server_stops_the_run_naming_it() {
         .count();
     unsafe { libc::kill(solid as i32, libc::SIGKILL) };
     // bounded, not timed: a run that does not stop fails the test at the limit
-    let out = wait_with_limit(child, Duration::from_secs(20));
+    let out = run.finish(Duration::from_secs(20));
     let err = stderr(&out);
     assert!(!out.status.success());
     assert!(err.contains("solid-server"), "{err}");
@@ -474,26 +472,51 @@ fn a_killed_solid_server_stops_the_run_naming_it() {
     );
 }
 
+/// A running orchestrator that is killed (with its servers, by their parent-death signal)
+/// if the test panics before it waits for it.
+struct RunningRun(Option<Child>);
+
+impl RunningRun {
+    fn id(&self) -> u32 {
+        self.0.as_ref().expect("running").id()
+    }
+    /// Waits for the run to end (bounded by `limit`).
+    fn finish(mut self, limit: Duration) -> Output {
+        wait_with_limit(self.0.take().expect("running"), limit)
+    }
+}
+
+impl Drop for RunningRun {
+    fn drop(&mut self) {
+        if let Some(mut child) = self.0.take() {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+    }
+}
+
 /// Starts a long run and waits until `rows` windows are in its qoi.csv.
-fn start_long_run(case: &Case, text: &str, rows: usize) -> Child {
+fn start_long_run(case: &Case, text: &str, rows: usize) -> RunningRun {
     let config = case.write_config(text);
-    let mut child = case
-        .run_command(&config)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut run = RunningRun(Some(
+        case.run_command(&config)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    ));
     let start = Instant::now();
     loop {
         let done = std::fs::read_to_string(case.out().join("qoi.csv"))
             .map(|t| t.lines().count().saturating_sub(1))
             .unwrap_or(0);
         if done >= rows {
-            return child;
+            return run;
         }
+        let child = run.0.as_mut().expect("running");
         if start.elapsed() > Duration::from_secs(120) || child.try_wait().unwrap().is_some() {
             let _ = child.kill();
-            let out = child.wait_with_output().unwrap();
+            let out = run.finish(Duration::from_secs(10));
             panic!("the run never got going:\n{}", stderr(&out));
         }
         std::thread::sleep(Duration::from_millis(20));
@@ -505,15 +528,15 @@ fn a_server_that_misses_its_step_deadline_stops_the_run() {
     // A stopped (SIGSTOP) solid-server is a hang the step deadline must catch.
     let case = Case::new("deadline");
     let text = variant(100_000, "").replace("step_timeout = 120.0", "step_timeout = 10.0");
-    let child = start_long_run(&case, &text, 2);
-    let solid = children(child.id())
+    let run = start_long_run(&case, &text, 2);
+    let solid = children(run.id())
         .into_iter()
         .find(|(_, n)| n == "solid-server")
         .expect("no solid-server child")
         .0;
     unsafe { libc::kill(solid as i32, libc::SIGSTOP) };
-    let out = wait_with_limit(child, Duration::from_secs(300));
-    unsafe { libc::kill(solid as i32, libc::SIGKILL) };
+    // the orchestrator kills the stopped server when the deadline fires
+    let out = run.finish(Duration::from_secs(300));
     let err = stderr(&out);
     assert!(!out.status.success(), "{err}");
     assert!(
@@ -526,7 +549,7 @@ fn a_server_that_misses_its_step_deadline_stops_the_run() {
 #[test]
 fn a_late_subscriber_receives_both_geometries() {
     let case = Case::new("late-geometry");
-    let mut child = start_long_run(&case, &variant(100_000, ""), 2);
+    let run = start_long_run(&case, &variant(100_000, ""), 2);
     // opened after the run started: the geometry services kept the samples
     let names = proto::ServiceNames::new(&case.run_id).unwrap();
     let node = proto::channel::create_node("late-probe").unwrap();
@@ -538,8 +561,7 @@ fn a_late_subscriber_receives_both_geometries() {
             .unwrap();
         got.push(reader.receive(Duration::from_secs(30)).unwrap());
     }
-    let _ = child.kill();
-    let _ = child.wait();
+    drop(run);
     match &got[0] {
         Some(proto::Geometry::Mesh(m)) => {
             assert_eq!(m.dim, 2);
@@ -585,7 +607,7 @@ fn check_asks_the_configured_server_build_to_judge_its_table() {
     std::fs::write(
         &other,
         format!(
-            "#!/bin/sh\nif [ \"$1\" = check ] && grep -q future_key \"$2\"; then\n  printf 'server = \"solid-server\"\\nbuild_id = \"solid-server next\"\\nprotocol_version = {}\\ndim = 2\\nentities = 5000\\n'\n  exit 0\nfi\nexec {} \"$@\"\n",
+            "#!/bin/sh\nif [ \"$1\" = check ] && grep -q future_key \"$2\"; then\n  printf 'server = \"solid-server\"\\nbuild_id = \"solid-server next\"\\nprotocol_version = {}\\ndim = 2\\nentities = 5000\\ngives = [\"Damage\", \"Displacement\"]\\ntakes = [\"PressureOnParticles\"]\\n'\n  exit 0\nfi\nexec {} \"$@\"\n",
             proto_version(),
             real.display()
         ),

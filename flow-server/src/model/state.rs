@@ -112,8 +112,9 @@ impl FlowModel {
     /// Installs a state from [`FlowModel::snapshot`] bytes of a model built from the same
     /// config and mesh. Checks every vector length against the mesh and the presence of
     /// temperature / mass fraction against the config, then rebuilds the caches (the
-    /// permeability from the restored damage or opening; the stiffness is reassembled and
-    /// the matrix refactorised at the next step). On error nothing is changed.
+    /// permeability from the restored damage or opening, and the stiffness and gravity
+    /// load from it; the matrix is refactorised at the next step). On error nothing is
+    /// changed.
     pub fn restore(&mut self, bytes: &[u8]) -> Result<(), FlowError> {
         let (state, read): (FlowState, usize) =
             bincode::serde::decode_from_slice(bytes, bincode::config::standard())
@@ -153,8 +154,8 @@ impl FlowModel {
             return Err(snapshot_error(format!("`time` is {}", state.time)));
         }
         self.state = state;
-        // Caches: permeability from the restored inputs; stiffness, gravity load and the
-        // numeric factorisation are rebuilt at the next step.
+        // Caches: permeability from the restored inputs, then the stiffness and gravity
+        // load from it; the numeric factorisation is redone at the next step.
         for c in 0..nc {
             self.cache.perm[c] = self.cell_permeability(c);
         }
