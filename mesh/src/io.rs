@@ -30,3 +30,32 @@ pub fn load(spec: &MeshSpec, base_dir: &Path) -> Result<Mesh, MeshError> {
         generator => generator.generate(),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_relative_gmsh_file_is_read_from_the_config_directory() {
+        let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+        let relative = MeshSpec::Gmsh {
+            file: "plate_quad.msh".into(),
+        };
+        let m = load(&relative, &data).unwrap();
+        assert!(m.num_cells() > 0);
+        // an absolute file ignores the directory
+        let absolute = MeshSpec::Gmsh {
+            file: data.join("plate_quad.msh").display().to_string(),
+        };
+        assert_eq!(load(&absolute, Path::new("/elsewhere")).unwrap(), m);
+        // a missing file names its resolved path
+        let missing = MeshSpec::Gmsh {
+            file: "no_such.msh".into(),
+        };
+        let e = load(&missing, &data).unwrap_err().to_string();
+        assert!(
+            e.contains(&data.join("no_such.msh").display().to_string()),
+            "{e}"
+        );
+    }
+}

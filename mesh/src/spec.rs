@@ -11,7 +11,6 @@ use config_check::{finite, positive};
 use crate::generate::{self, Layer};
 use crate::{CellKind, Mesh, MeshError};
 use serde::{Deserialize, Serialize};
-use std::path::{Path, PathBuf};
 
 /// Mesh source, selected by `generator`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -391,21 +390,6 @@ impl MeshSpec {
         }
         Ok(())
     }
-
-    /// For `gmsh`: joins a relative `file` onto `base` (absolute when `base` is; an
-    /// absolute `file` is kept), stores it back (lossily if it is not valid UTF-8) and
-    /// returns the resolved path, which the caller may check for existence. `None` for
-    /// the generators.
-    pub fn resolve_file(&mut self, base: &Path) -> Option<PathBuf> {
-        match self {
-            MeshSpec::Gmsh { file } => {
-                let resolved = base.join(&*file);
-                *file = resolved.to_string_lossy().into_owned();
-                Some(resolved)
-            }
-            _ => None,
-        }
-    }
 }
 
 #[cfg(test)]
@@ -608,32 +592,5 @@ ny = 20
                 "must not be empty".to_string()
             ))
         );
-    }
-
-    #[test]
-    fn resolve_file_joins_relative_gmsh_paths() {
-        let base = Path::new("/configs");
-        let mut g = MeshSpec::Gmsh {
-            file: "meshes/plate.msh".into(),
-        };
-        assert_eq!(
-            g.resolve_file(base),
-            Some(PathBuf::from("/configs/meshes/plate.msh"))
-        );
-        assert_eq!(
-            g,
-            MeshSpec::Gmsh {
-                file: "/configs/meshes/plate.msh".into()
-            }
-        );
-        // Already absolute: unchanged, and resolving twice is harmless.
-        assert_eq!(
-            g.resolve_file(Path::new("/elsewhere")),
-            Some(PathBuf::from("/configs/meshes/plate.msh"))
-        );
-        let mut r = parse(RECTANGLE).unwrap();
-        let before = r.clone();
-        assert_eq!(r.resolve_file(base), None);
-        assert_eq!(r, before);
     }
 }

@@ -415,9 +415,8 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
         routes.push(Route {
             from: e.from,
             to: e.to,
-            reader: sources
-                .remove(&e.source)
-                .ok_or_else(|| anyhow!("`{}` feeds two exchanges", e.source.key()))?,
+            // the plan gives each source one exchange
+            reader: sources.remove(&e.source).expect("a reader per source"),
             source_len,
             mapper: disc.mapper(e.mapping, &locator, cfg)?,
             writer: fields[&e.target].writer(target_len, 1)?,

@@ -118,6 +118,12 @@ impl CouplingPlan {
             if exchanges.iter().any(|e: &Exchange| e.target == target) {
                 bail!("`{key}.target`: `{}` is fed twice", target.key());
             }
+            if exchanges.iter().any(|e: &Exchange| e.source == source) {
+                bail!(
+                    "`{key}.source`: `{}` already feeds another exchange (one target per source)",
+                    source.key()
+                );
+            }
             exchanges.push(Exchange {
                 source,
                 from,

@@ -401,17 +401,7 @@ impl FieldWriter {
             .publisher
             .loan_slice_uninit(len)
             .map_err(|e| ipc_err("loan", &self.service, e))?;
-        *sample.user_header_mut() = FieldHeader {
-            protocol_version: crate::PROTOCOL_VERSION,
-            field_id: self.id as u32,
-            run_id_hash: self.run_id_hash,
-            window: stamp.window,
-            iteration: stamp.iteration,
-            components: self.components,
-            tick: stamp.tick,
-            time: stamp.time,
-            len: len as u64,
-        };
+        *sample.user_header_mut() = self.header(stamp, len);
         sample
             .write_from_fn(value)
             .send()

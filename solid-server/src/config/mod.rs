@@ -4,7 +4,8 @@
 //! server as a TOML string, so every type round-trips through `toml::to_string` /
 //! `toml::from_str`. Unknown keys are rejected (`deny_unknown_fields`) everywhere.
 //! [`SolidConfig::validate`] reports the first offending key, dotted relative to the solid
-//! table (`material.bulk_modulus`, `boundary[0].region`); the orchestrator prefixes `solid.`.
+//! table (`material.bulk_modulus`, `boundary[0].region`); the solid-server binary prefixes
+//! `solid.` (and the file name) when it reports it.
 
 use serde::{Deserialize, Serialize};
 

@@ -228,69 +228,50 @@ fn full_length_inputs_run_every_entry() {
     }
 }
 
-#[test]
-#[should_panic(expected = "force_and_break: critical stretch has 116 values for 117 particles")]
-fn force_and_break_refuses_a_short_critical_stretch() {
-    let fx = Fixture::new(2);
-    let n = fx.n();
+/// `force_and_break` on `fx` with critical stretches and coefficients of the given
+/// lengths and an optional body force (each test shortens one of them).
+fn force_and_break_with(fx: &Fixture, sc_len: usize, coef_len: usize, body: Option<&[f64]>) {
     let mut bonds = fx.bonds.clone();
-    let mut f = vec![0.0; 2 * n];
-    let sc = vec![1.0e-3f32; n - 1];
-    let coef = vec![[0.0; 2]; n];
+    let mut f = vec![0.0; fx.dim * fx.n()];
+    let sc = vec![1.0e-3f32; sc_len];
+    let coef = vec![[0.0; 2]; coef_len];
+    let rule = if body.is_some() {
+        StretchRule::MaxAcross
+    } else {
+        StretchRule::Min
+    };
     force_and_break(
         &fx.ctx(),
         &mut bonds,
         &fx.us,
         &coef,
         &sc,
-        StretchRule::Min,
-        None,
+        rule,
+        body,
         &mut f,
     );
+}
+
+#[test]
+#[should_panic(expected = "force_and_break: critical stretch has 116 values for 117 particles")]
+fn force_and_break_refuses_a_short_critical_stretch() {
+    let fx = Fixture::new(2);
+    force_and_break_with(&fx, fx.n() - 1, fx.n(), None);
 }
 
 #[test]
 #[should_panic(expected = "force_and_break: coefficients has 116 values for 117 particles")]
 fn force_and_break_refuses_short_coefficients() {
     let fx = Fixture::new(2);
-    let n = fx.n();
-    let mut bonds = fx.bonds.clone();
-    let mut f = vec![0.0; 2 * n];
-    let sc = vec![1.0e-3f32; n];
-    let coef = vec![[0.0; 2]; n - 1];
-    force_and_break(
-        &fx.ctx(),
-        &mut bonds,
-        &fx.us,
-        &coef,
-        &sc,
-        StretchRule::Min,
-        None,
-        &mut f,
-    );
+    force_and_break_with(&fx, fx.n(), fx.n() - 1, None);
 }
 
 #[test]
 #[should_panic(expected = "force_and_break: body force has 2103 values for 702 particles")]
 fn force_and_break_refuses_a_short_body_force() {
     let fx = Fixture::new(3);
-    let n = fx.n();
-    let mut bonds = fx.bonds.clone();
-    let mut f = vec![0.0; 3 * n];
-    let sc = vec![1.0e-3f32; n];
-    let coef = vec![[0.0; 2]; n];
-    let body = vec![0.0; 3 * n - 3];
-    let c = fx.ctx();
-    force_and_break(
-        &c,
-        &mut bonds,
-        &fx.us,
-        &coef,
-        &sc,
-        StretchRule::MaxAcross,
-        Some(&body),
-        &mut f,
-    );
+    let body = vec![0.0; 3 * fx.n() - 3];
+    force_and_break_with(&fx, fx.n(), fx.n(), Some(&body));
 }
 
 #[test]
