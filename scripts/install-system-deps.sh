@@ -1,12 +1,15 @@
 #!/usr/bin/env bash
-# Installs the Debian packages the build needs, only if they are missing.
-# Today that is a C toolchain and pkg-config (used by -sys crates); the HDF5
-# recorder will add libhdf5-dev here when it lands.
+# Installs the Debian packages the build and the tests need, only if they are missing:
+# a C toolchain and pkg-config (for -sys crates), libhdf5-dev (the recorder's HDF5
+# library, found through pkg-config) and hdf5-tools (h5dump, which the tests use to
+# check that a recorder's file is readable).
 set -euo pipefail
 
 need=()
 command -v cc >/dev/null 2>&1 || need+=(gcc libc6-dev)
 command -v pkg-config >/dev/null 2>&1 || need+=(pkg-config)
+dpkg -s libhdf5-dev >/dev/null 2>&1 || need+=(libhdf5-dev)
+command -v h5dump >/dev/null 2>&1 || need+=(hdf5-tools)
 
 if [ ${#need[@]} -gt 0 ]; then
   echo "installing: ${need[*]}" >&2

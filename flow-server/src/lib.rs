@@ -40,8 +40,11 @@
 //! kernels, pattern, scatter), `solver` (faer Cholesky and LU), `newton` (coupled system),
 //! [`model`] (`FlowModel` and its construction; `model::state`: the state, snapshot and
 //! restore; `model::pressure`: time stepping and the pressure-only fast path; `model::post`:
-//! fluxes, velocities, QoIs), `qoi` (QoI plan and evaluation). QoIs are
-//! [`proto::QoiValue`]s, config errors [`ConfigError`]s (from `config-check`).
+//! fluxes, velocities, QoIs; `model::record`: the fields of a record), `qoi` (QoI plan and
+//! evaluation: fluxes, and probes of any [`ProbeField`] at a point, over a region or over
+//! a boundary). QoIs are [`proto::QoiValue`]s, recorded fields
+//! [`proto::RecordField`]s ([`FlowModel::record_fields`]), config errors
+//! [`ConfigError`]s (from `config-check`).
 
 // `!(a > b)` is the NaN-safe comparison idiom here: NaN fails the check.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -65,8 +68,8 @@ mod verification;
 pub use chemistry::GAS_CONSTANT;
 pub use config::{
     BcField, BcKind, BoundaryConfig, ConfigError, FlowConfig, FluidConfig, InitialConfig,
-    LayerConfig, MeshConfig, PermeabilityModel, QoiConfig, ReactionConfig, RegionConfig,
-    RockConfig, ThermalConfig, TimeConfig, Value, DIMENSIONS,
+    LayerConfig, MeshConfig, PermeabilityModel, ProbeField, ProbeStat, QoiConfig, ReactionConfig,
+    RegionConfig, RockConfig, ThermalConfig, TimeConfig, Value, DIMENSIONS,
 };
 pub use model::{FlowModel, FlowState};
 

@@ -45,7 +45,10 @@ impl Solver for FlowSolver {
         flow_server::DIMENSIONS.iter().map(|&d| d as u32).collect()
     }
     fn capabilities(&self) -> Vec<String> {
-        vec![CAPABILITY_CHECKPOINT.to_string()]
+        vec![
+            CAPABILITY_CHECKPOINT.to_string(),
+            proto::CAPABILITY_RECORD.to_string(),
+        ]
     }
     fn setup(&mut self, table: &ServerTable) -> Result<Built, String> {
         let model = build(table)?;
@@ -89,6 +92,12 @@ impl Solver for FlowSolver {
     }
     fn restore(&mut self, state: &[u8]) -> Result<(), String> {
         self.model()?.restore(state).map_err(|e| e.to_string())
+    }
+    fn record_fields(&self) -> Result<Vec<proto::RecordField>, String> {
+        self.model
+            .as_ref()
+            .map(|m| m.record_fields())
+            .ok_or_else(|| "not set up".to_string())
     }
 }
 

@@ -23,6 +23,10 @@ pub struct RunConfig {
     pub servers: ServersSection,
     #[serde(default)]
     pub mapping: MappingSection,
+    /// Records, checkpoints and the recorder the run starts (absent: no recorder is
+    /// started; one attached from outside records every window).
+    #[serde(default)]
+    pub recorder: Option<RecorderSection>,
     /// The flow-server's table, checked by the flow-server executable.
     pub flow: toml::Table,
     /// The solid-server's table, checked by the solid-server executable.
@@ -164,6 +168,8 @@ pub struct ValidatedConfig {
     pub exchanges: Vec<(FieldId, FieldId)>,
     pub flow_executable: PathBuf,
     pub solid_executable: PathBuf,
+    /// The recorder the run starts (`[recorder]` with `start = true`).
+    pub recorder_executable: Option<PathBuf>,
     /// What each server's `check` said of its table.
     pub flow_check: CheckReport,
     pub solid_check: CheckReport,
@@ -192,6 +198,57 @@ impl ValidatedConfig {
     /// The directory relative paths of the config are relative to.
     pub fn base_dir(&self) -> &Path {
         self.path.parent().unwrap_or(Path::new("."))
+    }
+}
+
+/// `[recorder]`: what is recorded, how often, and the recorder the run starts.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RecorderSection {
+    /// Start a recorder with the run (default true). `false` only sets the cadence for
+    /// recorders attached from outside (`recorder attach RUN_ID --out DIR`).
+    #[serde(default = "yes")]
+    pub start: bool,
+    /// Windows between records (default 1). The initial state and the last window are
+    /// always recorded.
+    #[serde(default = "one")]
+    pub every: u64,
+    /// Windows between restart checkpoints (default 0: none).
+    #[serde(default)]
+    pub checkpoint_every: u64,
+    /// Output directory of the started recorder, relative to `--out` (default: `--out`).
+    #[serde(default)]
+    pub out: Option<PathBuf>,
+    /// The recorder executable, relative to the config file (default: `recorder` beside
+    /// the orchestrator).
+    #[serde(default)]
+    pub executable: Option<PathBuf>,
+    /// Longest wait for a recorder to store one record, s (default 600).
+    #[serde(default = "recorder_timeout")]
+    pub timeout: f64,
+}
+
+fn yes() -> bool {
+    true
+}
+fn one() -> u64 {
+    1
+}
+fn recorder_timeout() -> f64 {
+    600.0
+}
+
+impl Default for RecorderSection {
+    /// The cadence recorders attached from outside get when the config has no `[recorder]`.
+    fn default() -> Self {
+        Self {
+            start: false,
+            every: 1,
+            checkpoint_every: 0,
+            out: None,
+            executable: None,
+            timeout: recorder_timeout(),
+        }
     }
 }
 
@@ -288,6 +345,38 @@ fn validate(path: &Path, config: RunConfig, beside: &Path) -> Result<ValidatedCo
         })
         .collect::<Result<Vec<_>, String>>()?;
     let base = path.parent().unwrap_or(Path::new("."));
+    let recorder_executable = match &config.recorder {
+        Some(r) => {
+            if r.every == 0 {
+                return Err("`recorder.every`: must be at least 1 (windows)".into());
+            }
+            timeout("recorder.timeout", r.timeout)?;
+            if let Some(out) = &r.out {
+                if out.is_absolute()
+                    || out
+                        .components()
+                        .any(|c| c == std::path::Component::ParentDir)
+                {
+                    return Err(format!(
+                        "`recorder.out`: {} must be a relative path inside the run's --out directory",
+                        out.display()
+                    ));
+                }
+            }
+            if r.start {
+                Some(resolve_program(
+                    base,
+                    beside,
+                    "recorder.executable",
+                    "recorder",
+                    r.executable.as_deref(),
+                )?)
+            } else {
+                None
+            }
+        }
+        None => None,
+    };
     let flow_executable = resolve_executable(base, beside, Role::Flow, &config.servers.flow)?;
     let solid_executable = resolve_executable(base, beside, Role::Solid, &config.servers.solid)?;
     let limit = Duration::from_secs_f64(config.coupling.setup_timeout);
@@ -316,6 +405,7 @@ fn validate(path: &Path, config: RunConfig, beside: &Path) -> Result<ValidatedCo
         exchanges,
         flow_executable,
         solid_executable,
+        recorder_executable,
         flow_check,
         solid_check,
     })
@@ -407,13 +497,28 @@ fn resolve_executable(
     role: Role,
     p: &ServerProcess,
 ) -> Result<PathBuf, String> {
-    let (key, candidate) = match &p.executable {
-        Some(e) if e.is_absolute() => (format!("servers.{}.executable", role.key()), e.clone()),
-        Some(e) => (format!("servers.{}.executable", role.key()), base.join(e)),
-        None => (
-            format!("servers.{}.executable (default)", role.key()),
-            beside.join(role.process_name()),
-        ),
+    resolve_program(
+        base,
+        beside,
+        &format!("servers.{}.executable", role.key()),
+        role.process_name(),
+        p.executable.as_deref(),
+    )
+}
+
+/// The executable `key` names (relative to the config's directory `base`), or the
+/// default `name` in `beside`; it must be an executable file.
+fn resolve_program(
+    base: &Path,
+    beside: &Path,
+    key: &str,
+    name: &str,
+    given: Option<&Path>,
+) -> Result<PathBuf, String> {
+    let (key, candidate) = match given {
+        Some(e) if e.is_absolute() => (key.to_string(), e.to_path_buf()),
+        Some(e) => (key.to_string(), base.join(e)),
+        None => (format!("{key} (default)"), beside.join(name)),
     };
     let meta = std::fs::metadata(&candidate)
         .map_err(|e| format!("`{key}`: {} cannot be used: {e}", candidate.display()))?;

@@ -15,4 +15,5 @@ pub mod launch;
 pub mod mapping;
 pub mod output;
 pub mod plan;
+pub mod plot;
 pub mod summary;

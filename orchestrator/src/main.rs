@@ -42,6 +42,14 @@ enum Command {
         /// Hide the progress bar.
         #[arg(long)]
         no_progress: bool,
+        /// Resume from the last checkpoint in DIR/fields.h5 (or in the given .h5 file).
+        #[arg(long, value_name = "DIR_OR_FILE")]
+        restart: Option<PathBuf>,
+    },
+    /// Make the PNG plots of a finished run's output directory (QoIs and field maps).
+    Plot {
+        /// The run's output directory (qoi.csv, and fields.h5 when a recorder ran).
+        dir: PathBuf,
     },
 }
 
@@ -68,9 +76,22 @@ fn default_run_id(cfg: &ValidatedConfig) -> String {
     format!("{name}-{}-{:x}", std::process::id(), nanos & 0xffff_ffff)
 }
 
-fn run(config_path: &Path, out: &Path, run_id: Option<String>, progress: bool) -> Result<()> {
+fn run(
+    config_path: &Path,
+    out: &Path,
+    run_id: Option<String>,
+    progress: bool,
+    restart: Option<PathBuf>,
+) -> Result<()> {
     let started = Instant::now();
     let cfg = load(config_path)?;
+    let restart = restart
+        .map(|from| {
+            let file = orchestrator::plot::fields_file(&from);
+            recorder::read::last_checkpoint(&file)
+                .with_context(|| format!("--restart {}", from.display()))
+        })
+        .transpose()?;
     let run_id = run_id.unwrap_or_else(|| default_run_id(&cfg));
     proto::names::validate_run_id(&run_id).context("--run-id")?;
     let mut summary = Summary {
@@ -84,6 +105,7 @@ fn run(config_path: &Path, out: &Path, run_id: Option<String>, progress: bool) -
         out_dir: out.to_path_buf(),
         run_id,
         progress,
+        restart,
     };
     let result = coupling::run(&cfg, &opts, &mut summary);
     summary.wall_seconds = started.elapsed().as_secs_f64();
@@ -95,6 +117,16 @@ fn run(config_path: &Path, out: &Path, run_id: Option<String>, progress: bool) -
         }
     }
     if out.is_dir() {
+        let recorded = cfg
+            .config
+            .recorder
+            .as_ref()
+            .filter(|r| r.start)
+            .map(|r| out.join(r.out.clone().unwrap_or_default()));
+        match orchestrator::plot::plot_run(out, recorded.as_deref()) {
+            Ok(plots) => summary.plots = plots,
+            Err(e) => tracing::warn!("no plots: {e:#}"),
+        }
         summary
             .write(out)
             .with_context(|| format!("cannot write {}", out.join("summary.json").display()))?;
@@ -139,7 +171,13 @@ fn main() -> ExitCode {
             out,
             run_id,
             no_progress,
-        } => run(&config, &out, run_id, !no_progress),
+            restart,
+        } => run(&config, &out, run_id, !no_progress, restart),
+        Command::Plot { dir } => orchestrator::plot::plot_run(&dir, Some(&dir)).map(|plots| {
+            for p in plots {
+                println!("{}", dir.join(p).display());
+            }
+        }),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -6,13 +6,31 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
-use proto::QoiValue;
+use proto::{QoiColumn, QoiValue};
+
+/// The columns (`<server>.<qoi>` with units) and values of one row of `groups`.
+pub fn flatten_qois(groups: &[(&str, &[QoiValue])]) -> (Vec<QoiColumn>, Vec<f64>) {
+    let columns = groups
+        .iter()
+        .flat_map(|(prefix, qois)| {
+            qois.iter().map(move |q| QoiColumn {
+                name: format!("{prefix}.{}", q.name),
+                unit: q.unit.clone(),
+            })
+        })
+        .collect();
+    let values = groups
+        .iter()
+        .flat_map(|(_, qois)| qois.iter().map(|q| q.value))
+        .collect();
+    (columns, values)
+}
 
 /// `qoi.csv`: `window,time [s],<server>.<qoi> [unit],...`.
 pub struct QoiCsv {
     path: PathBuf,
     out: BufWriter<File>,
-    columns: Option<Vec<String>>,
+    columns: Option<Vec<QoiColumn>>,
 }
 
 impl QoiCsv {
@@ -38,33 +56,37 @@ impl QoiCsv {
         time: f64,
         groups: &[(&str, &[QoiValue])],
     ) -> std::io::Result<()> {
-        let names: Vec<String> = groups
-            .iter()
-            .flat_map(|(prefix, qois)| qois.iter().map(move |q| format!("{prefix}.{}", q.name)))
-            .collect();
+        let (columns, values) = flatten_qois(groups);
+        self.write_values(window, time, &columns, &values)
+    }
+
+    /// Appends one row of `values` in `columns`; the first row fixes the columns.
+    pub fn write_values(
+        &mut self,
+        window: u64,
+        time: f64,
+        columns: &[QoiColumn],
+        values: &[f64],
+    ) -> std::io::Result<()> {
         match &self.columns {
             None => {
                 let mut header = vec!["window".to_string(), "time [s]".to_string()];
-                header.extend(groups.iter().flat_map(|(prefix, qois)| {
-                    qois.iter()
-                        .map(move |q| format!("{prefix}.{} [{}]", q.name, q.unit))
-                }));
+                header.extend(columns.iter().map(|c| format!("{} [{}]", c.name, c.unit)));
                 writeln!(self.out, "{}", header.join(","))?;
-                self.columns = Some(names);
+                self.columns = Some(columns.to_vec());
             }
-            Some(cols) if *cols != names => {
+            Some(cols) if cols != columns => {
+                let names = |c: &[QoiColumn]| c.iter().map(|c| c.name.clone()).collect::<Vec<_>>();
                 return Err(std::io::Error::other(format!(
-                    "the QoI columns changed at window {window}: {names:?} instead of {cols:?}"
+                    "the QoI columns changed at window {window}: {:?} instead of {:?}",
+                    names(columns),
+                    names(cols)
                 )));
             }
             Some(_) => {}
         }
         let mut row = vec![window.to_string(), format!("{time:e}")];
-        row.extend(
-            groups
-                .iter()
-                .flat_map(|(_, qois)| qois.iter().map(|q| format!("{:e}", q.value))),
-        );
+        row.extend(values.iter().map(|v| format!("{v:e}")));
         writeln!(self.out, "{}", row.join(","))?;
         self.out.flush()
     }

@@ -25,6 +25,23 @@ pub struct Summary {
     pub final_qois: BTreeMap<String, f64>,
     /// Solver counters summed over the windows.
     pub counters: BTreeMap<String, u64>,
+    /// The window a restarted run resumed after.
+    pub restarted_from: Option<u64>,
+    /// What was recorded (absent when the run did not get that far).
+    pub recording: Option<RecordingSummary>,
+    /// The PNG plots in the output directory.
+    pub plots: Vec<String>,
+}
+
+#[derive(Debug, Default, Serialize)]
+pub struct RecordingSummary {
+    /// Records sent to recorders (0: no recorder was attached).
+    pub records: u64,
+    pub checkpoints: u64,
+    /// f64 values in the servers' records.
+    pub values: u64,
+    /// Time the run waited for recorders, s.
+    pub waiting_seconds: f64,
 }
 
 #[derive(Debug, Default, Serialize)]

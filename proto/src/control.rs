@@ -40,6 +40,12 @@ pub enum ToServer {
     /// Put a state back and republish the output fields stamped with its window.
     /// Answered by [`ToOrchestrator::Restored`].
     Restore(RestoreFrom),
+    /// Publish the record fields of the current state (the end of `window`) on the
+    /// server's record service. Answered by [`ToOrchestrator::Recorded`]. Sent only while
+    /// a recorder is attached.
+    Record {
+        window: u64,
+    },
     Shutdown,
 }
 
@@ -81,6 +87,11 @@ pub enum ToOrchestrator {
     /// The state of the end of `window` is back and its fields are republished.
     Restored {
         window: u64,
+    },
+    /// The record of `window` is published; it holds `values` f64 values.
+    Recorded {
+        window: u64,
+        values: u64,
     },
     Error(ServerError),
     Bye,

@@ -109,3 +109,23 @@ pub struct FieldHeader {
     /// Number of f64 values in the payload.
     pub len: u64,
 }
+
+/// Header of every sample on a record or recorder-status service (payload: the bincode
+/// of a [`crate::ServerRecord`], [`crate::RunRecord`] or [`crate::RecorderStatus`]).
+#[derive(Debug, Default, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "ipc",
+    derive(ZeroCopySend),
+    type_name("continua.RecordHeader.v1")
+)]
+#[repr(C)]
+pub struct RecordHeader {
+    pub protocol_version: u32,
+    /// 0: flow-server, 1: solid-server, 2: orchestrator, 3: a recorder.
+    pub source: u32,
+    pub run_id_hash: u64,
+    /// Window of the record (0 for a status message).
+    pub window: u64,
+    /// Bytes of the payload.
+    pub len: u64,
+}

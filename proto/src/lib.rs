@@ -18,17 +18,19 @@ pub mod codec;
 pub mod control;
 pub mod field;
 pub mod names;
+pub mod record;
 #[cfg(feature = "ipc")]
 pub mod server;
 
 pub use cell::{CellKind, FacetKind};
 pub use control::*;
-pub use field::{FieldHeader, FieldId, GeometryHeader, Location};
+pub use field::{FieldHeader, FieldId, GeometryHeader, Location, RecordHeader};
 pub use names::{Role, ServiceNames};
+pub use record::*;
 
 /// Version of the wire protocol (control messages and field layout). Bump it on
 /// any change to a type in this crate.
-pub const PROTOCOL_VERSION: u32 = 3;
+pub const PROTOCOL_VERSION: u32 = 4;
 
 /// A build id for the handshake: crate name, crate version and git revision.
 pub fn build_id(crate_name: &str, crate_version: &str) -> String {
@@ -64,6 +66,8 @@ pub enum ProtoError {
     FieldMissing { field: String, window: u64 },
     #[error("the {role} geometry is not valid: {detail}")]
     Geometry { role: String, detail: String },
+    #[error("bad record on `{service}`: {detail}")]
+    Record { service: String, detail: String },
     #[error("field `{field}` has {got} values, this channel takes at most {max}")]
     FieldTooLong {
         field: String,

@@ -86,6 +86,11 @@ impl ServiceNames {
     fn name(&self, suffix: &str) -> String {
         format!("continua/{}/{suffix}", self.run_id)
     }
+    /// The orchestrator's iceoryx2 node name: a recorder looks for it to tell whether the
+    /// run is still going.
+    pub fn orchestrator_node(&self) -> String {
+        format!("orchestrator-{}", self.run_id)
+    }
     /// Orchestrator → server control messages.
     pub fn command(&self, role: Role) -> String {
         self.name(&format!("{}/command", role.key()))
@@ -105,6 +110,14 @@ impl ServiceNames {
     /// The geometry `role` publishes once at setup (kept as history for late subscribers).
     pub fn geometry(&self, role: Role) -> String {
         self.name(&format!("{}/geometry", role.key()))
+    }
+    /// Records of `source` (`flow`, `solid` or `run`) for recorders.
+    pub fn record(&self, source: &str) -> String {
+        self.name(&format!("{source}/record"))
+    }
+    /// Recorders → orchestrator: attach, recorded, detach.
+    pub fn recorder_status(&self) -> String {
+        self.name("recorder/status")
     }
     /// A field channel.
     pub fn field(&self, id: FieldId) -> String {

@@ -18,8 +18,8 @@ use crate::channel::{
 };
 use crate::{
     codec, CheckReport, Checkpoint, FieldId, FieldSpec, Geometry, Hello, ProtoError, Ready,
-    RestoreFrom, Role, ServerError, ServiceNames, StepCommand, StepResult, ToOrchestrator,
-    ToServer,
+    RestoreFrom, Role, ServerError, ServerRecord, ServiceNames, StepCommand, StepResult,
+    ToOrchestrator, ToServer,
 };
 
 /// How long a server waits for the first command before it gives up. The orchestrator
@@ -101,6 +101,11 @@ pub trait Solver {
     fn restore(&mut self, _state: &[u8]) -> Result<(), String> {
         Err("this server cannot restore a state".into())
     }
+    /// The fields a user looks at (for a recorder), of the current state. Called only
+    /// while a recorder is attached.
+    fn record_fields(&self) -> Result<Vec<crate::RecordField>, String> {
+        Err("this server has no record fields".into())
+    }
 }
 
 /// What a solver reports after a window; the loop adds the window and the compute time.
@@ -151,6 +156,10 @@ struct Running {
     tick: u64,
     /// The in-memory iteration checkpoint: window, end tick, state.
     committed: Option<(u64, u64, Vec<u8>)>,
+    /// The record publisher, opened at the first record (a run without a recorder never
+    /// opens it), and the records published so far.
+    record: Option<channel::RecordWriter>,
+    records_published: u64,
 }
 
 impl Running {
@@ -214,7 +223,8 @@ pub fn run<S: Solver>(
         let cmd: ToServer = codec::decode(&msg.bytes, msg.header.protocol_version)?;
         if let ToServer::Shutdown = cmd {
             link.tx.send(&ToOrchestrator::Bye)?;
-            tracing::info!("{} shut down on request", role);
+            let records = running.as_ref().map_or(0, |r| r.records_published);
+            tracing::info!(records, "{} shut down on request", role);
             return Ok(());
         }
         let reply = match (cmd, running.as_mut()) {
@@ -253,6 +263,9 @@ pub fn run<S: Solver>(
                 })
             }),
             (ToServer::Restore(from), Some(r)) => restore(solver, role, opts, r, from),
+            (ToServer::Record { window }, Some(r)) => {
+                record(&node, &names, role, solver, r, window)
+            }
             (ToServer::Shutdown, _) => unreachable!("handled above"),
         };
         match reply {
@@ -298,6 +311,8 @@ fn start<S: Solver>(
         window: 0,
         tick: 0,
         committed: None,
+        record: None,
+        records_published: 0,
     };
     r.publish_outputs(solver, stamp_at(0, 0, 0, tick_seconds))?;
     Ok(r)
@@ -342,6 +357,43 @@ fn restore<S: Solver>(
     r.publish_outputs(solver, stamp_at(window, 0, tick, r.tick_seconds))
         .map_err(|e| e.to_string())?;
     Ok(ToOrchestrator::Restored { window })
+}
+
+/// Publishes the record of the current state, which must be the end of `window`.
+fn record<S: Solver>(
+    node: &iceoryx2::node::Node<channel::Svc>,
+    names: &ServiceNames,
+    role: Role,
+    solver: &S,
+    r: &mut Running,
+    window: u64,
+) -> Result<ToOrchestrator, String> {
+    if window != r.window {
+        return Err(format!(
+            "a record of window {window} was asked for, but the state is at the end of window {}",
+            r.window
+        ));
+    }
+    let fields = solver.record_fields()?;
+    let values: usize = fields.iter().map(|f| f.values.len()).sum();
+    let record = ServerRecord {
+        window,
+        tick: r.tick,
+        time: r.tick as f64 * r.tick_seconds,
+        fields,
+    };
+    if r.record.is_none() {
+        let ch = channel::RecordChannel::open(node, names, channel::RecordSource::Server(role))
+            .map_err(|e| e.to_string())?;
+        r.record = Some(ch.writer().map_err(|e| e.to_string())?);
+    }
+    let writer = r.record.as_ref().expect("opened above");
+    writer.publish(window, &record).map_err(|e| e.to_string())?;
+    r.records_published += 1;
+    Ok(ToOrchestrator::Recorded {
+        window,
+        values: values as u64,
+    })
 }
 
 fn run_step<S: Solver>(

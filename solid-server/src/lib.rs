@@ -25,7 +25,12 @@
 //! step), [`boundary`], [`model`] (parameters, caches and the [`SolidState`] that
 //! [`SolidModel::snapshot`] / [`SolidModel::restore`] save and reinstall bit-exactly), and
 //! the self-contained [`random_field`], [`fragments`],
-//! [`adr`], [`fracture`] modules, wired in by the private `wiring` module.
+//! [`adr`], [`fracture`] modules, wired in by the private `wiring` module (which also
+//! resolves the `point` / `region` probe QoIs of [`config::ProbeField`]s on the particles).
+//!
+//! Outputs: [`SolidModel::qois`] ([`QoiValue`]s) and [`SolidModel::record_fields`]
+//! (`proto::RecordField`s: displacement, velocity, damage and the dilatation θ of the
+//! current displacement, [`SolidModel::current_dilatation`]).
 
 pub mod adr;
 pub mod anchor;

@@ -50,7 +50,10 @@ impl Solver for SolidSolver {
         vec![2, 3]
     }
     fn capabilities(&self) -> Vec<String> {
-        vec![CAPABILITY_CHECKPOINT.to_string()]
+        vec![
+            CAPABILITY_CHECKPOINT.to_string(),
+            proto::CAPABILITY_RECORD.to_string(),
+        ]
     }
     fn setup(&mut self, table: &ServerTable) -> Result<Built, String> {
         let model = build(table)?;
@@ -106,6 +109,12 @@ impl Solver for SolidSolver {
     }
     fn restore(&mut self, state: &[u8]) -> Result<(), String> {
         self.model()?.restore(state).map_err(|e| e.to_string())
+    }
+    fn record_fields(&self) -> Result<Vec<proto::RecordField>, String> {
+        self.model
+            .as_ref()
+            .map(|m| m.record_fields())
+            .ok_or_else(|| "not set up".to_string())
     }
 }
 

@@ -6,7 +6,8 @@
 //!   stress), velocity boundary tables, body forces;
 //! - [`mesh_particles`]: particles at mesh cell centroids;
 //! - [`fracture`]: the `interface` rule for the critical stretch of cross-block bonds, and
-//!   ADR quasi-static fracture.
+//!   ADR quasi-static fracture;
+//! - [`probes`]: the `point` / `region` probe QoIs.
 //!
 //! This file holds what they share: the test bodies' constants and configs, and small
 //! helpers on a model.
@@ -15,6 +16,7 @@ mod fracture;
 mod influence;
 mod loads;
 mod mesh_particles;
+mod probes;
 
 use crate::config::SolidConfig;
 use crate::SolidModel;

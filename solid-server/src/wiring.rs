@@ -1,9 +1,11 @@
 //! Glue between the model and the self-contained modules: per-particle critical stretch
-//! ([`crate::fracture`], [`crate::random_field`]), configured QoIs ([`crate::fragments`]),
+//! ([`crate::fracture`], [`crate::random_field`]), configured QoIs ([`crate::fragments`],
+//! and the `point` / `region` probes, resolved on the particles once by [`plan_qois`]),
 //! and quasi-static ADR load steps ([`crate::adr`]).
 
 use crate::adr::{bond_stiffness_sum, fictitious_density_lps, relax, AdrSettings};
-use crate::config::{Covariance, MaterialConfig, Plane, QoiConfig, QoiKind};
+use crate::config::validate::{probe_field, probe_stat};
+use crate::config::{Covariance, MaterialConfig, Plane, ProbeField, ProbeStat, QoiConfig, QoiKind};
 use crate::error::SolidError;
 use crate::integrator::{micromodulus_2d, micromodulus_3d};
 use crate::kernel::{self, dilatation_and_coefficients, Ctx, Soa};
@@ -98,12 +100,186 @@ pub(crate) fn critical_stretch(
         .collect())
 }
 
+/// A configured `[[qoi]]` resolved on the particles at construction.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum QoiPlan {
+    /// `crack_length` and `fragments`, evaluated from the config.
+    Configured(QoiConfig),
+    /// A `point` or `region` probe.
+    Probe {
+        name: String,
+        field: ProbeField,
+        reduce: Reduce,
+    },
+}
+
+/// How a probe reduces its field over particles.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum Reduce {
+    /// One particle's value.
+    At(usize),
+    /// `Σ w_k f(i_k)` (volume fractions, summing to 1).
+    Weighted(Vec<(usize, f64)>),
+    /// Smallest value over the particles (ascending indices).
+    Min(Vec<usize>),
+    /// Largest value over the particles.
+    Max(Vec<usize>),
+}
+
+impl Reduce {
+    fn apply(&self, f: impl Fn(usize) -> f64) -> f64 {
+        match self {
+            Reduce::At(i) => f(*i),
+            Reduce::Weighted(w) => w.iter().map(|&(i, w)| w * f(i)).sum(),
+            Reduce::Min(ids) => ids.iter().map(|&i| f(i)).fold(f64::INFINITY, f64::min),
+            Reduce::Max(ids) => ids.iter().map(|&i| f(i)).fold(f64::NEG_INFINITY, f64::max),
+        }
+    }
+}
+
+/// Resolves the configured QoIs on the particles (reference `positions`, `dim` each, in
+/// the model's order, and their `volumes`): a point probe finds its nearest particle (a
+/// point farther than `horizon` from every particle is refused), a region probe the
+/// particles of its box widened by `tol` (an empty selection is refused). The keys of the
+/// errors are `qoi[i].<key>`.
+pub(crate) fn plan_qois(
+    qois: &[QoiConfig],
+    dim: usize,
+    positions: &[f64],
+    volumes: &[f64],
+    horizon: f64,
+    tol: f64,
+) -> Result<Vec<QoiPlan>, ConfigError> {
+    let mut plans = Vec::with_capacity(qois.len());
+    for (i, q) in qois.iter().enumerate() {
+        let key = |k: &str| format!("qoi[{i}].{k}");
+        let plan = match q.kind {
+            QoiKind::CrackLength | QoiKind::Fragments => QoiPlan::Configured(q.clone()),
+            QoiKind::Point => {
+                let field = probe_field(i, q.field.as_deref(), dim)?;
+                let p = q.point.as_deref().unwrap_or_default();
+                if p.len() != dim {
+                    return Err(ConfigError::new(
+                        key("point"),
+                        format!("needs {dim} coordinates, got {}", p.len()),
+                    ));
+                }
+                let (best, d2) = positions
+                    .chunks_exact(dim)
+                    .map(|x| x.iter().zip(p).map(|(x, p)| (x - p) * (x - p)).sum::<f64>())
+                    .enumerate()
+                    .fold((usize::MAX, f64::INFINITY), |(b, bd), (j, d)| {
+                        if d < bd {
+                            (j, d)
+                        } else {
+                            (b, bd)
+                        }
+                    });
+                if best == usize::MAX || d2.sqrt() > horizon {
+                    return Err(ConfigError::new(
+                        key("point"),
+                        format!(
+                            "point {p:?} is outside the body: the nearest particle is {} m \
+                             away, farther than the horizon {horizon} m",
+                            d2.sqrt()
+                        ),
+                    ));
+                }
+                QoiPlan::Probe {
+                    name: q.name.clone().unwrap_or_default(),
+                    field,
+                    reduce: Reduce::At(best),
+                }
+            }
+            QoiKind::Region => {
+                let field = probe_field(i, q.field.as_deref(), dim)?;
+                let stat = probe_stat(i, q.stat.as_deref())?;
+                let ids: Vec<usize> = match &q.region {
+                    None => (0..volumes.len()).collect(),
+                    Some(r) => (0..volumes.len())
+                        .filter(|&j| r.contains(&positions[j * dim..(j + 1) * dim], tol))
+                        .collect(),
+                };
+                if ids.is_empty() {
+                    return Err(ConfigError::new(
+                        key("region"),
+                        format!(
+                            "selects no particle: nothing to take the {} of",
+                            stat.name()
+                        ),
+                    ));
+                }
+                let reduce = match stat {
+                    ProbeStat::Mean => {
+                        let total: f64 = ids.iter().map(|&j| volumes[j]).sum();
+                        Reduce::Weighted(ids.iter().map(|&j| (j, volumes[j] / total)).collect())
+                    }
+                    ProbeStat::Min => Reduce::Min(ids),
+                    ProbeStat::Max => Reduce::Max(ids),
+                };
+                QoiPlan::Probe {
+                    name: q.name.clone().unwrap_or_default(),
+                    field,
+                    reduce,
+                }
+            }
+        };
+        plans.push(plan);
+    }
+    Ok(plans)
+}
+
+/// The value of probe `field` reduced by `reduce` on model `m`; `theta` is the dilatation
+/// of the current displacement (read only for `dilatation`).
+fn probe_value(m: &SolidModel, field: ProbeField, reduce: &Reduce, theta: &[f64]) -> f64 {
+    let dim = m.dim();
+    let (u, v, d) = (m.displacement(), m.velocity(), m.damage());
+    let norm = |a: &[f64], i: usize| {
+        a[i * dim..(i + 1) * dim]
+            .iter()
+            .map(|x| x * x)
+            .sum::<f64>()
+            .sqrt()
+    };
+    reduce.apply(|i| match field {
+        ProbeField::Damage => d[i],
+        ProbeField::Dilatation => theta[i],
+        ProbeField::DisplacementX => u[i * dim],
+        ProbeField::DisplacementY => u[i * dim + 1],
+        ProbeField::DisplacementZ => u[i * dim + 2],
+        ProbeField::DisplacementMagnitude => norm(u, i),
+        ProbeField::VelocityX => v[i * dim],
+        ProbeField::VelocityY => v[i * dim + 1],
+        ProbeField::VelocityZ => v[i * dim + 2],
+        ProbeField::VelocityMagnitude => norm(v, i),
+    })
+}
+
+/// Values of one configured `[[qoi]]` ([`configured_qoi`] or a probe in its field's unit);
+/// `theta` is the dilatation of the current displacement.
+pub(crate) fn planned_qoi(m: &SolidModel, plan: &QoiPlan, theta: &[f64]) -> Vec<QoiValue> {
+    match plan {
+        QoiPlan::Configured(q) => configured_qoi(m, q),
+        QoiPlan::Probe {
+            name,
+            field,
+            reduce,
+        } => vec![QoiValue::new(
+            name.clone(),
+            field.unit(),
+            probe_value(m, *field, reduce, theta),
+        )],
+    }
+}
+
 /// Values of one configured `[[qoi]]`: `crack_length` [m] (damaged cluster reached from
 /// `from`, damage ≥ `threshold`, default 0.5), or `fragment_count` [-] (fragments of at
-/// least 2 particles) and `largest_fragment_mass` [kg, kg/m in 2D].
+/// least 2 particles) and `largest_fragment_mass` [kg, kg/m in 2D]. Probes: see
+/// [`planned_qoi`].
 pub(crate) fn configured_qoi(m: &SolidModel, q: &QoiConfig) -> Vec<QoiValue> {
     let name = |default: &str| q.name.clone().unwrap_or_else(|| default.to_string());
     match q.kind {
+        QoiKind::Point | QoiKind::Region => Vec::new(),
         QoiKind::CrackLength => {
             let from = q.from.clone().unwrap_or_default();
             let value = crate::fragments::crack_length(

@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;
 mod validate;
 
 /// Spatial dimensions the flow library supports.
@@ -289,7 +289,35 @@ pub struct BoundaryConfig {
     pub heat_transfer_coefficient: Option<f64>,
 }
 
-/// A quantity of interest, selected by `kind`.
+/// A quantity of interest, selected by `kind`, reported after every window as one column
+/// of `qoi.csv`.
+///
+/// Besides the fixed kinds (`boundary_flux`, `point_pressure`, `boundary_mean_pressure`,
+/// `boundary_heat_flux`), three probe kinds follow any field of [`ProbeField`] (`field =
+/// "pressure"` (Pa), `"temperature"` (K, needs `[thermal]`), `"conversion"` (-, 1 − X,
+/// needs `[reaction]`), `"permeability"` (m², per cell)); a probe's unit is its field's:
+///
+/// ```toml
+/// [[qoi]]                        # field at a point
+/// name = "T_probe"
+/// kind = "point"
+/// field = "temperature"
+/// point = [0.05, 0.025]          # m, `dim` values, inside the mesh
+///
+/// [[qoi]]                        # statistic over a mesh region (or the whole mesh)
+/// name = "k_caprock_max"
+/// kind = "region"
+/// field = "permeability"
+/// stat = "max"                   # "mean" | "min" | "max"
+/// region = "caprock"             # a region of the mesh; absent: the whole mesh
+///
+/// [[qoi]]                        # statistic over a tagged boundary
+/// name = "p_well"
+/// kind = "boundary"
+/// field = "pressure"
+/// stat = "mean"
+/// tag = "inner"
+/// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum QoiConfig {
@@ -321,6 +349,140 @@ pub enum QoiConfig {
         /// Boundary tag.
         tag: String,
     },
+    /// A field at a point, in the field's unit: a nodal field (pressure, temperature,
+    /// conversion) interpolated with the shape functions of the cell containing the point
+    /// (as `point_pressure`), a cell field (permeability) the value of that cell (on a
+    /// shared edge or node: the lowest-numbered cell). A point outside the mesh is refused.
+    Point {
+        /// Column name in the QoI output.
+        name: String,
+        /// One of [`ProbeField::NAMES`].
+        field: String,
+        /// Point coordinates, m (`dim` values).
+        point: Vec<f64>,
+    },
+    /// A statistic of a field over a mesh region, or over the whole mesh without `region`,
+    /// in the field's unit. `mean`: volume-weighted, the field integrated over the region's
+    /// cells divided by their volume (nodal fields with the shape functions, so a linear
+    /// field gives its value at the region's centroid; cell fields Σ k_c V_c / Σ V_c);
+    /// `min` / `max`: over the nodes of the region's cells (nodal fields) or over its cells
+    /// (cell fields). A region without cells is refused.
+    Region {
+        /// Column name in the QoI output.
+        name: String,
+        /// One of [`ProbeField::NAMES`].
+        field: String,
+        /// One of [`ProbeStat::NAMES`]: `mean`, `min`, `max`.
+        stat: String,
+        /// Mesh region name (a region of the mesh: a layer of a layered generator, a
+        /// physical group of a Gmsh file; a single-region mesh calls it `domain`); absent:
+        /// the whole mesh.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        region: Option<String>,
+    },
+    /// A statistic of a field over a tagged boundary, in the field's unit. `mean`:
+    /// measure-weighted, `∫_Γ u dΓ / |Γ|` (as `boundary_mean_pressure`; a cell field takes
+    /// on each facet the value of the cell the facet belongs to); `min` / `max`: over the
+    /// boundary's nodes (nodal fields) or the cells its facets belong to (cell fields).
+    Boundary {
+        /// Column name in the QoI output.
+        name: String,
+        /// One of [`ProbeField::NAMES`].
+        field: String,
+        /// One of [`ProbeStat::NAMES`]: `mean`, `min`, `max`.
+        stat: String,
+        /// Boundary tag.
+        tag: String,
+    },
+}
+
+/// A field a probe QoI (`kind = "point" | "region" | "boundary"`) can follow.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ProbeField {
+    /// Pore pressure at the nodes, Pa.
+    Pressure,
+    /// Temperature at the nodes, K (needs `[thermal]`).
+    Temperature,
+    /// Conversion `1 − X` of the reacting species at the nodes, - (needs `[reaction]`; X is
+    /// the mass fraction, 1 initially unless `initial.mass_fraction` says otherwise).
+    Conversion,
+    /// Effective permeability per cell (the damage / crack-opening dependent k the solver
+    /// uses), m².
+    Permeability,
+}
+
+impl ProbeField {
+    /// Every field, in the order [`ProbeField::NAMES`] lists them.
+    pub const ALL: [ProbeField; 4] = [
+        ProbeField::Pressure,
+        ProbeField::Temperature,
+        ProbeField::Conversion,
+        ProbeField::Permeability,
+    ];
+    /// The names a config writes.
+    pub const NAMES: [&'static str; 4] = ["pressure", "temperature", "conversion", "permeability"];
+
+    /// The field of a config name, `None` if unknown.
+    pub fn parse(name: &str) -> Option<ProbeField> {
+        Self::NAMES
+            .iter()
+            .position(|n| *n == name)
+            .map(|i| Self::ALL[i])
+    }
+
+    /// The config name.
+    pub fn name(self) -> &'static str {
+        Self::NAMES[self as usize]
+    }
+
+    /// Unit of the field (and of every probe of it).
+    pub fn unit(self) -> &'static str {
+        match self {
+            ProbeField::Pressure => "Pa",
+            ProbeField::Temperature => "K",
+            ProbeField::Conversion => "-",
+            ProbeField::Permeability => "m^2",
+        }
+    }
+
+    /// Where the model holds the field: nodes, or cells (permeability).
+    pub fn location(self) -> proto::Location {
+        match self {
+            ProbeField::Permeability => proto::Location::Cells,
+            _ => proto::Location::Nodes,
+        }
+    }
+}
+
+/// The statistic of a `region` or `boundary` probe.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ProbeStat {
+    /// Volume- (region) or measure- (boundary) weighted mean.
+    Mean,
+    /// Smallest nodal (nodal field) or cell (cell field) value.
+    Min,
+    /// Largest nodal or cell value.
+    Max,
+}
+
+impl ProbeStat {
+    /// Every statistic, in the order [`ProbeStat::NAMES`] lists them.
+    pub const ALL: [ProbeStat; 3] = [ProbeStat::Mean, ProbeStat::Min, ProbeStat::Max];
+    /// The names a config writes.
+    pub const NAMES: [&'static str; 3] = ["mean", "min", "max"];
+
+    /// The statistic of a config name, `None` if unknown.
+    pub fn parse(name: &str) -> Option<ProbeStat> {
+        Self::NAMES
+            .iter()
+            .position(|n| *n == name)
+            .map(|i| Self::ALL[i])
+    }
+
+    /// The config name.
+    pub fn name(self) -> &'static str {
+        Self::NAMES[self as usize]
+    }
 }
 
 impl QoiConfig {
@@ -330,7 +492,10 @@ impl QoiConfig {
             QoiConfig::BoundaryFlux { name, .. }
             | QoiConfig::PointPressure { name, .. }
             | QoiConfig::BoundaryMeanPressure { name, .. }
-            | QoiConfig::BoundaryHeatFlux { name, .. } => name,
+            | QoiConfig::BoundaryHeatFlux { name, .. }
+            | QoiConfig::Point { name, .. }
+            | QoiConfig::Region { name, .. }
+            | QoiConfig::Boundary { name, .. } => name,
         }
     }
 }

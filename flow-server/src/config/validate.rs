@@ -239,25 +239,95 @@ impl FlowConfig {
                         ));
                     }
                 }
-                QoiConfig::PointPressure { point, .. } => {
-                    let key = format!("qoi[{i}].point");
-                    if let Some(dim) = self.dim() {
-                        if point.len() != dim {
-                            return Err(ConfigError::new(
-                                key,
-                                format!("needs {dim} coordinates, got {}", point.len()),
-                            ));
-                        }
+                QoiConfig::PointPressure { point, .. } => self.check_point(i, point)?,
+                QoiConfig::Point { field, point, .. } => {
+                    self.probe_field(i, field)?;
+                    self.check_point(i, point)?;
+                }
+                QoiConfig::Region {
+                    field,
+                    stat,
+                    region,
+                    ..
+                } => {
+                    self.probe_field(i, field)?;
+                    probe_stat(i, stat)?;
+                    if region.as_deref().is_some_and(|r| r.trim().is_empty()) {
+                        return Err(ConfigError::new(
+                            format!("qoi[{i}].region"),
+                            "must not be empty (leave `region` out for the whole mesh)",
+                        ));
                     }
-                    if point.iter().any(|x| !x.is_finite()) {
-                        return Err(ConfigError::new(key, "coordinates must be finite"));
-                    }
+                }
+                QoiConfig::Boundary {
+                    field, stat, tag, ..
+                } => {
+                    self.probe_field(i, field)?;
+                    probe_stat(i, stat)?;
+                    known(format!("qoi[{i}].tag"), tag)?;
                 }
             }
         }
         Ok(())
     }
 
+    /// `qoi[i].point`: `dim` finite coordinates (when the dimension is known).
+    fn check_point(&self, i: usize, point: &[f64]) -> Result<(), ConfigError> {
+        let key = format!("qoi[{i}].point");
+        if let Some(dim) = self.dim() {
+            if point.len() != dim {
+                return Err(ConfigError::new(
+                    key,
+                    format!("needs {dim} coordinates, got {}", point.len()),
+                ));
+            }
+        }
+        if point.iter().any(|x| !x.is_finite()) {
+            return Err(ConfigError::new(key, "coordinates must be finite"));
+        }
+        Ok(())
+    }
+
+    /// `qoi[i].field`: a known probe field that this model has.
+    fn probe_field(&self, i: usize, name: &str) -> Result<ProbeField, ConfigError> {
+        let key = format!("qoi[{i}].field");
+        let field = ProbeField::parse(name).ok_or_else(|| {
+            ConfigError::new(
+                &key,
+                format!(
+                    "unknown field `{name}`; expected one of {}",
+                    ProbeField::NAMES.join(", ")
+                ),
+            )
+        })?;
+        match field {
+            ProbeField::Temperature if self.thermal.is_none() => Err(ConfigError::new(
+                key,
+                "field `temperature` needs a [thermal] table (the model has no temperature)",
+            )),
+            ProbeField::Conversion if self.reaction.is_none() => Err(ConfigError::new(
+                key,
+                "field `conversion` needs a [reaction] table (the model has no species)",
+            )),
+            _ => Ok(field),
+        }
+    }
+}
+
+/// `qoi[i].stat`: `mean`, `min` or `max`.
+fn probe_stat(i: usize, name: &str) -> Result<ProbeStat, ConfigError> {
+    ProbeStat::parse(name).ok_or_else(|| {
+        ConfigError::new(
+            format!("qoi[{i}].stat"),
+            format!(
+                "unknown stat `{name}`; expected one of {}",
+                ProbeStat::NAMES.join(", ")
+            ),
+        )
+    })
+}
+
+impl FlowConfig {
     /// Checks the config against the built mesh: every boundary tag (of conditions and
     /// QoIs) and every region name exists, and points and gravity have `mesh.dim`
     /// components. The error names the key and lists what the mesh has.
@@ -283,8 +353,9 @@ impl FlowConfig {
             match q {
                 QoiConfig::BoundaryFlux { tag: t, .. }
                 | QoiConfig::BoundaryMeanPressure { tag: t, .. }
-                | QoiConfig::BoundaryHeatFlux { tag: t, .. } => tag(format!("qoi[{i}].tag"), t)?,
-                QoiConfig::PointPressure { point, .. } => {
+                | QoiConfig::BoundaryHeatFlux { tag: t, .. }
+                | QoiConfig::Boundary { tag: t, .. } => tag(format!("qoi[{i}].tag"), t)?,
+                QoiConfig::PointPressure { point, .. } | QoiConfig::Point { point, .. } => {
                     if point.len() != mesh.dim {
                         return Err(ConfigError::new(
                             format!("qoi[{i}].point"),
@@ -292,6 +363,20 @@ impl FlowConfig {
                         ));
                     }
                 }
+                QoiConfig::Region {
+                    region: Some(name), ..
+                } => {
+                    if mesh.region_id(name).is_none() {
+                        return Err(ConfigError::new(
+                            format!("qoi[{i}].region"),
+                            format!(
+                                "the mesh has no region `{name}` (regions: {})",
+                                mesh.region_names.join(", ")
+                            ),
+                        ));
+                    }
+                }
+                QoiConfig::Region { region: None, .. } => {}
             }
         }
         let regions = &mesh.region_names;

@@ -7,8 +7,9 @@
 //! - [`FlowState`]: what evolves and what the next step reads (see `state`).
 //!
 //! Submodules: `state` (the state, snapshot and restore), `pressure` (time stepping and the
-//! pressure-only fast path), `post` (fluxes, velocities, QoIs). The coupled Newton path
-//! (thermal and/or reaction) is in `crate::newton`.
+//! pressure-only fast path), `post` (fluxes, velocities, QoIs), `record` (the fields of a
+//! record, [`FlowModel::record_fields`]). The coupled Newton path (thermal and/or
+//! reaction) is in `crate::newton`.
 
 use crate::assembly::{element_matrices, facet_integrals, Pattern, Reduced};
 use crate::bc::Value;
@@ -22,6 +23,7 @@ use std::collections::BTreeMap;
 
 mod post;
 mod pressure;
+mod record;
 mod state;
 #[cfg(test)]
 pub(crate) mod tests;

@@ -19,10 +19,15 @@ use crate::names::run_id_hash;
 use crate::{codec, ipc_err, ControlHeader, FieldHeader, FieldId, ProtoError, Role, ServiceNames};
 
 mod geometry;
+mod record;
 #[cfg(test)]
 mod tests;
 
 pub use geometry::{GeometryChannel, GeometryPublisher, GeometryReader};
+pub use record::{
+    RecordChannel, RecordReader, RecordSource, RecordWriter, StatusChannel, StatusReceiver,
+    StatusSender, RECORD_BUFFER,
+};
 
 /// The iceoryx2 service flavour of every continua channel (inter-process, single-threaded ports).
 pub type Svc = ipc::Service;
@@ -46,6 +51,27 @@ pub fn create_node(name: &str) -> Result<Node<Svc>, ProtoError> {
         .name(&node_name)
         .create::<Svc>()
         .map_err(|e| ipc_err("node creation", name, e))
+}
+
+/// Whether a node named `name` (e.g. [`ServiceNames::orchestrator_node`]) is alive.
+pub fn node_alive(name: &str) -> Result<bool, ProtoError> {
+    use iceoryx2::node::NodeView;
+    let mut alive = false;
+    Node::<Svc>::list(iceoryx2::config::Config::global_config(), |state| {
+        if let NodeState::Alive(view) = state {
+            if view
+                .details()
+                .as_ref()
+                .is_some_and(|d| d.name().as_str() == name)
+            {
+                alive = true;
+                return CallbackProgression::Stop;
+            }
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| ipc_err("node list", name, e))?;
+    Ok(alive)
 }
 
 /// Silences iceoryx2's own logging below `Error` unless `IOX2_LOG_LEVEL` says otherwise.

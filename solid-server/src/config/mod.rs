@@ -9,7 +9,7 @@
 
 use serde::{Deserialize, Serialize};
 
-mod validate;
+pub(crate) mod validate;
 
 #[cfg(test)]
 pub(crate) mod tests;
@@ -438,14 +438,37 @@ impl Component {
     }
 }
 
-/// An extra quantity of interest.
+/// An extra quantity of interest, reported after every window after the built-in ones
+/// (`max_damage`, `mean_damage`, `broken_bonds`, `strain_energy`, `kinetic_energy`).
+///
+/// Kinds: `crack_length` (needs `from`), `fragments`, and two probes that follow any
+/// field of [`ProbeField`] (`damage` \[-\], `displacement_x` / `_y` / `_z` and
+/// `displacement_magnitude` \[m\], `velocity_x` / `_y` / `_z` and `velocity_magnitude`
+/// \[m/s\], `dilatation` \[-\], the LPS θ of the current displacement); a probe's unit is
+/// its field's:
+///
+/// ```toml
+/// [[qoi]]                   # the value of the particle nearest to a point
+/// kind = "point"
+/// name = "ux_tip"
+/// field = "displacement_x"
+/// point = [0.05, 0.005]     # m, `dim` values, within the horizon of some particle
+///
+/// [[qoi]]                   # a statistic over the particles in a box (or all of them)
+/// kind = "region"
+/// name = "damage_band_max"
+/// field = "damage"
+/// stat = "max"              # "mean" (volume-weighted) | "min" | "max"
+/// region = { x = [0.04, 0.06], y = [0.0, 0.05] }   # optional; z in 3D (absent: all z)
+/// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct QoiConfig {
-    /// `"crack_length"` (needs `from`) or `"fragments"`.
+    /// `"crack_length"` (needs `from`), `"fragments"`, `"point"` or `"region"`.
     pub kind: QoiKind,
     /// Name of the reported value (default `crack_length` / `fragment_count` and
-    /// `largest_fragment_mass`).
+    /// `largest_fragment_mass`; required for `point` and `region`, and then unique among
+    /// every QoI name of the solid, the built-in ones included).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub name: Option<String>,
     /// crack_length: start point, m (`dim` values).
@@ -454,6 +477,22 @@ pub struct QoiConfig {
     /// crack_length: damage above which a particle counts as cracked. Default 0.5.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub threshold: Option<f64>,
+    /// point / region: the field probed, one of [`ProbeField::NAMES`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub field: Option<String>,
+    /// point: the probe point, m (`dim` values). The value is the one of the particle
+    /// nearest to it (by reference position; the lowest index on a tie); a point farther
+    /// than the horizon from every particle is refused.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub point: Option<Vec<f64>>,
+    /// region: the statistic, one of [`ProbeStat::NAMES`]: `mean` (volume-weighted,
+    /// Σ V_i f_i / Σ V_i), `min`, `max` over the particles.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stat: Option<String>,
+    /// region: inclusive box selecting the particles by reference position (the box type
+    /// of `[[boundary]]`); absent: every particle. A box selecting no particle is refused.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub region: Option<RegionConfig>,
 }
 
 /// Kind of an extra quantity of interest.
@@ -464,6 +503,155 @@ pub enum QoiKind {
     CrackLength,
     /// Fragments (connected components over intact bonds): count and largest mass.
     Fragments,
+    /// A field's value at the particle nearest to `point`, in the field's unit.
+    Point,
+    /// A statistic (`stat`) of a field over the particles in `region`, in the field's unit.
+    Region,
+}
+
+/// A per-particle field a probe QoI (`kind = "point" | "region"`) can follow.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ProbeField {
+    /// Damage, - (1 − intact / all bond volume of the family).
+    Damage,
+    /// Displacement x component, m.
+    DisplacementX,
+    /// Displacement y component, m.
+    DisplacementY,
+    /// Displacement z component, m (3D only).
+    DisplacementZ,
+    /// Displacement magnitude |u|, m.
+    DisplacementMagnitude,
+    /// Velocity x component, m/s.
+    VelocityX,
+    /// Velocity y component, m/s.
+    VelocityY,
+    /// Velocity z component, m/s (3D only).
+    VelocityZ,
+    /// Velocity magnitude |v|, m/s.
+    VelocityMagnitude,
+    /// LPS dilatation θ of the current displacement, -.
+    Dilatation,
+}
+
+impl ProbeField {
+    /// Every field, in the order [`ProbeField::NAMES`] lists them.
+    pub const ALL: [ProbeField; 10] = [
+        ProbeField::Damage,
+        ProbeField::DisplacementX,
+        ProbeField::DisplacementY,
+        ProbeField::DisplacementZ,
+        ProbeField::DisplacementMagnitude,
+        ProbeField::VelocityX,
+        ProbeField::VelocityY,
+        ProbeField::VelocityZ,
+        ProbeField::VelocityMagnitude,
+        ProbeField::Dilatation,
+    ];
+    /// The names a config writes.
+    pub const NAMES: [&'static str; 10] = [
+        "damage",
+        "displacement_x",
+        "displacement_y",
+        "displacement_z",
+        "displacement_magnitude",
+        "velocity_x",
+        "velocity_y",
+        "velocity_z",
+        "velocity_magnitude",
+        "dilatation",
+    ];
+
+    /// The field of a config name, `None` if unknown.
+    pub fn parse(name: &str) -> Option<ProbeField> {
+        Self::NAMES
+            .iter()
+            .position(|n| *n == name)
+            .map(|i| Self::ALL[i])
+    }
+
+    /// The config name.
+    pub fn name(self) -> &'static str {
+        Self::NAMES[self as usize]
+    }
+
+    /// Unit of the field (and of every probe of it).
+    pub fn unit(self) -> &'static str {
+        match self {
+            ProbeField::Damage | ProbeField::Dilatation => "-",
+            ProbeField::DisplacementX
+            | ProbeField::DisplacementY
+            | ProbeField::DisplacementZ
+            | ProbeField::DisplacementMagnitude => "m",
+            _ => "m/s",
+        }
+    }
+
+    /// The smallest dimension that has the field (3 for the z components).
+    pub fn min_dim(self) -> usize {
+        match self {
+            ProbeField::DisplacementZ | ProbeField::VelocityZ => 3,
+            _ => 2,
+        }
+    }
+}
+
+/// The statistic of a `region` probe.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ProbeStat {
+    /// Volume-weighted mean.
+    Mean,
+    /// Smallest particle value.
+    Min,
+    /// Largest particle value.
+    Max,
+}
+
+impl ProbeStat {
+    /// Every statistic, in the order [`ProbeStat::NAMES`] lists them.
+    pub const ALL: [ProbeStat; 3] = [ProbeStat::Mean, ProbeStat::Min, ProbeStat::Max];
+    /// The names a config writes.
+    pub const NAMES: [&'static str; 3] = ["mean", "min", "max"];
+
+    /// The statistic of a config name, `None` if unknown.
+    pub fn parse(name: &str) -> Option<ProbeStat> {
+        Self::NAMES
+            .iter()
+            .position(|n| *n == name)
+            .map(|i| Self::ALL[i])
+    }
+
+    /// The config name.
+    pub fn name(self) -> &'static str {
+        Self::NAMES[self as usize]
+    }
+}
+
+/// Names of the QoIs [`crate::SolidModel::qois`] always reports first.
+pub const BUILTIN_QOIS: [&str; 5] = [
+    "max_damage",
+    "mean_damage",
+    "broken_bonds",
+    "strain_energy",
+    "kinetic_energy",
+];
+
+impl QoiConfig {
+    /// The names of the values this QoI reports (defaults applied).
+    pub fn names(&self) -> Vec<String> {
+        let name = |default: &str| self.name.clone().unwrap_or_else(|| default.to_string());
+        match self.kind {
+            QoiKind::CrackLength => vec![name("crack_length")],
+            QoiKind::Fragments => ["fragment_count", "largest_fragment_mass"]
+                .iter()
+                .map(|s| match &self.name {
+                    Some(b) => format!("{b}_{s}"),
+                    None => s.to_string(),
+                })
+                .collect(),
+            QoiKind::Point | QoiKind::Region => vec![name("")],
+        }
+    }
 }
 
 /// Number of cells of size `h` along `[a, b]` (validated to be a whole number).

@@ -384,6 +384,29 @@ impl SolidConfig {
 
         for (i, q) in self.qoi.iter().enumerate() {
             let key = |k: &str| format!("qoi[{i}].{k}");
+            let probe = matches!(q.kind, QoiKind::Point | QoiKind::Region);
+            // Keys a kind does not read are refused rather than ignored.
+            let allowed: &[&str] = match q.kind {
+                QoiKind::CrackLength => &["from", "threshold"],
+                QoiKind::Fragments => &[],
+                QoiKind::Point => &["field", "point"],
+                QoiKind::Region => &["field", "stat", "region"],
+            };
+            for (k, present) in [
+                ("from", q.from.is_some()),
+                ("threshold", q.threshold.is_some()),
+                ("field", q.field.is_some()),
+                ("point", q.point.is_some()),
+                ("stat", q.stat.is_some()),
+                ("region", q.region.is_some()),
+            ] {
+                if present && !allowed.contains(&k) {
+                    return Err(ConfigError::new(
+                        key(k),
+                        format!("not used by kind = \"{}\"", kind_name(q.kind)),
+                    ));
+                }
+            }
             match q.kind {
                 QoiKind::CrackLength => match &q.from {
                     Some(p) if p.len() == dim.max(2) && p.iter().all(|x| x.is_finite()) => {}
@@ -397,9 +420,32 @@ impl SolidConfig {
                         ))
                     }
                 },
-                QoiKind::Fragments => {
-                    if q.from.is_some() || q.threshold.is_some() {
-                        return Err(ConfigError::new(key("from"), "not used by `fragments`"));
+                QoiKind::Fragments => {}
+                QoiKind::Point => {
+                    probe_field(i, q.field.as_deref(), dim)?;
+                    match &q.point {
+                        Some(p)
+                            if (dim == 0 || p.len() == dim) && p.iter().all(|x| x.is_finite()) => {}
+                        _ => {
+                            return Err(ConfigError::new(
+                                key("point"),
+                                format!(
+                                    "a point probe needs `point` with {} finite values",
+                                    if dim == 0 {
+                                        "`dim`".to_string()
+                                    } else {
+                                        dim.to_string()
+                                    }
+                                ),
+                            ))
+                        }
+                    }
+                }
+                QoiKind::Region => {
+                    probe_field(i, q.field.as_deref(), dim)?;
+                    probe_stat(i, q.stat.as_deref())?;
+                    if let Some(r) = &q.region {
+                        region(&key("region"), r, dim.max(2))?;
                     }
                 }
             }
@@ -408,7 +454,99 @@ impl SolidConfig {
                     return Err(ConfigError::new(key("threshold"), "must be in [0, 1]"));
                 }
             }
+            if probe {
+                let name = match q.name.as_deref().map(str::trim) {
+                    Some(n) if !n.is_empty() => n,
+                    _ => {
+                        return Err(ConfigError::new(
+                            key("name"),
+                            "a probe needs a non-empty `name` (its column in the QoI output)",
+                        ))
+                    }
+                };
+                if BUILTIN_QOIS.contains(&name) {
+                    return Err(ConfigError::new(
+                        key("name"),
+                        format!("`{name}` is reserved (reported automatically)"),
+                    ));
+                }
+            }
+            // A probe's name is unique among every QoI name (the other kinds keep what
+            // they always allowed among themselves).
+            let names = q.names();
+            let earlier = self.qoi[..i].iter().enumerate().find_map(|(j, o)| {
+                if !probe && !matches!(o.kind, QoiKind::Point | QoiKind::Region) {
+                    return None;
+                }
+                let on = o.names();
+                names
+                    .iter()
+                    .find(|n| on.contains(*n))
+                    .map(|n| (j, n.clone()))
+            });
+            if let Some((j, n)) = earlier {
+                return Err(ConfigError::new(
+                    key("name"),
+                    format!("`{n}` is already used by qoi[{j}]"),
+                ));
+            }
         }
         Ok(())
     }
+}
+
+fn kind_name(kind: QoiKind) -> &'static str {
+    match kind {
+        QoiKind::CrackLength => "crack_length",
+        QoiKind::Fragments => "fragments",
+        QoiKind::Point => "point",
+        QoiKind::Region => "region",
+    }
+}
+
+/// `qoi[i].field` of a probe: given, known, and present in `dim` (0: not known yet).
+pub(crate) fn probe_field(
+    i: usize,
+    name: Option<&str>,
+    dim: usize,
+) -> Result<ProbeField, ConfigError> {
+    let key = format!("qoi[{i}].field");
+    let expected = || ProbeField::NAMES.join(", ");
+    let name = name.ok_or_else(|| {
+        ConfigError::new(
+            &key,
+            format!("a probe needs `field`, one of {}", expected()),
+        )
+    })?;
+    let field = ProbeField::parse(name).ok_or_else(|| {
+        ConfigError::new(
+            &key,
+            format!("unknown field `{name}`; expected one of {}", expected()),
+        )
+    })?;
+    if dim != 0 && dim < field.min_dim() {
+        return Err(ConfigError::new(
+            key,
+            format!("field `{name}` needs a 3D model, this one is {dim}D"),
+        ));
+    }
+    Ok(field)
+}
+
+/// `qoi[i].stat` of a region probe: `mean`, `min` or `max`.
+pub(crate) fn probe_stat(i: usize, name: Option<&str>) -> Result<ProbeStat, ConfigError> {
+    let key = format!("qoi[{i}].stat");
+    let expected = ProbeStat::NAMES.join(", ");
+    let name = name.ok_or_else(|| {
+        ConfigError::new(
+            &key,
+            format!("a region probe needs `stat`, one of {expected}"),
+        )
+    })?;
+    ProbeStat::parse(name).ok_or_else(|| {
+        ConfigError::new(
+            key,
+            format!("unknown stat `{name}`; expected one of {expected}"),
+        )
+    })
 }

@@ -56,7 +56,9 @@ impl SolidModel {
     /// dimension contradicts `model.plane`, a horizon longer than the body
     /// (`model.horizon`), a boundary or block selecting no particle
     /// (`boundary[i].region`), a fixed step above the stable estimate
-    /// (`integrator.time_step`).
+    /// (`integrator.time_step`), a probe QoI whose box selects no particle
+    /// (`qoi[i].region`), whose point is farther than the horizon from every particle
+    /// (`qoi[i].point`) or whose field the model's dimension lacks (`qoi[i].field`).
     pub fn new(cfg: &SolidConfig, mesh: Option<mesh::Mesh>) -> Result<SolidModel, SolidError> {
         cfg.validate()?;
         // Particles and their mesh regions.
@@ -288,6 +290,15 @@ impl SolidModel {
             None => it.safety_factor * dt_estimate,
         };
 
+        let qoi = crate::wiring::plan_qois(
+            &cfg.qoi,
+            dim,
+            &particles.positions,
+            &particles.volumes,
+            cfg.model.horizon,
+            tol,
+        )?;
+
         let params = Params {
             dim,
             positions: particles.positions,
@@ -311,7 +322,7 @@ impl SolidModel {
             kind: it.kind,
             adr_max_iterations: it.max_iterations.unwrap_or(100_000),
             adr_tolerance: it.tolerance.unwrap_or(1.0e-6),
-            qoi: cfg.qoi.clone(),
+            qoi,
             dt_estimate,
             dt_stable,
         };

@@ -4,16 +4,18 @@
 //! Morton-of-cells locality order), blocks assigned, bonds built ([`crate::bond_list`]),
 //! notches, weighted volumes, per-particle critical stretch, constraints, initial fields.
 //! All per-particle outputs are in the sorted order, which [`SolidModel::positions`]
-//! reports.
+//! reports. Submodules: `build` ([`SolidModel::new`]), `state` (the state, snapshot and
+//! restore), `record` (the fields of a record, [`SolidModel::record_fields`]).
 
 mod build;
+mod record;
 mod state;
 
 pub use state::SolidState;
 
 use crate::bond_list::BondList;
 use crate::boundary::Constraints;
-use crate::config::{IntegratorKind, QoiConfig};
+use crate::config::IntegratorKind;
 use crate::error::SolidError;
 use crate::integrator::{kick, kick_drift};
 use crate::kernel::{
@@ -84,7 +86,8 @@ pub(crate) struct Params {
     pub kind: IntegratorKind,
     pub adr_max_iterations: u32,
     pub adr_tolerance: f64,
-    pub qoi: Vec<QoiConfig>,
+    /// The configured `[[qoi]]`, resolved on the particles.
+    pub qoi: Vec<crate::wiring::QoiPlan>,
     /// Raw stable-step estimate (no safety factor), s.
     pub dt_estimate: f64,
     /// Sub-step bound actually used, s.
@@ -302,7 +305,11 @@ impl SolidModel {
         &self.state.velocity
     }
 
-    /// Dilatation of the last force pass, per particle (dimensionless).
+    /// Dilatation of the last force pass, per particle (dimensionless). It is the cache
+    /// of the kernels: 0 before the first force pass and after [`SolidModel::restore`], and
+    /// not refreshed by [`SolidModel::set_displacement`] (nor by the bonds a step breaks
+    /// after its force pass); [`SolidModel::current_dilatation`] computes θ of the current
+    /// state.
     pub fn dilatation(&self) -> &[f64] {
         &self.cache.theta
     }
@@ -507,21 +514,14 @@ impl SolidModel {
     /// Stored elastic energy Σ_i W_i V_i of the current displacement, J (J/m per unit
     /// thickness in 2D); pore-pressure and thermal work not included.
     pub fn strain_energy(&self) -> f64 {
-        let n = self.num_particles();
+        self.strain_energy_with(&self.current_dilatation())
+    }
+
+    /// [`SolidModel::strain_energy`] with θ of the current displacement given.
+    fn strain_energy_with(&self, theta: &[f64]) -> f64 {
         let c = self.ctx();
-        let mut theta = vec![0.0; n];
-        let mut coef = vec![[0.0; 2]; n];
-        dilatation_and_coefficients(
-            &c,
-            &self.bonds,
-            &Soa::from_aos(self.params.dim, &self.state.displacement),
-            &self.state.pore_pressure,
-            None,
-            &mut theta,
-            &mut coef,
-        );
-        let mut w = vec![0.0; n];
-        kernel::strain_energy_density(&c, &self.bonds, &self.state.displacement, &theta, &mut w);
+        let mut w = vec![0.0; self.num_particles()];
+        kernel::strain_energy_density(&c, &self.bonds, &self.state.displacement, theta, &mut w);
         w.iter().zip(&self.params.volumes).map(|(w, v)| w * v).sum()
     }
 
@@ -564,8 +564,11 @@ impl SolidModel {
     }
 
     /// max_damage [-], mean_damage [-], broken_bonds [-], strain_energy [J or J/m],
-    /// kinetic_energy [J or J/m], then the configured `[[qoi]]` values.
+    /// kinetic_energy [J or J/m], then the configured `[[qoi]]` values in config order
+    /// (probes in their field's unit; `dilatation` probes read θ of the current
+    /// displacement, as the strain energy does).
     pub fn qois(&self) -> Vec<QoiValue> {
+        let theta = self.current_dilatation();
         let d = &self.state.damage;
         let max = d.iter().copied().fold(0.0, f64::max);
         let mean = if d.is_empty() {
@@ -579,11 +582,11 @@ impl SolidModel {
             q("max_damage", "-", max),
             q("mean_damage", "-", mean),
             q("broken_bonds", "-", self.state.broken_bonds as f64),
-            q("strain_energy", eu, self.strain_energy()),
+            q("strain_energy", eu, self.strain_energy_with(&theta)),
             q("kinetic_energy", eu, self.kinetic_energy()),
         ];
         for qc in &self.params.qoi {
-            out.extend(crate::wiring::configured_qoi(self, qc));
+            out.extend(crate::wiring::planned_qoi(self, qc, &theta));
         }
         out
     }

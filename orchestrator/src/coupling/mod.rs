@@ -27,7 +27,13 @@ use crate::launch::Servers;
 use crate::mapping::{CellsFromParticles, NodalToParticles};
 use crate::output::QoiCsv;
 use crate::plan::{CouplingPlan, Mapper, MappingKind};
-use crate::summary::{ServerInfo, Summary, Timing};
+use crate::summary::{RecordingSummary, ServerInfo, Summary, Timing};
+
+mod recording;
+mod state;
+
+use recording::Recording;
+pub use state::OrchestratorState;
 
 /// How often a wait looks at the children and the deadline.
 const POLL: Duration = Duration::from_millis(50);
@@ -38,6 +44,8 @@ pub struct RunOptions {
     pub out_dir: PathBuf,
     pub run_id: String,
     pub progress: bool,
+    /// Resume from this checkpoint (`--restart`).
+    pub restart: Option<proto::RunCheckpoint>,
 }
 
 /// The orchestrator's end of one server.
@@ -53,6 +61,7 @@ struct Session<'a> {
     solid: Peer,
     /// Servers that said goodbye (their exit is no failure).
     said_bye: Vec<Role>,
+    step_timeout: Duration,
 }
 
 impl Session<'_> {
@@ -293,7 +302,7 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
         )
     })?;
     let names = ServiceNames::new(&opts.run_id)?;
-    let node = channel::create_node("orchestrator")?;
+    let node = channel::create_node(&names.orchestrator_node())?;
     let flow = Peer {
         link: ControlLink::create_for_orchestrator(&node, &names, Role::Flow)?,
     };
@@ -322,6 +331,7 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
         })
         .collect::<Result<_>>()?;
 
+    let mut recording = Recording::create(&node, &names, cfg)?;
     let mut s = Session {
         cfg,
         node,
@@ -329,7 +339,9 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
         flow,
         solid,
         said_bye: Vec::new(),
+        step_timeout: Duration::from_secs_f64(cfg.config.coupling.step_timeout),
     };
+    recording.spawn(cfg, &opts.run_id, &opts.out_dir)?;
     for role in Role::ALL {
         let pid = s
             .servers
@@ -370,6 +382,27 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
             .collect::<Vec<_>>(),
     )?;
     let tick = cfg.config.coupling.tick;
+    let build_of = |role: Role| {
+        hellos
+            .iter()
+            .find(|(r, _)| *r == role)
+            .map(|(_, h)| h.build_id.clone())
+            .unwrap_or_default()
+    };
+    let recorder_section = cfg.config.recorder.clone().unwrap_or_default();
+    let info = proto::RunInfo {
+        run_id: opts.run_id.clone(),
+        config_file: cfg.path.display().to_string(),
+        config_text: std::fs::read_to_string(&cfg.path)
+            .with_context(|| format!("cannot read {}", cfg.path.display()))?,
+        flow_build_id: build_of(Role::Flow),
+        solid_build_id: build_of(Role::Solid),
+        orchestrator_build_id: build_id(),
+        tick_seconds: tick,
+        record_every: recorder_section.every,
+        checkpoint_every: recorder_section.checkpoint_every,
+        windows_planned: cfg.config.coupling.windows,
+    };
     for role in Role::ALL {
         let config_toml = cfg
             .server_table(role)
@@ -434,17 +467,37 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
     summary.discretization.cells = disc.mesh.num_cells();
     summary.discretization.particles = disc.volumes.len();
     let mut csv = QoiCsv::create(&opts.out_dir)?;
+    let mut state = OrchestratorState::default();
+    if let Some(checkpoint) = &opts.restart {
+        state = restart(&mut s, checkpoint, &info)?;
+        for row in &state.qoi_rows {
+            csv.write_values(row.window, row.time, &state.qoi_columns, &row.values)
+                .with_context(|| format!("cannot write {}", csv.path().display()))?;
+        }
+        summary.restarted_from = Some(state.window);
+        summary.windows_completed = state.window;
+        summary.counters = state.counters.clone();
+    }
     summary.timing.setup_seconds = started.elapsed().as_secs_f64();
+    recording.wait_for_owned(&mut s, setup_timeout)?;
+    let start_tick = state.window * cfg.ticks_per_window;
+    recording.after_window(
+        &mut s,
+        &info,
+        &state,
+        start_tick,
+        start_tick as f64 * tick,
+        state.window == cfg.config.coupling.windows,
+    )?;
 
     let coupling = &cfg.config.coupling;
     let step_timeout = Duration::from_secs_f64(coupling.step_timeout);
     let bar = progress_bar(coupling.windows, opts.progress);
     let mut timing = Timing::default();
     let loop_start = Instant::now();
-    // The last window each server finished (0: the initial state).
-    let mut finished = [0u64; 2];
     let index = |role: Role| role.wire() as usize;
-    for window in 1..=coupling.windows {
+    bar.inc(state.window);
+    for window in state.window + 1..=coupling.windows {
         let start_tick = (window - 1) * cfg.ticks_per_window;
         let end_tick = window * cfg.ticks_per_window;
         let cmd = StepCommand {
@@ -459,7 +512,7 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
             let t = Instant::now();
             for route in routes.iter().filter(|r| r.to == role) {
                 route
-                    .run(finished[index(route.from)], window)
+                    .run(state.finished[index(route.from)], window)
                     .with_context(|| format!("while feeding {role} for window {window}"))?;
             }
             timing.mapping_seconds += t.elapsed().as_secs_f64();
@@ -473,7 +526,7 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
                 "coupling.step_timeout",
             )?;
             let result = qois_and_compute(msg, role, window)?;
-            finished[index(role)] = window;
+            state.finished[index(role)] = window;
             let round_trip = t.elapsed().as_secs_f64();
             match role {
                 Role::Flow => {
@@ -493,8 +546,16 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
             .iter()
             .map(|(k, r)| (*k, r.qois.as_slice()))
             .collect();
-        csv.write_row(window, time, &qois)
+        let (columns, values) = crate::output::flatten_qois(&qois);
+        csv.write_values(window, time, &columns, &values)
             .with_context(|| format!("cannot write {}", csv.path().display()))?;
+        state.window = window;
+        state.qoi_columns = columns;
+        state.qoi_rows.push(proto::QoiRow {
+            window,
+            time,
+            values,
+        });
         summary.windows_completed = window;
         summary.final_time = time;
         summary.final_qois = results
@@ -503,11 +564,27 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
             .collect();
         for (k, r) in &results {
             for (name, v) in &r.counters {
-                *summary.counters.entry(format!("{k}.{name}")).or_insert(0) += v;
+                *state.counters.entry(format!("{k}.{name}")).or_insert(0) += v;
             }
         }
+        summary.counters = state.counters.clone();
+        recording.after_window(
+            &mut s,
+            &info,
+            &state,
+            end_tick,
+            time,
+            window == coupling.windows,
+        )?;
         bar.inc(1);
     }
+    recording.finish(&mut s)?;
+    summary.recording = Some(RecordingSummary {
+        records: recording.records,
+        checkpoints: recording.checkpoints,
+        values: recording.values,
+        waiting_seconds: recording.waiting_seconds,
+    });
     bar.finish_and_clear();
     timing.coupling_seconds = loop_start.elapsed().as_secs_f64();
     timing.setup_seconds = summary.timing.setup_seconds;
@@ -530,6 +607,64 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
         tracing::warn!("had to kill {killed:?} at shutdown");
     }
     Ok(())
+}
+
+/// Puts both servers and the orchestrator back to the end of the checkpoint's window.
+fn restart(
+    s: &mut Session,
+    checkpoint: &proto::RunCheckpoint,
+    info: &proto::RunInfo,
+) -> Result<OrchestratorState> {
+    if checkpoint.orchestrator_build_id != info.orchestrator_build_id {
+        tracing::warn!(
+            theirs = %checkpoint.orchestrator_build_id,
+            ours = %info.orchestrator_build_id,
+            "restarting from a checkpoint another orchestrator build wrote"
+        );
+    }
+    let state = OrchestratorState::decode(&checkpoint.orchestrator)?;
+    if state.window != checkpoint.window {
+        bail!(
+            "the checkpoint is of window {} but its orchestrator state of window {}",
+            checkpoint.window,
+            state.window
+        );
+    }
+    if state.window > info.windows_planned {
+        bail!(
+            "the checkpoint is of window {}, but this run has only {} windows (`coupling.windows`)",
+            state.window,
+            info.windows_planned
+        );
+    }
+    for (role, c) in [
+        (Role::Flow, &checkpoint.flow),
+        (Role::Solid, &checkpoint.solid),
+    ] {
+        s.send(
+            role,
+            &ToServer::Restore(proto::RestoreFrom::Checkpoint(c.clone())),
+        )?;
+        match s.receive(
+            role,
+            s.step_timeout,
+            &format!("restoring window {}", c.window),
+            "coupling.step_timeout",
+        )? {
+            ToOrchestrator::Restored { window } if window == state.window => {}
+            other => bail!(
+                "{role} sent {other:?} instead of restoring window {}",
+                state.window
+            ),
+        }
+    }
+    tracing::info!(window = state.window, "restarted from a checkpoint");
+    Ok(state)
+}
+
+/// This orchestrator's build id.
+pub fn build_id() -> String {
+    proto::build_id(env!("CARGO_PKG_NAME"), env!("CARGO_PKG_VERSION"))
 }
 
 fn prefixed<'a>(qois: &'a [QoiValue], prefix: &'a str) -> impl Iterator<Item = (String, f64)> + 'a {

@@ -1,0 +1,201 @@
+//! The fields a record of the solid model holds ([`SolidModel::record_fields`]), and θ
+//! of the current state ([`SolidModel::current_dilatation`]).
+
+use super::SolidModel;
+use crate::kernel::{dilatation_and_coefficients, Soa};
+use proto::{Location, RecordField};
+
+impl SolidModel {
+    /// LPS dilatation θ_i = (d/m_i) Σ_intact V_j β ω r0 e of the current displacement and
+    /// bonds, per particle (dimensionless): pass 1 of the kernels
+    /// ([`dilatation_and_coefficients`]) run afresh, so unlike [`SolidModel::dilatation`]
+    /// (the last force pass's cache) it is right after a restore, a `set_displacement` or
+    /// the bonds a step broke. Allocates; the model is not changed.
+    pub fn current_dilatation(&self) -> Vec<f64> {
+        let n = self.num_particles();
+        let mut theta = vec![0.0; n];
+        let mut coef = vec![[0.0; 2]; n];
+        dilatation_and_coefficients(
+            &self.ctx(),
+            &self.bonds,
+            &Soa::from_aos(self.params.dim, &self.state.displacement),
+            &self.state.pore_pressure,
+            None,
+            &mut theta,
+            &mut coef,
+        );
+        theta
+    }
+
+    /// The model's current fields as record fields, per particle in the model's order
+    /// ([`SolidModel::positions`]):
+    ///
+    /// - `displacement` \[m\], `dim` components;
+    /// - `velocity` \[m/s\], `dim` components;
+    /// - `damage` \[-\];
+    /// - `dilatation` \[-\]: θ of the current configuration
+    ///   ([`SolidModel::current_dilatation`]).
+    pub fn record_fields(&self) -> Vec<RecordField> {
+        let dim = self.params.dim as u32;
+        vec![
+            RecordField::vector(
+                "displacement",
+                "m",
+                Location::Particles,
+                dim,
+                self.state.displacement.clone(),
+            ),
+            RecordField::vector(
+                "velocity",
+                "m/s",
+                Location::Particles,
+                dim,
+                self.state.velocity.clone(),
+            ),
+            RecordField::scalar(
+                "damage",
+                "-",
+                Location::Particles,
+                self.state.damage.clone(),
+            ),
+            RecordField::scalar(
+                "dilatation",
+                "-",
+                Location::Particles,
+                self.current_dilatation(),
+            ),
+        ]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::config::tests::example;
+    use crate::config::{InitialConfig, SolidConfig};
+    use crate::test_support::model;
+    use proto::{Location, RecordField};
+
+    fn summary(f: &[RecordField]) -> Vec<(&str, &str, Location, u32, usize)> {
+        f.iter()
+            .map(|f| {
+                (
+                    f.name.as_str(),
+                    f.unit.as_str(),
+                    f.location,
+                    f.components,
+                    f.entities(),
+                )
+            })
+            .collect()
+    }
+
+    /// A free `n`-site cube (or square with `dim = 2`) of spacing 1 mm, δ = 3.015 mm,
+    /// ω = 1/r, pre-strained by `u = H (X − c)`.
+    fn body(dim: usize, n: usize, h: &[[f64; 3]; 3], pv: &str) -> SolidConfig {
+        let l = n as f64 * 1e-3;
+        let (z, plane) = if dim == 3 {
+            (format!("z = [0.0, {l:e}]"), "")
+        } else {
+            (String::new(), "plane = \"strain\"")
+        };
+        let mut cfg = SolidConfig::from_toml_str(&format!(
+            r#"[lattice]
+x = [0.0, {l:e}]
+y = [0.0, {l:e}]
+{z}
+spacing = 1.0e-3
+[material]
+density = 2200.0
+bulk_modulus = 12.0e9
+shear_modulus = 9.0e9
+critical_stretch = inf
+[model]
+{plane}
+horizon = 3.015e-3
+influence = "inverse_distance"
+partial_volume = "{pv}"
+"#
+        ))
+        .expect("config");
+        cfg.initial = Some(InitialConfig {
+            displacement_gradient: (0..dim).map(|r| h[r][..dim].to_vec()).collect(),
+            center: Some(vec![0.5 * l; dim]),
+        });
+        cfg
+    }
+
+    #[test]
+    fn record_fields_have_names_units_and_lengths() {
+        let mut m = model(&example()).expect("model");
+        m.advance(0.0, 2.0e-6).expect("advance");
+        let n = m.num_particles();
+        let f = m.record_fields();
+        assert_eq!(
+            summary(&f),
+            [
+                ("displacement", "m", Location::Particles, 2, n),
+                ("velocity", "m/s", Location::Particles, 2, n),
+                ("damage", "-", Location::Particles, 1, n),
+                ("dilatation", "-", Location::Particles, 1, n),
+            ]
+        );
+        assert_eq!(f[0].values, m.displacement());
+        assert_eq!(f[1].values, m.velocity());
+        assert_eq!(f[2].values, m.damage());
+        // The example is notched: some particle is damaged.
+        assert!(f[2].values.iter().any(|&d| d > 0.0));
+    }
+
+    #[test]
+    fn uniform_strain_gives_dilatation_equal_to_the_trace_in_the_interior() {
+        #[rustfmt::skip]
+        let h = [
+            [3e-7, 1e-7, -2e-7],
+            [0.5e-7, -1e-7, 0.7e-7],
+            [-1e-7, 2e-7, 4e-7],
+        ];
+        for (dim, n) in [(2, 16), (3, 11)] {
+            for pv in ["none", "lammps"] {
+                let m = model(&body(dim, n, &h, pv)).expect("model");
+                let f = m.record_fields();
+                let theta = &f[3].values;
+                assert_eq!(f[0].entities(), m.num_particles());
+                assert_eq!(f[0].components as usize, dim);
+                let tr: f64 = (0..dim).map(|k| h[k][k]).sum();
+                let l = n as f64 * 1e-3;
+                let mut checked = 0;
+                for (i, (x, th)) in m.positions().chunks_exact(dim).zip(theta).enumerate() {
+                    let depth = x.iter().map(|v| v.min(l - v)).fold(f64::INFINITY, f64::min);
+                    if depth > 3.1e-3 {
+                        // As the kernel tests: the linear part is exact; O(|H|²) and the
+                        // f32 r0 in e's denominator stay below 1e-6 tr.
+                        assert!(
+                            (th - tr).abs() < 1e-6 * tr.abs(),
+                            "{dim}D {pv} i {i}: θ {th} vs {tr}"
+                        );
+                        checked += 1;
+                    }
+                }
+                assert!(checked >= 5usize.pow(dim as u32), "{dim}D: {checked}");
+                // A surface site's θ is not tr H (the family is cut).
+                assert!((theta[0] - tr).abs() > 1e-3 * tr.abs());
+            }
+        }
+    }
+
+    #[test]
+    fn current_dilatation_is_right_where_the_cached_one_is_stale() {
+        let h = [[1e-6, 0.0, 0.0], [0.0, 1e-6, 0.0], [0.0, 0.0, 0.0]];
+        let mut m = model(&body(2, 12, &h, "none")).expect("model");
+        // No force pass yet: the cache reads 0, the record θ of the pre-strain.
+        assert!(m.dilatation().iter().all(|&t| t == 0.0));
+        let fresh = m.current_dilatation();
+        m.evaluate_forces();
+        assert_eq!(fresh, m.dilatation(), "the same pass 1");
+        // After a restore the cache is dropped; the record is unchanged.
+        let bytes = m.snapshot();
+        m.restore(&bytes).expect("restore");
+        assert!(m.dilatation().iter().all(|&t| t == 0.0));
+        assert_eq!(m.record_fields()[3].values, fresh);
+    }
+}
