@@ -142,13 +142,7 @@ fn run(
 }
 
 fn main() -> ExitCode {
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
-        )
-        .with_writer(std::io::stderr)
-        .init();
-    proto::channel::quiet_iceoryx_logs();
+    proto::server::init_logs();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Check { config } => load(&config).map(|cfg| {

@@ -547,18 +547,27 @@ fn check<S: Solver>(
     })
 }
 
+/// Logs of every continua process: to stderr, `RUST_LOG` filtering (default `info`),
+/// colours only on a terminal (a log file or a pipe gets plain text); iceoryx2's own
+/// logs below `Error` silenced.
+pub fn init_logs() {
+    use std::io::IsTerminal;
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
+        )
+        .with_ansi(std::io::stderr().is_terminal())
+        .with_writer(std::io::stderr)
+        .init();
+    channel::quiet_iceoryx_logs();
+}
+
 /// The whole `main` of a server process: parse the command line, log to stderr, then
 /// serve until shutdown or check a config, and map the outcome to an exit code.
 pub fn main<S: Solver>(role: Role, build_id: String, solver: &mut S) -> std::process::ExitCode {
     use clap::Parser;
     let args = ServerArgs::parse();
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
-        )
-        .with_writer(std::io::stderr)
-        .init();
-    channel::quiet_iceoryx_logs();
+    init_logs();
     match args.command {
         ServerCommand::Check { config } => match check(role, build_id, solver, &config) {
             Ok(report) => {

@@ -179,13 +179,7 @@ fn record(a: &Attached, out: &Path) -> Result<()> {
 }
 
 fn main() -> ExitCode {
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
-        )
-        .with_writer(std::io::stderr)
-        .init();
-    channel::quiet_iceoryx_logs();
+    proto::server::init_logs();
     let cli = Cli::parse();
     let Command::Attach {
         run_id,

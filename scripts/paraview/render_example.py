@@ -1,12 +1,14 @@
 """Renders one picture of the last time step of a continua run (ParaView 5.11 pvpython).
 
-    xvfb-run -a -s "-screen 0 1600x900x24" pvpython scripts/paraview/render_example.py \
-        DIR/fields.xdmf OUT.png [--warp S] [--size 1600x700] [--reader T|xdmf2]
+    xvfb-run -a -s "-screen 0 1920x1080x24" pvpython scripts/paraview/render_example.py \
+        DIR/fields.xdmf OUT.png [--warp S] [--size 1600x700] [--isobars N]
+        [--point-size PX] [--reader T|xdmf2]
 
 Left view: the solid's particles coloured by damage, moved by the displacement vector
 (Warp By Vector; the scale factor is chosen so the largest displacement is about 4 % of
 the particle cloud's size, rounded to 1, 2 or 5 x 10^k, unless --warp is given; the
-annotation states it). Right view: the flow mesh coloured by pressure (surface). One
+annotation states it). Right view: the flow mesh coloured by pressure (surface), with
+white isobars (Contour; 9 by default) that show where the crack bends the field. One
 layout, two render views side by side, saved with SaveScreenshot.
 
 Notes on ParaView 5.11 (Debian build), found while writing this:
@@ -19,6 +21,9 @@ Notes on ParaView 5.11 (Debian build), found while writing this:
   `/Root/Block<i>` with i the grid's place in the XDMF; that is what this script uses
   (the XDMF2 reader, --reader xdmf2, names them `/Root/flow`, `/Root/solid`).
 * Absolute file names only: Xdmf3Reader* abort on a bare file name.
+* The default font draws "[" "]" as "(" ")"; titles use DejaVu Sans from its file.
+* Two render views in one layout (SplitHorizontal) and SaveScreenshot(layout,
+  SaveAllViews=1) work under Xvfb; Xdmf3ReaderT and XDMFReader give identical pixels.
 """
 
 import argparse
@@ -28,7 +33,7 @@ import sys
 import xml.etree.ElementTree as ET
 
 from paraview.simple import (
-    AssignViewToLayout, ColorBy, CreateLayout, CreateView, ExtractBlock, GetAnimationScene,
+    AssignViewToLayout, ColorBy, Contour, CreateLayout, CreateView, ExtractBlock, GetAnimationScene,
     GetColorTransferFunction, GetOpacityTransferFunction, GetScalarBar, MergeBlocks,
     SaveScreenshot, Show, Text, WarpByVector, Xdmf3ReaderT, XDMFReader,
 )
@@ -143,6 +148,8 @@ def main():
     ap.add_argument("--size", default="1600x700", help="image size WxH (default 1600x700)")
     ap.add_argument("--reader", default="T", choices=["T", "xdmf2"],
                     help="T: Xdmf3ReaderT (default), xdmf2: XDMFReader")
+    ap.add_argument("--isobars", type=int, default=9,
+                    help="pressure isolines drawn on the flow mesh (default 9, 0: none)")
     ap.add_argument("--point-size", type=float, default=0.0,
                     help="particle size in pixels (default: from the particle spacing, at least 3)")
     a = ap.parse_args()
@@ -240,12 +247,23 @@ def main():
     GetOpacityTransferFunction("pressure").RescaleTransferFunction(pr[0], pr[1])
     style_bar(GetScalarBar(plut, right), "pressure [Pa]")
     fd.SetScalarBarVisibility(right, True)
+    # Isobars every tenth of the range: they show where the crack bends the field.
+    if a.isobars > 0 and pr[1] > pr[0]:
+        levels = [pr[0] + (pr[1] - pr[0]) * k / (a.isobars + 1) for k in range(1, a.isobars + 1)]
+        iso = Contour(Input=flow, ContourBy=["POINTS", "pressure"], Isosurfaces=levels)
+        iso.UpdatePipeline(t)
+        idisp = Show(iso, right)
+        ColorBy(idisp, None)
+        idisp.AmbientColor = idisp.DiffuseColor = [1, 1, 1]
+        idisp.LineWidth = 1.5
+        idisp.Opacity = 0.8
 
     tt = f"t = {t:.6g} s"
     annotate(left, f"solid: {n} particles, coloured by damage\n"
                    f"displaced by displacement x {scale:g} (Warp By Vector)  {tt}", "Upper Left Corner")
     nf = flow.GetDataInformation().GetNumberOfCells()
-    annotate(right, f"flow: mesh ({nf} cells), coloured by pressure\n{tt}", "Upper Left Corner")
+    iso_txt = f", white isobars every {(pr[1] - pr[0]) / (a.isobars + 1):.3g} Pa" if a.isobars > 0 else ""
+    annotate(right, f"flow: mesh ({nf} cells), coloured by pressure{iso_txt}\n{tt}", "Upper Left Corner")
 
     camera(left, warped.GetDataInformation().GetBounds())
     camera(right, flow.GetDataInformation().GetBounds())
