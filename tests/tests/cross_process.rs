@@ -14,6 +14,35 @@ use std::time::Duration;
 fn example_runs_and_the_top_flux_rises_once_damage_appears() {
     let out = assert_flux_rises_once_damage_appears("example", &example_config());
     assert_matches_gold(&out, "caprock_tension_qoi.csv");
+    // The example's recorder wrote every window and the initial state; the plots are
+    // listed in the summary and are there.
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["recording"]["records"], 25);
+    assert_eq!(summary["recording"]["checkpoints"], 3);
+    assert!(out.join("fields.h5").is_file() && out.join("fields.xdmf").is_file());
+    let plots: Vec<String> = summary["plots"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p.as_str().unwrap().to_string())
+        .collect();
+    for want in [
+        "qoi_flow.flux_top.png",
+        "map_damage.png",
+        "map_pressure.png",
+    ] {
+        assert!(plots.iter().any(|p| p == want), "{want} not in {plots:?}");
+    }
+    // `orchestrator plot DIR` makes them again from the output alone.
+    for p in &plots {
+        std::fs::remove_file(out.join(p)).unwrap();
+    }
+    let again = orchestrator().arg("plot").arg(&out).output().unwrap();
+    assert!(again.status.success(), "{}", stderr(&again));
+    for p in &plots {
+        assert!(out.join(p).is_file(), "plot did not remake {p}");
+    }
     std::fs::remove_dir_all(out.parent().unwrap()).unwrap();
 }
 

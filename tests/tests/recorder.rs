@@ -326,7 +326,7 @@ fn a_run_restarted_from_a_checkpoint_ends_bit_identical() {
     let out = output_within(cmd, Duration::from_secs(300));
     assert!(out.status.success(), "{}", stderr(&out));
     let from = summary(&resumed.out())["restarted_from"].as_u64().unwrap();
-    assert!(from >= 4 && from % 4 == 0, "restarted from window {from}");
+    assert!(from >= 4 && from.is_multiple_of(4), "restarted from window {from}");
     let csv = |c: &Case| std::fs::read_to_string(c.out().join("qoi.csv")).unwrap();
     assert_eq!(
         csv(&resumed),

@@ -293,10 +293,10 @@ impl Recording {
         }
         let window = state.window;
         let every = self.section.every.max(1);
-        let record_due = window == 0 || last || window % every == 0;
+        let record_due = window == 0 || last || window.is_multiple_of(every);
         let checkpoint_due = self.section.checkpoint_every > 0
             && window > 0
-            && window % self.section.checkpoint_every == 0;
+            && window.is_multiple_of(self.section.checkpoint_every);
         if !record_due && !checkpoint_due {
             return Ok(());
         }

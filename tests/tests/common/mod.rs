@@ -50,9 +50,18 @@ pub fn gmsh_example_config() -> String {
     )
 }
 
-/// The example with `windows` windows and extra TOML appended.
+/// Where the example's `[recorder]` section starts (it is the last one).
+pub const RECORDER_SECTION: &str =
+    "\n# ------------------------------------------------------------------ recorder";
+
+/// The example without its recorder, with `windows` windows and extra TOML appended.
 pub fn variant(windows: u64, extra: &str) -> String {
+    // Without the example's recorder: a test that wants one says so in `extra`.
     let text = example_config();
+    let text = text
+        .split_once(RECORDER_SECTION)
+        .map_or(text.as_str(), |(before, _)| before)
+        .to_string();
     assert!(
         text.contains("\nwindows = 24\n"),
         "the example's window count moved"
