@@ -86,7 +86,8 @@ for key, name in [("wall", "wall s (end to end)"), ("summary_wall", "summary wal
         xs = [r[key] for r in rows if r["variant"] == v and r[key] is not None]
         vals[v] = (min(xs), statistics.median(xs)) if xs else (None, None)
     (a0, a1), (b0, b1) = vals["without"], vals["with"]
-    ratio = lambda b, a: f(b / a, "{:.3f}") if a and b is not None else "-"
+    # waiting_seconds is about 0 without a recorder: no ratio.
+    ratio = lambda b, a: f(b / a, "{:.3f}") if key != "waiting" and a and b is not None else "-"
     print(f"| {name} | {f(a0)} | {f(a1)} | {f(b0)} | {f(b1)} | {ratio(b0, a0)} | {ratio(b1, a1)} |")
 print()
 print("wall s (end to end) is the orchestrator process from start to exit: config check, setup, the coupling loop, "

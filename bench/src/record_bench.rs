@@ -211,7 +211,10 @@ fn qoi_columns() -> Vec<QoiColumn> {
 #[derive(Default)]
 struct Times {
     ipc: Vec<f64>,
+    encode: Vec<f64>,
+    decode: Vec<f64>,
     copy: Vec<f64>,
+    xdmf: Vec<f64>,
     file: Vec<f64>,
     total: Vec<f64>,
     file_growth: Vec<u64>,
@@ -279,6 +282,7 @@ fn run_case(dir: &Path, case: &Case, records: usize) -> Result<Times> {
         let t0 = Instant::now();
         let flow_bytes = proto::codec::encode(&flow)?;
         let solid_bytes = proto::codec::encode(&solid)?;
+        let encode = t0.elapsed().as_secs_f64();
         let flow_back: ServerRecord = proto::codec::decode(&flow_bytes, PROTOCOL_VERSION)?;
         let solid_back: ServerRecord = proto::codec::decode(&solid_bytes, PROTOCOL_VERSION)?;
         let ipc = t0.elapsed().as_secs_f64();
@@ -298,14 +302,19 @@ fn run_case(dir: &Path, case: &Case, records: usize) -> Result<Times> {
         // (b) the recorder writes and flushes the record, then rewrites the XDMF.
         let t0 = Instant::now();
         f.write_record(&run, Some(&flow_back), Some(&solid_back))?;
+        let t1 = Instant::now();
         f.write_xdmf(&xdmf)?;
         let file = t0.elapsed().as_secs_f64();
+        let xdmf_s = t1.elapsed().as_secs_f64();
 
         let now = std::fs::metadata(&h5)?.len();
         t.file_growth.push(now - size);
         size = now;
         t.ipc.push(ipc);
+        t.encode.push(encode);
+        t.decode.push(ipc - encode);
         t.copy.push(copy);
+        t.xdmf.push(xdmf_s);
         t.file.push(file);
         t.total.push(ipc + file);
     }
@@ -362,6 +371,7 @@ fn main() -> Result<()> {
         None => Path::new(env!("CARGO_MANIFEST_DIR")).join("../target"),
     };
     std::fs::create_dir_all(&parent).with_context(|| format!("creating {}", parent.display()))?;
+    let parent = parent.canonicalize().unwrap_or(parent);
     let tmp = tempfile::Builder::new()
         .prefix("record-bench-")
         .tempdir_in(&parent)
@@ -400,11 +410,11 @@ fn main() -> Result<()> {
     let mut table = String::new();
     writeln!(
         table,
-        "| values/record (flow + solid) | MB/record | file MB/record | (a) IPC median ms | (a) max ms | shm copy median ms | (b) write+flush+xdmf median ms | (b) max ms | total median ms | total max ms | (b) MB/s | total MB/s | (b) / dd cache | (b) / dd fdatasync | total / dd cache | total / dd fdatasync |"
+        "| values/record (flow + solid) | MB/record | file MB/record | (a) IPC median ms | (a) max ms | (a) encode / decode median ms | shm copy median ms | (b) write+flush+xdmf median ms | (b) max ms | (b) of which xdmf median ms | total median ms | total max ms | (b) MB/s | total MB/s | (b) / dd cache | (b) / dd fdatasync | total / dd cache | total / dd fdatasync |"
     )?;
     writeln!(
         table,
-        "|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|"
+        "|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|"
     )?;
     for r in &rows {
         let values = r.flow_values + r.solid_values;
@@ -419,14 +429,17 @@ fn main() -> Result<()> {
         let total_mbs = mb / median(&r.t.total);
         writeln!(
             table,
-            "| {values} ({} + {}) | {mb:.3} | {growth:.3} | {} | {} | {} | {} | {} | {} | {} | {file_mbs:.0} | {total_mbs:.0} | {:.2} | {:.2} | {:.2} | {:.2} |",
+            "| {values} ({} + {}) | {mb:.3} | {growth:.3} | {} | {} | {} / {} | {} | {} | {} | {} | {} | {} | {file_mbs:.0} | {total_mbs:.0} | {:.2} | {:.2} | {:.2} | {:.2} |",
             r.flow_values,
             r.solid_values,
             ms(median(&r.t.ipc)),
             ms(max(&r.t.ipc)),
+            ms(median(&r.t.encode)),
+            ms(median(&r.t.decode)),
             ms(median(&r.t.copy)),
             ms(median(&r.t.file)),
             ms(max(&r.t.file)),
+            ms(median(&r.t.xdmf)),
             ms(median(&r.t.total)),
             ms(max(&r.t.total)),
             file_mbs / dd_cache,
@@ -437,11 +450,11 @@ fn main() -> Result<()> {
     }
     writeln!(
         table,
-        "| dd bs=1M count=256 (page cache) | 268.435 | | | | | | | | | {dd_cache:.0} | | | | | |"
+        "| dd bs=1M count=256 (page cache) | 268.435 | | | | | | | | | | | {dd_cache:.0} | | | | | |"
     )?;
     writeln!(
         table,
-        "| dd bs=1M count=256 conv=fdatasync | 268.435 | | | | | | | | | {dd_sync:.0} | | | | | |"
+        "| dd bs=1M count=256 conv=fdatasync | 268.435 | | | | | | | | | | | {dd_sync:.0} | | | | | |"
     )?;
     println!("{table}");
     println!(

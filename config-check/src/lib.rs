@@ -131,6 +131,66 @@ pub fn time_table(key: &str, points: &[(f64, f64)]) -> Result<(), ConfigError> {
     Ok(())
 }
 
+/// The entry of `all` whose name (in `names`, same order) is `name`; otherwise an
+/// error at `key`: ``unknown {what} `name`; expected one of a, b, c``.
+pub fn one_of<T: Copy>(
+    key: impl Into<String>,
+    what: &str,
+    name: &str,
+    names: &[&str],
+    all: &[T],
+) -> Result<T, ConfigError> {
+    names
+        .iter()
+        .position(|n| *n == name)
+        .and_then(|i| all.get(i).copied())
+        .ok_or_else(|| {
+            ConfigError::new(
+                key,
+                format!(
+                    "unknown {what} `{name}`; expected one of {}",
+                    names.join(", ")
+                ),
+            )
+        })
+}
+
+/// The statistic of a probe QoI over a set of entities (both servers' `[[qoi]]` `stat`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ProbeStat {
+    /// Volume- (region) or measure- (boundary) weighted mean.
+    Mean,
+    /// Smallest value over the entities (nodes, cells or particles).
+    Min,
+    /// Largest value over the entities.
+    Max,
+}
+
+impl ProbeStat {
+    /// Every statistic, in the order [`ProbeStat::NAMES`] lists them.
+    pub const ALL: [ProbeStat; 3] = [ProbeStat::Mean, ProbeStat::Min, ProbeStat::Max];
+    /// The names a config writes.
+    pub const NAMES: [&'static str; 3] = ["mean", "min", "max"];
+
+    /// The statistic of a config name, `None` if unknown.
+    pub fn parse(name: &str) -> Option<ProbeStat> {
+        Self::NAMES
+            .iter()
+            .position(|n| *n == name)
+            .map(|i| Self::ALL[i])
+    }
+
+    /// The statistic `name` at config key `key`, or an error naming the key.
+    pub fn from_config(key: impl Into<String>, name: &str) -> Result<ProbeStat, ConfigError> {
+        one_of(key, "stat", name, &Self::NAMES, &Self::ALL)
+    }
+
+    /// The config name.
+    pub fn name(self) -> &'static str {
+        Self::NAMES[self as usize]
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

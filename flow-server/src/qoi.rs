@@ -276,29 +276,18 @@ fn plan_boundary(
 /// Parses a probe's field and stat strings, already checked by `FlowConfig::validate`
 /// (refused again here, naming the key, for a config that skipped it).
 fn field_of(i: usize, name: &str) -> Result<ProbeField, FlowError> {
-    ProbeField::parse(name).ok_or_else(|| {
-        ConfigError::new(
-            format!("qoi[{i}].field"),
-            format!(
-                "unknown field `{name}`; expected one of {}",
-                ProbeField::NAMES.join(", ")
-            ),
-        )
-        .into()
-    })
+    let key = format!("qoi[{i}].field");
+    Ok(config_check::one_of(
+        key,
+        "field",
+        name,
+        &ProbeField::NAMES,
+        &ProbeField::ALL,
+    )?)
 }
 
 fn stat_of(i: usize, name: &str) -> Result<ProbeStat, FlowError> {
-    ProbeStat::parse(name).ok_or_else(|| {
-        ConfigError::new(
-            format!("qoi[{i}].stat"),
-            format!(
-                "unknown stat `{name}`; expected one of {}",
-                ProbeStat::NAMES.join(", ")
-            ),
-        )
-        .into()
-    })
+    Ok(ProbeStat::from_config(format!("qoi[{i}].stat"), name)?)
 }
 
 pub(crate) fn plan(mesh: &Mesh, qois: &[QoiConfig]) -> Result<Vec<QoiPlan>, FlowError> {

@@ -345,6 +345,26 @@ fn validate(path: &Path, config: RunConfig, beside: &Path) -> Result<ValidatedCo
         })
         .collect::<Result<Vec<_>, String>>()?;
     let base = path.parent().unwrap_or(Path::new("."));
+    let flow_executable = resolve_executable(base, beside, Role::Flow, &config.servers.flow)?;
+    let solid_executable = resolve_executable(base, beside, Role::Solid, &config.servers.solid)?;
+    let limit = Duration::from_secs_f64(config.coupling.setup_timeout);
+    let flow_check = server_check(Role::Flow, &flow_executable, path, limit)?;
+    let solid_check = server_check(Role::Solid, &solid_executable, path, limit)?;
+    // The plan as the checked builds describe it (the handshake checks it again).
+    crate::plan::CouplingPlan::build(
+        &exchanges,
+        &[
+            (Role::Flow, (&flow_check).into()),
+            (Role::Solid, (&solid_check).into()),
+        ],
+    )
+    .map_err(|e| e.to_string())?;
+    if flow_check.dim != solid_check.dim {
+        return Err(format!(
+            "`flow` describes a {}D discretization but `solid` a {}D one: both servers must run in the same dimension",
+            flow_check.dim, solid_check.dim
+        ));
+    }
     let recorder_executable = match &config.recorder {
         Some(r) => {
             if r.every == 0 {
@@ -377,26 +397,6 @@ fn validate(path: &Path, config: RunConfig, beside: &Path) -> Result<ValidatedCo
         }
         None => None,
     };
-    let flow_executable = resolve_executable(base, beside, Role::Flow, &config.servers.flow)?;
-    let solid_executable = resolve_executable(base, beside, Role::Solid, &config.servers.solid)?;
-    let limit = Duration::from_secs_f64(config.coupling.setup_timeout);
-    let flow_check = server_check(Role::Flow, &flow_executable, path, limit)?;
-    let solid_check = server_check(Role::Solid, &solid_executable, path, limit)?;
-    // The plan as the checked builds describe it (the handshake checks it again).
-    crate::plan::CouplingPlan::build(
-        &exchanges,
-        &[
-            (Role::Flow, (&flow_check).into()),
-            (Role::Solid, (&solid_check).into()),
-        ],
-    )
-    .map_err(|e| e.to_string())?;
-    if flow_check.dim != solid_check.dim {
-        return Err(format!(
-            "`flow` describes a {}D discretization but `solid` a {}D one: both servers must run in the same dimension",
-            flow_check.dim, solid_check.dim
-        ));
-    }
     Ok(ValidatedConfig {
         path: path.to_path_buf(),
         dim: flow_check.dim as usize,
@@ -555,6 +555,50 @@ mod load_tests {
         let e = load(&example, empty.path()).unwrap_err().to_string();
         assert!(e.contains("servers.flow.executable (default)"), "{e}");
         assert!(e.contains("caprock_tension.toml"), "{e}");
+    }
+
+    #[test]
+    fn a_missing_recorder_executable_is_named_after_the_servers() {
+        // The servers are found beside the test binary's target dir; the recorder is not
+        // in an empty directory given as its explicit place.
+        let dir = tempfile::tempdir().unwrap();
+        let example = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/caprock_tension.toml");
+        let text = std::fs::read_to_string(&example).unwrap().replace(
+            "checkpoint_every = 8",
+            &format!(
+                "checkpoint_every = 8\nexecutable = \"{}\"",
+                dir.path().join("recorder").display()
+            ),
+        );
+        let config: RunConfig = toml::from_str(&text).unwrap();
+        let section = config.recorder.clone().unwrap();
+        assert_eq!(
+            (section.every, section.checkpoint_every, section.start),
+            (1, 8, true)
+        );
+        let base = example.parent().unwrap();
+        let e = resolve_program(
+            base,
+            dir.path(),
+            "recorder.executable",
+            "recorder",
+            section.executable.as_deref(),
+        )
+        .unwrap_err();
+        assert!(e.contains("`recorder.executable`"), "{e}");
+        assert!(e.contains("No such file"), "{e}");
+    }
+
+    #[test]
+    fn recorder_keys_are_checked() {
+        let bad = |text: &str| toml::from_str::<RecorderSection>(text);
+        assert!(bad("everry = 2")
+            .unwrap_err()
+            .to_string()
+            .contains("everry"));
+        let ok = bad("").unwrap();
+        assert!(ok.start && ok.every == 1 && ok.checkpoint_every == 0);
+        assert!(!RecorderSection::default().start);
     }
 
     #[test]

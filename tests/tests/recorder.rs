@@ -113,6 +113,17 @@ impl Drop for Watched {
     }
 }
 
+/// `recorder attach RUN_ID --out CASE/rec`: the recorder and its directory.
+fn attach(case: &Case) -> (Watched, PathBuf) {
+    let rec_dir = case.dir.path().join("rec");
+    let mut cmd = recorder_bin();
+    cmd.arg("attach")
+        .arg(&case.run_id)
+        .arg("--out")
+        .arg(&rec_dir);
+    (Watched::spawn(cmd), rec_dir)
+}
+
 fn windows_logged(lines: &[String]) -> Vec<u64> {
     lines
         .iter()
@@ -151,13 +162,7 @@ fn a_recorder_attached_halfway_receives_the_geometry_and_every_later_record() {
     let case = Case::new("rec-attach");
     let windows = 60;
     let run = start_long_run(&case, &variant(windows, ""), 10);
-    let rec_dir = case.dir.path().join("rec");
-    let mut cmd = recorder_bin();
-    cmd.arg("attach")
-        .arg(&case.run_id)
-        .arg("--out")
-        .arg(&rec_dir);
-    let recorder = Watched::spawn(cmd);
+    let (recorder, rec_dir) = attach(&case);
     let out = run.finish(Duration::from_secs(300));
     assert!(out.status.success(), "{}", stderr(&out));
     let (ok, log) = recorder.finish(Duration::from_secs(60));
@@ -223,13 +228,7 @@ fn a_recorder_attached_halfway_receives_the_geometry_and_every_later_record() {
 fn a_killed_recorder_leaves_every_finished_record_and_the_run_goes_on() {
     let case = Case::new("rec-kill");
     let run = start_long_run(&case, &variant(100_000, ""), 2);
-    let rec_dir = case.dir.path().join("rec");
-    let mut cmd = recorder_bin();
-    cmd.arg("attach")
-        .arg(&case.run_id)
-        .arg("--out")
-        .arg(&rec_dir);
-    let mut recorder = Watched::spawn(cmd);
+    let (mut recorder, rec_dir) = attach(&case);
     recorder.wait_for("recorded window", 5, Duration::from_secs(120));
     // SAFETY: kill has no memory preconditions.
     unsafe { libc::kill(recorder.pid() as i32, libc::SIGKILL) };
@@ -326,7 +325,10 @@ fn a_run_restarted_from_a_checkpoint_ends_bit_identical() {
     let out = output_within(cmd, Duration::from_secs(300));
     assert!(out.status.success(), "{}", stderr(&out));
     let from = summary(&resumed.out())["restarted_from"].as_u64().unwrap();
-    assert!(from >= 4 && from.is_multiple_of(4), "restarted from window {from}");
+    assert!(
+        from >= 4 && from.is_multiple_of(4),
+        "restarted from window {from}"
+    );
     let csv = |c: &Case| std::fs::read_to_string(c.out().join("qoi.csv")).unwrap();
     assert_eq!(
         csv(&resumed),
@@ -404,13 +406,7 @@ fn a_stopped_recorder_holds_the_run_back_and_loses_nothing() {
     let case = Case::new("rec-slow");
     let windows = 40;
     let run = start_long_run(&case, &variant(windows, ""), 1);
-    let rec_dir = case.dir.path().join("rec");
-    let mut cmd = recorder_bin();
-    cmd.arg("attach")
-        .arg(&case.run_id)
-        .arg("--out")
-        .arg(&rec_dir);
-    let mut recorder = Watched::spawn(cmd);
+    let (mut recorder, rec_dir) = attach(&case);
     recorder.wait_for("recorded window", 2, Duration::from_secs(120));
     // SAFETY: kill has no memory preconditions.
     unsafe { libc::kill(recorder.pid() as i32, libc::SIGSTOP) };

@@ -454,36 +454,7 @@ impl ProbeField {
     }
 }
 
-/// The statistic of a `region` or `boundary` probe.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ProbeStat {
-    /// Volume- (region) or measure- (boundary) weighted mean.
-    Mean,
-    /// Smallest nodal (nodal field) or cell (cell field) value.
-    Min,
-    /// Largest nodal or cell value.
-    Max,
-}
-
-impl ProbeStat {
-    /// Every statistic, in the order [`ProbeStat::NAMES`] lists them.
-    pub const ALL: [ProbeStat; 3] = [ProbeStat::Mean, ProbeStat::Min, ProbeStat::Max];
-    /// The names a config writes.
-    pub const NAMES: [&'static str; 3] = ["mean", "min", "max"];
-
-    /// The statistic of a config name, `None` if unknown.
-    pub fn parse(name: &str) -> Option<ProbeStat> {
-        Self::NAMES
-            .iter()
-            .position(|n| *n == name)
-            .map(|i| Self::ALL[i])
-    }
-
-    /// The config name.
-    pub fn name(self) -> &'static str {
-        Self::NAMES[self as usize]
-    }
-}
+pub use config_check::ProbeStat;
 
 impl QoiConfig {
     /// The QoI's name.

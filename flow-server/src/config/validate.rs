@@ -291,15 +291,8 @@ impl FlowConfig {
     /// `qoi[i].field`: a known probe field that this model has.
     fn probe_field(&self, i: usize, name: &str) -> Result<ProbeField, ConfigError> {
         let key = format!("qoi[{i}].field");
-        let field = ProbeField::parse(name).ok_or_else(|| {
-            ConfigError::new(
-                &key,
-                format!(
-                    "unknown field `{name}`; expected one of {}",
-                    ProbeField::NAMES.join(", ")
-                ),
-            )
-        })?;
+        let field =
+            config_check::one_of(&key, "field", name, &ProbeField::NAMES, &ProbeField::ALL)?;
         match field {
             ProbeField::Temperature if self.thermal.is_none() => Err(ConfigError::new(
                 key,
@@ -316,15 +309,7 @@ impl FlowConfig {
 
 /// `qoi[i].stat`: `mean`, `min` or `max`.
 fn probe_stat(i: usize, name: &str) -> Result<ProbeStat, ConfigError> {
-    ProbeStat::parse(name).ok_or_else(|| {
-        ConfigError::new(
-            format!("qoi[{i}].stat"),
-            format!(
-                "unknown stat `{name}`; expected one of {}",
-                ProbeStat::NAMES.join(", ")
-            ),
-        )
-    })
+    ProbeStat::from_config(format!("qoi[{i}].stat"), name)
 }
 
 impl FlowConfig {

@@ -487,6 +487,7 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
         &state,
         start_tick,
         start_tick as f64 * tick,
+        true,
         state.window == cfg.config.coupling.windows,
     )?;
 
@@ -574,6 +575,7 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
             &state,
             end_tick,
             time,
+            false,
             window == coupling.windows,
         )?;
         bar.inc(1);

@@ -49,6 +49,8 @@ struct Owned {
     child: Child,
     exe: PathBuf,
     out_dir: PathBuf,
+    /// It said `Detached` after the last record (its exit is then no failure).
+    finished: bool,
 }
 
 pub(super) struct Recording {
@@ -63,6 +65,8 @@ pub(super) struct Recording {
     owned: Option<Owned>,
     /// QoI rows already sent to every recorder attached now.
     rows_sent: usize,
+    /// The record of the run's last window went out.
+    sent_last: bool,
     /// Records and checkpoints sent, and f64 values in the servers' records.
     pub records: u64,
     pub checkpoints: u64,
@@ -96,6 +100,7 @@ impl Recording {
             recorders: Vec::new(),
             owned: None,
             rows_sent: 0,
+            sent_last: false,
             records: 0,
             checkpoints: 0,
             values: 0,
@@ -141,6 +146,7 @@ impl Recording {
             child,
             exe: exe.clone(),
             out_dir,
+            finished: false,
         });
         Ok(())
     }
@@ -192,8 +198,13 @@ impl Recording {
                     }
                 }
                 RecorderStatus::Detached { .. } => {
-                    if owned && !self.recorders.iter().any(|r| r.pid == pid) {
-                        continue;
+                    if owned {
+                        if !self.sent_last {
+                            bail!("the recorder the run started (pid {pid}) left before the run ended: the run stops");
+                        }
+                        if let Some(o) = &mut self.owned {
+                            o.finished = true;
+                        }
                     }
                     tracing::info!(pid, "a recorder detached");
                     self.recorders.retain(|r| r.pid != pid);
@@ -207,7 +218,7 @@ impl Recording {
                 }
             }
         }
-        if let Some(o) = &mut self.owned {
+        if let Some(o) = self.owned.as_mut().filter(|o| !o.finished) {
             if let Ok(Some(status)) = o.child.try_wait() {
                 bail!(
                     "the recorder the run started ({}, pid {}, writing {}) exited {}: the run stops",
@@ -276,8 +287,11 @@ impl Recording {
         Ok(())
     }
 
-    /// Records the state at the end of `window` if a recorder is attached and a record or a
-    /// checkpoint is due. `last`: the run ends after this window.
+    /// Records the state at the end of `state.window` if a recorder is attached and a
+    /// record or a checkpoint is due. `first`: the state the run starts from (the initial
+    /// or the restored one), always recorded and never checkpointed again; `last`: the
+    /// run ends after this window.
+    #[allow(clippy::too_many_arguments)]
     pub fn after_window(
         &mut self,
         s: &mut Session,
@@ -285,6 +299,7 @@ impl Recording {
         state: &OrchestratorState,
         tick: u64,
         time: f64,
+        first: bool,
         last: bool,
     ) -> Result<()> {
         self.poll()?;
@@ -293,9 +308,9 @@ impl Recording {
         }
         let window = state.window;
         let every = self.section.every.max(1);
-        let record_due = window == 0 || last || window.is_multiple_of(every);
+        let record_due = first || last || window.is_multiple_of(every);
         let checkpoint_due = self.section.checkpoint_every > 0
-            && window > 0
+            && !first
             && window.is_multiple_of(self.section.checkpoint_every);
         if !record_due && !checkpoint_due {
             return Ok(());
@@ -350,6 +365,7 @@ impl Recording {
             last,
         };
         self.writer.publish(window, &record)?;
+        self.sent_last |= last;
         self.rows_sent = state.qoi_rows.len();
         if record_due {
             self.records += 1;

@@ -518,12 +518,7 @@ pub(crate) fn probe_field(
             format!("a probe needs `field`, one of {}", expected()),
         )
     })?;
-    let field = ProbeField::parse(name).ok_or_else(|| {
-        ConfigError::new(
-            &key,
-            format!("unknown field `{name}`; expected one of {}", expected()),
-        )
-    })?;
+    let field = config_check::one_of(&key, "field", name, &ProbeField::NAMES, &ProbeField::ALL)?;
     if dim != 0 && dim < field.min_dim() {
         return Err(ConfigError::new(
             key,
@@ -543,10 +538,5 @@ pub(crate) fn probe_stat(i: usize, name: Option<&str>) -> Result<ProbeStat, Conf
             format!("a region probe needs `stat`, one of {expected}"),
         )
     })?;
-    ProbeStat::parse(name).ok_or_else(|| {
-        ConfigError::new(
-            key,
-            format!("unknown stat `{name}`; expected one of {expected}"),
-        )
-    })
+    ProbeStat::from_config(key, name)
 }
