@@ -39,8 +39,8 @@ pub type FieldSample = Sample<Svc, [f64], FieldHeader>;
 const CONTROL_INITIAL_BYTES: usize = 64 * 1024;
 /// Control messages a receiver may hold unread.
 const CONTROL_BUFFER: usize = 4;
-/// Field subscribers per field: the consumer, a recorder and one more (a monitor or a
-/// late test probe). Each one costs a slice of shared memory per field.
+/// Field subscribers per field: the consumer and two more (monitors or late test probes;
+/// recorders read the record services). Each one costs a slice of shared memory per field.
 const FIELD_MAX_SUBSCRIBERS: usize = 3;
 
 /// Creates the process's iceoryx2 node. Creating a node also removes the stale
