@@ -159,6 +159,25 @@ fn main() -> ExitCode {
                 cfg.solid_check.build_id,
                 cfg.solid_check.entities,
             );
+            match (&cfg.config.recorder, &cfg.recorder_executable) {
+                (Some(r), Some(exe)) => println!(
+                    "recorder: {} starts with the run, a record every {} window(s), checkpoints {}",
+                    exe.display(),
+                    r.every,
+                    if r.checkpoint_every == 0 {
+                        "off".to_string()
+                    } else {
+                        format!("every {} windows", r.checkpoint_every)
+                    }
+                ),
+                (Some(r), None) => println!(
+                    "recorder: none started; attached recorders get a record every {} window(s)",
+                    r.every
+                ),
+                (None, _) => println!(
+                    "recorder: none started; attach one with `recorder attach RUN_ID --out DIR`"
+                ),
+            }
         }),
         Command::Run {
             config,

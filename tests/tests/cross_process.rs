@@ -181,7 +181,12 @@ fn check(text: &str, name: &str) -> (Output, PathBuf) {
 fn check_accepts_the_example() {
     let (out, _) = check(&example_config(), "check-ok");
     assert!(out.status.success(), "{}", stderr(&out));
-    assert!(String::from_utf8_lossy(&out.stdout).contains("ok"));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("ok"), "{stdout}");
+    assert!(
+        stdout.contains("a record every 1 window(s), checkpoints every 8 windows"),
+        "{stdout}"
+    );
 }
 
 #[test]
