@@ -124,7 +124,14 @@ fn run(
             .filter(|r| r.start)
             .map(|r| out.join(r.out.clone().unwrap_or_default()));
         match orchestrator::plot::plot_run(out, recorded.as_deref()) {
-            Ok(plots) => summary.plots = plots,
+            Ok(plots) => {
+                // the coupling loop may have drawn the maps already (nothing recorded)
+                for p in plots {
+                    if !summary.plots.contains(&p) {
+                        summary.plots.push(p);
+                    }
+                }
+            }
             Err(e) => tracing::warn!("no plots: {e:#}"),
         }
         summary

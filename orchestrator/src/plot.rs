@@ -1,11 +1,11 @@
-//! The PNG plots of a run: every QoI against time (from `qoi.csv`) and, when a recorder
-//! wrote `fields.h5`, maps at its last record of damage on the particles and pressure on
-//! the mesh.
+//! The PNG plots of a run: every QoI against time (from `qoi.csv`) and maps of damage on
+//! the particles and pressure on the mesh at the last record of a recorder's `fields.h5`,
+//! or, for a run that recorded nothing, at its last window (from the exchanged fields).
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use proto::{Geometry, Role};
+use proto::{Geometry, MeshGeometry, ParticleGeometry, Role};
 
 /// `DIR/fields.h5` for a directory, the path itself for a file.
 pub fn fields_file(dir_or_file: &Path) -> PathBuf {
@@ -28,10 +28,15 @@ pub fn plot_run(out: &Path, recorded: Option<&Path>) -> Result<Vec<String>> {
             written.extend(maps(&file, out)?);
         }
     }
-    Ok(written
+    Ok(names(out, &written))
+}
+
+/// The file names of `paths` relative to `out` (as `summary.json` lists them).
+pub fn names(out: &Path, paths: &[PathBuf]) -> Vec<String> {
+    paths
         .iter()
         .map(|p| p.strip_prefix(out).unwrap_or(p).display().to_string())
-        .collect())
+        .collect()
 }
 
 fn maps(file: &Path, out: &Path) -> Result<Vec<PathBuf>> {
@@ -42,37 +47,66 @@ fn maps(file: &Path, out: &Path) -> Result<Vec<PathBuf>> {
         fields
             .iter()
             .find(|(r, f)| *r == role && f.name == name)
-            .map(|(_, f)| f)
+            .map(|(_, f)| f.values.as_slice())
     };
-    let mut written = Vec::new();
-    if let (Geometry::Particles(pg), Some(damage)) = (
+    let (Geometry::Mesh(mesh), Geometry::Particles(particles)) = (
+        recorder::read::read_geometry(file, Role::Flow)?,
         recorder::read::read_geometry(file, Role::Solid)?,
-        field(Role::Solid, "damage"),
-    ) {
+    ) else {
+        anyhow::bail!(
+            "{}: the geometries are not a mesh and particles",
+            file.display()
+        );
+    };
+    field_maps(
+        out,
+        &MapFields {
+            window,
+            time,
+            mesh: &mesh,
+            pressure: field(Role::Flow, "pressure"),
+            particles: &particles,
+            damage: field(Role::Solid, "damage"),
+            displacement: field(Role::Solid, "displacement"),
+        },
+    )
+}
+
+/// The fields the maps show, at the end of `window`.
+pub struct MapFields<'a> {
+    pub window: u64,
+    /// s.
+    pub time: f64,
+    pub mesh: &'a MeshGeometry,
+    /// Pa, per node.
+    pub pressure: Option<&'a [f64]>,
+    pub particles: &'a ParticleGeometry,
+    /// Per particle.
+    pub damage: Option<&'a [f64]>,
+    /// m, `dim` per particle.
+    pub displacement: Option<&'a [f64]>,
+}
+
+/// `map_damage.png` (damage on the deformed particles) and `map_pressure.png` (pressure
+/// on the mesh), for the fields that are there.
+pub fn field_maps(out: &Path, f: &MapFields) -> Result<Vec<PathBuf>> {
+    let mut written = Vec::new();
+    let when = format!("window {} (t = {:.3e} s)", f.window, f.time);
+    if let Some(damage) = f.damage {
         let path = out.join("map_damage.png");
-        let displacement = field(Role::Solid, "displacement").map(|d| d.values.as_slice());
         plots::particle_map(
-            &pg,
-            &damage.values,
-            displacement,
-            &format!("damage, window {window} (t = {time:.3e} s)"),
-            &damage.unit,
+            f.particles,
+            damage,
+            f.displacement,
+            &format!("damage, {when}"),
+            "-",
             &path,
         )?;
         written.push(path);
     }
-    if let (Geometry::Mesh(mg), Some(pressure)) = (
-        recorder::read::read_geometry(file, Role::Flow)?,
-        field(Role::Flow, "pressure"),
-    ) {
+    if let Some(pressure) = f.pressure {
         let path = out.join("map_pressure.png");
-        plots::mesh_map(
-            &mg,
-            &pressure.values,
-            &format!("pressure, window {window} (t = {time:.3e} s)"),
-            &pressure.unit,
-            &path,
-        )?;
+        plots::mesh_map(f.mesh, pressure, &format!("pressure, {when}"), "Pa", &path)?;
         written.push(path);
     }
     Ok(written)

@@ -399,6 +399,12 @@ fn a_run_without_a_recorder_writes_no_record() {
     assert_eq!(s["recording"]["records"], 0);
     assert_eq!(s["recording"]["values"], 0);
     assert!(!case.out().join("fields.h5").exists());
+    // Its field maps come from the last exchanged fields instead.
+    let plots = s["plots"].as_array().unwrap();
+    for map in ["map_damage.png", "map_pressure.png"] {
+        assert!(plots.iter().any(|p| p == map), "{map} not in {plots:?}");
+        assert!(case.out().join(map).is_file());
+    }
 }
 
 #[test]

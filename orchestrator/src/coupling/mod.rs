@@ -321,6 +321,13 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
             sources.insert(*source, fields[source].reader()?);
         }
     }
+    // Second subscribers of the fields the end-of-run maps show: they keep the newest
+    // sample, so a run that records nothing can still draw its last window.
+    let map_readers: Vec<(FieldId, FieldReader)> =
+        [FieldId::Pressure, FieldId::Damage, FieldId::Displacement]
+            .into_iter()
+            .map(|id| Ok((id, fields[&id].reader()?)))
+            .collect::<Result<_>>()?;
     let geometry_readers: Vec<(Role, GeometryReader)> = Role::ALL
         .into_iter()
         .map(|role| {
@@ -434,6 +441,7 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
     }
     let solid_geometry = geometries.pop().expect("two geometries");
     let flow_geometry = geometries.pop().expect("two geometries");
+    let map_geometry = (flow_geometry.clone(), solid_geometry.clone());
     let disc = Discretizations::from(flow_geometry, solid_geometry)?;
     let locator = mesh::PointLocator::new(&disc.mesh);
     let mut routes = Vec::new();
@@ -581,6 +589,21 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
         bar.inc(1);
     }
     recording.finish(&mut s)?;
+    if !recording.recorded(state.window) {
+        let time = (state.window * cfg.ticks_per_window) as f64 * tick;
+        match last_window_maps(
+            &opts.out_dir,
+            &map_readers,
+            &map_geometry,
+            state.window,
+            time,
+        ) {
+            Ok(paths) => summary
+                .plots
+                .extend(crate::plot::names(&opts.out_dir, &paths)),
+            Err(e) => tracing::warn!("no field maps: {e:#}"),
+        }
+    }
     summary.recording = Some(RecordingSummary {
         records: recording.records,
         checkpoints: recording.checkpoints,
@@ -609,6 +632,44 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
         tracing::warn!("had to kill {killed:?} at shutdown");
     }
     Ok(())
+}
+
+/// The maps of the last window from the newest exchanged samples (a run that recorded
+/// nothing).
+fn last_window_maps(
+    out: &std::path::Path,
+    readers: &[(FieldId, FieldReader)],
+    (flow, solid): &(Geometry, Geometry),
+    window: u64,
+    time: f64,
+) -> Result<Vec<PathBuf>> {
+    let (Geometry::Mesh(mesh), Geometry::Particles(particles)) = (flow, solid) else {
+        bail!("the geometries are not a mesh and particles");
+    };
+    let mut samples = std::collections::HashMap::new();
+    for (id, reader) in readers {
+        let expect = Expect {
+            window,
+            iteration: 0,
+            len: None,
+        };
+        if let Ok(sample) = reader.read(expect) {
+            samples.insert(*id, sample);
+        }
+    }
+    let values = |id: FieldId| samples.get(&id).map(|s| s.payload());
+    crate::plot::field_maps(
+        out,
+        &crate::plot::MapFields {
+            window,
+            time,
+            mesh,
+            pressure: values(FieldId::Pressure),
+            particles,
+            damage: values(FieldId::Damage),
+            displacement: values(FieldId::Displacement),
+        },
+    )
 }
 
 /// Puts both servers and the orchestrator back to the end of the checkpoint's window.

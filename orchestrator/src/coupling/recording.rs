@@ -67,6 +67,8 @@ pub(super) struct Recording {
     rows_sent: usize,
     /// The record of the run's last window went out.
     sent_last: bool,
+    /// The window of the last record sent.
+    last_recorded: Option<u64>,
     /// Records and checkpoints sent, and f64 values in the servers' records.
     pub records: u64,
     pub checkpoints: u64,
@@ -101,6 +103,7 @@ impl Recording {
             owned: None,
             rows_sent: 0,
             sent_last: false,
+            last_recorded: None,
             records: 0,
             checkpoints: 0,
             values: 0,
@@ -369,11 +372,17 @@ impl Recording {
         self.rows_sent = state.qoi_rows.len();
         if record_due {
             self.records += 1;
+            self.last_recorded = Some(window);
         }
         for r in &mut self.recorders {
             r.pending.push_back(window);
         }
         Ok(())
+    }
+
+    /// Whether a record of `window` went to a recorder.
+    pub fn recorded(&self, window: u64) -> bool {
+        self.last_recorded == Some(window)
     }
 
     /// At the end of the run: waits until every recorder has stored everything, and for the
