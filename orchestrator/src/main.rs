@@ -62,6 +62,11 @@ fn load(path: &Path) -> Result<ValidatedConfig> {
     Ok(config::load(path, &beside_me()?)?)
 }
 
+/// Whether `a` and `b` name the same existing file.
+fn same_file(a: &Path, b: &Path) -> bool {
+    matches!((a.canonicalize(), b.canonicalize()), (Ok(x), Ok(y)) if x == y)
+}
+
 fn default_run_id(cfg: &ValidatedConfig) -> String {
     let name = cfg
         .config
@@ -88,6 +93,15 @@ fn run(
     let restart = restart
         .map(|from| {
             let file = orchestrator::plot::fields_file(&from);
+            if let Some(rec) = cfg.config.recorder.as_ref().filter(|r| r.start) {
+                let written = out.join(rec.out.clone().unwrap_or_default()).join("fields.h5");
+                if same_file(&written, &file) {
+                    anyhow::bail!(
+                        "--restart {}: this run's recorder would overwrite that file; give another --out",
+                        from.display()
+                    );
+                }
+            }
             recorder::read::last_checkpoint(&file)
                 .with_context(|| format!("--restart {}", from.display()))
         })

@@ -325,6 +325,13 @@ fn a_run_restarted_from_a_checkpoint_ends_bit_identical() {
     let out = output_within(cmd, Duration::from_secs(300));
     assert!(out.status.success(), "{}", stderr(&out));
     let from = summary(&resumed.out())["restarted_from"].as_u64().unwrap();
+    // Restarting into the directory it restarts from would overwrite the checkpoints.
+    let mut cmd = broken.run_command(&config);
+    cmd.arg("--restart").arg(broken.out());
+    let out = output_within(cmd, Duration::from_secs(60));
+    assert!(!out.status.success());
+    assert!(stderr(&out).contains("would overwrite"), "{}", stderr(&out));
+    assert!(recorder::read::last_checkpoint(&broken.out().join("fields.h5")).is_ok());
     assert!(
         from >= 4 && from.is_multiple_of(4),
         "restarted from window {from}"
