@@ -9,6 +9,9 @@
 //! library (`assets/DejaVuSans.ttf`, licence in `assets/LICENSE-DejaVu.txt`) and
 //! registered with plotters' `ab_glyph` text rendering as the `sans-serif` family the
 //! first time a plot is drawn. Maps use the perceptually uniform viridis colour map.
+//!
+//! What it must not do: physics, IPC, or reading run files other than `qoi.csv`; the
+//! caller (the orchestrator) hands it geometries and values.
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};

@@ -130,6 +130,13 @@ mod ffi {
     extern "C" {
         /// `herr_t H5Fflush(hid_t object_id, H5F_scope_t scope)` of libhdf5 (linked by
         /// hdf5-metno-sys); `hid_t` is `int64_t` from HDF5 1.10 on.
+        ///
+        /// # Safety
+        ///
+        /// `object_id` must be an open HDF5 identifier (of a file, or an object in it), and
+        /// the call must hold the hdf5 crate's library lock (`hdf5::sync::sync`), as every
+        /// HDF5 call does. [`super::FieldsFile::flush`] passes the id of the file it holds
+        /// open, inside that lock.
         pub fn H5Fflush(object_id: i64, scope: c_int) -> c_int;
     }
     /// `H5F_SCOPE_GLOBAL`.
