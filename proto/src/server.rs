@@ -124,6 +124,8 @@ pub struct ServerOptions {
     /// [`crate::PROTOCOL_VERSION`] only to test the orchestrator's refusal.
     pub announced_version: u32,
     pub build_id: String,
+    /// Capabilities left out of the hello (tests a build without them).
+    pub withheld_capabilities: Vec<String>,
 }
 
 /// Errors that end a server.
@@ -197,7 +199,11 @@ pub fn run<S: Solver>(
         protocol_version: opts.announced_version,
         pid: std::process::id(),
         dimensions: solver.dimensions(),
-        capabilities: solver.capabilities(),
+        capabilities: solver
+            .capabilities()
+            .into_iter()
+            .filter(|c| !opts.withheld_capabilities.contains(c))
+            .collect(),
         gives: solver.gives(),
         takes: solver.inputs(),
     }))?;
@@ -493,6 +499,10 @@ pub enum ServerCommand {
         /// orchestrator's refusal of a mismatched server).
         #[arg(long, hide = true)]
         announce_protocol_version: Option<u32>,
+        /// Leave this capability out of the hello (tests the orchestrator with a build
+        /// that lacks it); repeatable.
+        #[arg(long, hide = true)]
+        withhold_capability: Vec<String>,
     },
     /// Check this server's table of a run config (parse, validate, build the
     /// discretization); print a report (TOML) on stdout, or the error on stderr (exit 2).
@@ -582,11 +592,13 @@ pub fn main<S: Solver>(role: Role, build_id: String, solver: &mut S) -> std::pro
         ServerCommand::Serve {
             run_id,
             announce_protocol_version,
+            withhold_capability,
         } => {
             let opts = ServerOptions {
                 run_id,
                 announced_version: announce_protocol_version.unwrap_or(crate::PROTOCOL_VERSION),
                 build_id,
+                withheld_capabilities: withhold_capability,
             };
             match run(role, &opts, solver) {
                 Ok(()) => std::process::ExitCode::SUCCESS,

@@ -502,3 +502,30 @@ fn bad_recorder_input_is_refused_with_a_clear_message() {
     assert!(!out.status.success());
     assert!(stderr(&out).contains("fields.h5"), "{}", stderr(&out));
 }
+
+#[test]
+fn a_server_build_that_cannot_record_is_not_asked() {
+    // A swapped solid build without the `record` capability: the run records the flow's
+    // fields only, and completes.
+    let case = Case::new("rec-no-cap");
+    let config = case.write_config(&variant(
+        3,
+        "[servers.solid]\nargs = [\"--withhold-capability\", \"record\"]\n\n[recorder]\n",
+    ));
+    let out = case.run(&config);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(stderr(&out).contains("cannot record"), "{}", stderr(&out));
+    let (window, _, fields) = recorder::read::last_record(&case.out().join("fields.h5"))
+        .unwrap()
+        .unwrap();
+    assert_eq!(window, 3);
+    assert!(fields
+        .iter()
+        .any(|(r, f)| *r == Role::Flow && f.name == "pressure"));
+    assert!(
+        fields.iter().all(|(r, _)| *r == Role::Flow),
+        "the solid was asked"
+    );
+    let s = summary(&case.out());
+    assert_eq!(s["recording"]["records"], 4);
+}

@@ -381,6 +381,7 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
         });
         hellos.push((role, hello));
     }
+    recording.set_capabilities(&hellos);
     let plan = CouplingPlan::build(
         &cfg.exchanges,
         &hellos

@@ -69,6 +69,8 @@ pub(super) struct Recording {
     sent_last: bool,
     /// The window of the last record sent.
     last_recorded: Option<u64>,
+    /// The servers that announced the `record` capability (the others send no fields).
+    recording_roles: Vec<Role>,
     /// Records and checkpoints sent, and f64 values in the servers' records.
     pub records: u64,
     pub checkpoints: u64,
@@ -104,11 +106,27 @@ impl Recording {
             rows_sent: 0,
             sent_last: false,
             last_recorded: None,
+            recording_roles: Vec::new(),
             records: 0,
             checkpoints: 0,
             values: 0,
             waiting_seconds: 0.0,
         })
+    }
+
+    /// Notes which servers can record (from their hellos); a server without the `record`
+    /// capability is never asked, and its part of each record is absent.
+    pub fn set_capabilities(&mut self, hellos: &[(Role, proto::Hello)]) {
+        self.recording_roles = hellos
+            .iter()
+            .filter(|(_, h)| h.capabilities.iter().any(|c| c == proto::CAPABILITY_RECORD))
+            .map(|(r, _)| *r)
+            .collect();
+        for (role, h) in hellos {
+            if !self.recording_roles.contains(role) {
+                tracing::warn!(%role, build = %h.build_id, "this server cannot record: recorders get no fields from it");
+            }
+        }
     }
 
     /// Starts the configured recorder, if any: `recorder attach RUN_ID --out DIR`.
@@ -322,8 +340,9 @@ impl Recording {
         if self.recorders.is_empty() {
             return Ok(());
         }
+        let records_from = |role: Role| record_due && self.recording_roles.contains(&role);
         if record_due {
-            for role in Role::ALL {
+            for role in self.recording_roles.clone() {
                 s.send(role, &ToServer::Record { window })?;
                 match s.receive(
                     role,
@@ -362,8 +381,8 @@ impl Recording {
             info: info.clone(),
             qoi_columns: state.qoi_columns.clone(),
             qoi_rows: state.qoi_rows[self.rows_sent.min(state.qoi_rows.len())..].to_vec(),
-            flow_record: record_due,
-            solid_record: record_due,
+            flow_record: records_from(Role::Flow),
+            solid_record: records_from(Role::Solid),
             checkpoint,
             last,
         };
