@@ -118,13 +118,6 @@ pub struct FieldsFile {
     qoi: Option<QoiTable>,
 }
 
-fn role_slot(role: Role) -> usize {
-    match role {
-        Role::Flow => 0,
-        Role::Solid => 1,
-    }
-}
-
 mod ffi {
     use std::os::raw::c_int;
     extern "C" {
@@ -199,7 +192,7 @@ impl FieldsFile {
 
     /// What was written of `role`'s geometry.
     pub fn geometry(&self, role: Role) -> Option<&GeometryIndex> {
-        self.geometry[role_slot(role)].as_ref()
+        self.geometry[role.wire() as usize].as_ref()
     }
 
     /// Flushes every buffer of the file to the operating system (`H5Fflush`, global
@@ -235,14 +228,14 @@ impl FieldsFile {
         let p = p.as_path();
         let key = role.key();
         let gpath = join("/", key);
-        if self.geometry[role_slot(role)].is_some() || self.file.link_exists(key) {
+        if self.geometry[role.wire() as usize].is_some() || self.file.link_exists(key) {
             return Err(invalid(p, &gpath, "the geometry is already written"));
         }
         let index = match geometry {
             Geometry::Mesh(m) => self.write_mesh(key, m)?,
             Geometry::Particles(g) => self.write_particles(key, g)?,
         };
-        self.geometry[role_slot(role)] = Some(index);
+        self.geometry[role.wire() as usize] = Some(index);
         self.flush()
     }
 
@@ -523,7 +516,7 @@ impl FieldsFile {
                         ),
                     ));
                 }
-                if let Some(g) = &self.geometry[role_slot(role)] {
+                if let Some(g) = &self.geometry[role.wire() as usize] {
                     match g.entities(f.location) {
                         None => {
                             return Err(invalid(

@@ -303,10 +303,13 @@ impl StatusChannel {
             .create()
             .map_err(|e| ipc_err("notifier creation", &self.event_service, e))?;
         Ok(StatusSender {
-            publisher,
+            writer: RecordWriter {
+                publisher,
+                source: SOURCE_RECORDER,
+                run_id_hash: self.run_id_hash,
+                service: self.service.clone(),
+            },
             notifier,
-            run_id_hash: self.run_id_hash,
-            service: self.service.clone(),
         })
     }
 
@@ -322,76 +325,42 @@ impl StatusChannel {
             .create()
             .map_err(|e| ipc_err("listener creation", &self.event_service, e))?;
         Ok(StatusReceiver {
-            subscriber,
+            reader: RecordReader {
+                subscriber,
+                source: SOURCE_RECORDER,
+                run_id_hash: self.run_id_hash,
+                service: self.service.clone(),
+            },
             listener,
-            run_id_hash: self.run_id_hash,
-            service: self.service.clone(),
         })
     }
 }
 
-/// A recorder's end of the status service.
+/// A recorder's end of the status service: a message writer plus the wake-up event.
 pub struct StatusSender {
-    publisher: Publisher<Svc, [u8], RecordHeader>,
+    writer: RecordWriter,
     notifier: Notifier<Svc>,
-    run_id_hash: u64,
-    service: String,
 }
 
 impl StatusSender {
     pub fn send(&self, status: &RecorderStatus) -> Result<(), ProtoError> {
-        let bytes = codec::encode(status)?;
-        self.publisher
-            .update_connections()
-            .map_err(|e| ipc_err("update connections", &self.service, e))?;
-        let sample = self
-            .publisher
-            .loan_slice_uninit(bytes.len())
-            .map_err(|e| ipc_err("loan", &self.service, e))?;
-        let mut sample = sample.write_from_slice(&bytes);
-        *sample.user_header_mut() = RecordHeader {
-            protocol_version: crate::PROTOCOL_VERSION,
-            source: SOURCE_RECORDER,
-            run_id_hash: self.run_id_hash,
-            window: 0,
-            len: bytes.len() as u64,
-        };
-        sample
-            .send()
-            .map_err(|e| ipc_err("send", &self.service, e))?;
+        self.writer.publish(0, status)?;
         self.notifier
             .notify()
-            .map_err(|e| ipc_err("notify", &self.service, e))?;
+            .map_err(|e| ipc_err("notify", &self.writer.service, e))?;
         Ok(())
     }
 }
 
 /// The orchestrator's end of the status service.
 pub struct StatusReceiver {
-    subscriber: Subscriber<Svc, [u8], RecordHeader>,
+    reader: RecordReader,
     listener: Listener<Svc>,
-    run_id_hash: u64,
-    service: String,
 }
 
 impl StatusReceiver {
     pub fn try_recv(&self) -> Result<Option<RecorderStatus>, ProtoError> {
-        let Some(sample) = self
-            .subscriber
-            .receive()
-            .map_err(|e| ipc_err("receive", &self.service, e))?
-        else {
-            return Ok(None);
-        };
-        let h = *sample.user_header();
-        check_header(
-            &h,
-            sample.payload().len(),
-            SOURCE_RECORDER,
-            self.run_id_hash,
-            &self.service,
-        )?;
-        codec::decode(sample.payload(), h.protocol_version).map(Some)
+        Ok(self.reader.try_receive()?.map(|(_, status)| status))
     }
 
     /// Blocks until a status arrives or `timeout` passes (may wake early: re-check).
@@ -399,6 +368,6 @@ impl StatusReceiver {
         self.listener
             .timed_wait(|_| {}, timeout)
             .map(|_| ())
-            .map_err(|e| ipc_err("wait", &self.service, e))
+            .map_err(|e| ipc_err("wait", &self.reader.service, e))
     }
 }
