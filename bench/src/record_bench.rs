@@ -187,6 +187,7 @@ fn info(records: usize) -> RunInfo {
         run_id: "record-bench".into(),
         config_file: "record-bench.toml".into(),
         config_text: "# synthetic\n".into(),
+        roles: proto::Role::ALL.to_vec(),
         flow_build_id: "record-bench".into(),
         solid_build_id: "record-bench".into(),
         orchestrator_build_id: "record-bench".into(),

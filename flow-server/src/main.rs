@@ -56,6 +56,7 @@ impl Solver for FlowSolver {
         let built = Built {
             geometry: Geometry::Mesh(mesh::wire::to_geometry(mesh)),
             outputs: vec![field_spec(FieldId::Pressure, mesh.num_nodes(), 1)],
+            derived: Vec::new(),
         };
         tracing::info!(
             nodes = mesh.num_nodes(),
@@ -65,9 +66,17 @@ impl Solver for FlowSolver {
         self.model = Some(model);
         Ok(built)
     }
-    fn step(&mut self, t_start: f64, t_end: f64, inputs: &[&[f64]]) -> Result<StepReport, String> {
+    fn step(
+        &mut self,
+        t_start: f64,
+        t_end: f64,
+        inputs: &[Option<&[f64]>],
+    ) -> Result<StepReport, String> {
         let model = self.model()?;
-        model.set_damage(inputs[0]).map_err(|e| e.to_string())?;
+        // Unfed (a flow-only run): the cells keep their initial damage.
+        if let Some(damage) = inputs[0] {
+            model.set_damage(damage).map_err(|e| e.to_string())?;
+        }
         let stats = model.advance(t_start, t_end).map_err(|e| e.to_string())?;
         Ok(StepReport {
             qois: model.qois(),

@@ -27,10 +27,32 @@ pub struct RunConfig {
     /// started; one attached from outside records every window).
     #[serde(default)]
     pub recorder: Option<RecorderSection>,
-    /// The flow-server's table, checked by the flow-server executable.
-    pub flow: toml::Table,
-    /// The solid-server's table, checked by the solid-server executable.
-    pub solid: toml::Table,
+    /// The flow-server's table, checked by the flow-server executable. Absent: a
+    /// solid-only run (no flow-server is started).
+    #[serde(default)]
+    pub flow: Option<toml::Table>,
+    /// The solid-server's table, checked by the solid-server executable. Absent: a
+    /// flow-only run (no solid-server is started).
+    #[serde(default)]
+    pub solid: Option<toml::Table>,
+}
+
+impl RunConfig {
+    /// The servers this config has a table for, in [`Role::ALL`] order.
+    pub fn roles(&self) -> Vec<Role> {
+        Role::ALL
+            .into_iter()
+            .filter(|r| self.table(*r).is_some())
+            .collect()
+    }
+
+    /// `role`'s table, if the config has one.
+    pub fn table(&self, role: Role) -> Option<&toml::Table> {
+        match role {
+            Role::Flow => self.flow.as_ref(),
+            Role::Solid => self.solid.as_ref(),
+        }
+    }
 }
 
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
@@ -67,10 +89,22 @@ pub struct CouplingSection {
     /// Longest a server may take to start and build its discretization, s.
     #[serde(default = "default_setup_timeout")]
     pub setup_timeout: f64,
-    /// The exchanges of the coupling plan; default: `pressure` → `pressure_on_particles`
-    /// and `damage` → `damage_on_cells`.
-    #[serde(default = "default_exchanges")]
-    pub exchange: Vec<ExchangeConfig>,
+    /// The exchanges of the coupling plan; default (a run of both servers): `pressure` →
+    /// `pressure_on_particles` and `damage` → `damage_on_cells`; a run of one server has
+    /// none.
+    #[serde(default)]
+    pub exchange: Option<Vec<ExchangeConfig>>,
+}
+
+impl CouplingSection {
+    /// The configured exchanges, or the default ones for a run of `servers` servers.
+    pub fn exchanges(&self, servers: usize) -> Vec<ExchangeConfig> {
+        match &self.exchange {
+            Some(e) => e.clone(),
+            None if servers == 2 => default_exchanges(),
+            None => Vec::new(),
+        }
+    }
 }
 
 /// One entry of the coupling plan: a field a server gives, mapped onto a field a server
@@ -156,31 +190,52 @@ pub struct ConfigFileError {
     pub message: String,
 }
 
+/// One server of a validated run: its executable and what its `check` said of its table.
+#[derive(Debug, Clone)]
+pub struct CheckedServer {
+    pub role: Role,
+    pub executable: PathBuf,
+    pub check: CheckReport,
+}
+
 /// A config that passed every check, with resolved executables.
 #[derive(Debug, Clone)]
 pub struct ValidatedConfig {
     pub path: PathBuf,
     pub config: RunConfig,
     pub ticks_per_window: u64,
-    /// Spatial dimension of the run (both servers').
+    /// Spatial dimension of the run (every server's).
     pub dim: usize,
     /// The exchanges, as field ids (source, target).
     pub exchanges: Vec<(FieldId, FieldId)>,
-    pub flow_executable: PathBuf,
-    pub solid_executable: PathBuf,
+    /// The servers of the run (one or two), in [`Role::ALL`] order.
+    pub servers: Vec<CheckedServer>,
     /// The recorder the run starts (`[recorder]` with `start = true`).
     pub recorder_executable: Option<PathBuf>,
-    /// What each server's `check` said of its table.
-    pub flow_check: CheckReport,
-    pub solid_check: CheckReport,
 }
 
 impl ValidatedConfig {
+    /// The servers of the run, in [`Role::ALL`] order.
+    pub fn roles(&self) -> Vec<Role> {
+        self.servers.iter().map(|s| s.role).collect()
+    }
+    /// Whether the run has `role`.
+    pub fn has(&self, role: Role) -> bool {
+        self.servers.iter().any(|s| s.role == role)
+    }
+    fn server(&self, role: Role) -> &CheckedServer {
+        self.servers
+            .iter()
+            .find(|s| s.role == role)
+            .unwrap_or_else(|| panic!("the run has no {role}"))
+    }
+    /// The executable of `role` (a server of the run).
     pub fn executable(&self, role: Role) -> &Path {
-        match role {
-            Role::Flow => &self.flow_executable,
-            Role::Solid => &self.solid_executable,
-        }
+        &self.server(role).executable
+    }
+    /// What `role`'s `check` reported (a server of the run).
+    pub fn check(&self, role: Role) -> &CheckReport {
+        &self.server(role).check
     }
     pub fn args(&self, role: Role) -> &[String] {
         match role {
@@ -190,10 +245,7 @@ impl ValidatedConfig {
     }
     /// The server's own table as TOML text, sent to it at setup.
     pub fn server_table(&self, role: Role) -> Result<String, toml::ser::Error> {
-        match role {
-            Role::Flow => toml::to_string(&self.config.flow),
-            Role::Solid => toml::to_string(&self.config.solid),
-        }
+        toml::to_string(self.config.table(role).unwrap_or(&toml::Table::new()))
     }
     /// The directory relative paths of the config are relative to.
     pub fn base_dir(&self) -> &Path {
@@ -327,9 +379,15 @@ fn validate(path: &Path, config: RunConfig, beside: &Path) -> Result<ValidatedCo
             ));
         }
     }
+    let roles = config.roles();
+    if roles.is_empty() {
+        return Err(
+            "the config has neither a `[flow]` nor a `[solid]` table: a run needs at least one server".into(),
+        );
+    }
     let exchanges = config
         .coupling
-        .exchange
+        .exchanges(roles.len())
         .iter()
         .enumerate()
         .map(|(i, e)| {
@@ -344,26 +402,44 @@ fn validate(path: &Path, config: RunConfig, beside: &Path) -> Result<ValidatedCo
             Ok((field("source", &e.source)?, field("target", &e.target)?))
         })
         .collect::<Result<Vec<_>, String>>()?;
+    if roles.len() == 1 && !exchanges.is_empty() {
+        return Err(format!(
+            "`coupling.exchange`: a run of the {} alone has no partner to exchange fields with (remove the exchanges or add the other server's table)",
+            roles[0]
+        ));
+    }
     let base = path.parent().unwrap_or(Path::new("."));
-    let flow_executable = resolve_executable(base, beside, Role::Flow, &config.servers.flow)?;
-    let solid_executable = resolve_executable(base, beside, Role::Solid, &config.servers.solid)?;
     let limit = Duration::from_secs_f64(config.coupling.setup_timeout);
-    let flow_check = server_check(Role::Flow, &flow_executable, path, limit)?;
-    let solid_check = server_check(Role::Solid, &solid_executable, path, limit)?;
+    let mut servers = Vec::new();
+    for role in roles {
+        let process = match role {
+            Role::Flow => &config.servers.flow,
+            Role::Solid => &config.servers.solid,
+        };
+        let executable = resolve_executable(base, beside, role, process)?;
+        let check = server_check(role, &executable, path, limit)?;
+        servers.push(CheckedServer {
+            role,
+            executable,
+            check,
+        });
+    }
     // The plan as the checked builds describe it (the handshake checks it again).
     crate::plan::CouplingPlan::build(
         &exchanges,
-        &[
-            (Role::Flow, (&flow_check).into()),
-            (Role::Solid, (&solid_check).into()),
-        ],
+        &servers
+            .iter()
+            .map(|s| (s.role, (&s.check).into()))
+            .collect::<Vec<_>>(),
     )
     .map_err(|e| e.to_string())?;
-    if flow_check.dim != solid_check.dim {
-        return Err(format!(
-            "`flow` describes a {}D discretization but `solid` a {}D one: both servers must run in the same dimension",
-            flow_check.dim, solid_check.dim
-        ));
+    if let [a, b] = servers.as_slice() {
+        if a.check.dim != b.check.dim {
+            return Err(format!(
+                "`flow` describes a {}D discretization but `solid` a {}D one: both servers must run in the same dimension",
+                a.check.dim, b.check.dim
+            ));
+        }
     }
     let recorder_executable = match &config.recorder {
         Some(r) => {
@@ -399,15 +475,12 @@ fn validate(path: &Path, config: RunConfig, beside: &Path) -> Result<ValidatedCo
     };
     Ok(ValidatedConfig {
         path: path.to_path_buf(),
-        dim: flow_check.dim as usize,
+        dim: servers[0].check.dim as usize,
         config,
         ticks_per_window,
         exchanges,
-        flow_executable,
-        solid_executable,
+        servers,
         recorder_executable,
-        flow_check,
-        solid_check,
     })
 }
 
@@ -612,8 +685,13 @@ mod load_tests {
     #[test]
     fn the_default_plan_is_pressure_to_particles_and_damage_to_cells() {
         let c: CouplingSection = toml::from_str("window = 1.0\nwindows = 2\n").unwrap();
-        assert_eq!(c.exchange.len(), 2);
-        assert_eq!(c.exchange[0].source, "pressure");
-        assert_eq!(c.exchange[1].target, "damage_on_cells");
+        let both = c.exchanges(2);
+        assert_eq!(both.len(), 2);
+        assert_eq!(both[0].source, "pressure");
+        assert_eq!(both[1].target, "damage_on_cells");
+        assert!(
+            c.exchanges(1).is_empty(),
+            "a run of one server exchanges nothing"
+        );
     }
 }

@@ -167,18 +167,33 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Check { config } => load(&config).map(|cfg| {
+            let judged: Vec<String> = cfg
+                .servers
+                .iter()
+                .map(|s| {
+                    let what = match s.role {
+                        proto::Role::Flow => "nodes",
+                        proto::Role::Solid => "particles",
+                    };
+                    format!(
+                        "{} {} judged its table: {} {what}",
+                        s.executable.display(),
+                        s.check.build_id,
+                        s.check.entities
+                    )
+                })
+                .collect();
+            let alone = match cfg.roles().as_slice() {
+                [only] => format!("; {only} alone, no partner"),
+                _ => String::new(),
+            };
             println!(
-                "{}: ok ({}D; {} windows of {} s; {} {} judged its table: {} nodes; {} {} judged its table: {} particles)",
+                "{}: ok ({}D; {} windows of {} s{alone}; {})",
                 config.display(),
                 cfg.dim,
                 cfg.config.coupling.windows,
                 cfg.config.coupling.window,
-                cfg.flow_executable.display(),
-                cfg.flow_check.build_id,
-                cfg.flow_check.entities,
-                cfg.solid_executable.display(),
-                cfg.solid_check.build_id,
-                cfg.solid_check.entities,
+                judged.join("; "),
             );
             match (&cfg.config.recorder, &cfg.recorder_executable) {
                 (Some(r), Some(exe)) => println!(

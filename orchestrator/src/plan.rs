@@ -73,7 +73,8 @@ impl<'a> From<&'a CheckReport> for Offer<'a> {
 impl CouplingPlan {
     /// Checks every configured exchange against what the servers said they give and take:
     /// a source must be given by one server, a target taken by the other, a mapping must
-    /// exist between their locations, and every field a server takes must be fed once.
+    /// exist between their locations, and in a run of two servers every field a server
+    /// takes must be fed once (a server alone reads none).
     pub fn build(pairs: &[(FieldId, FieldId)], hellos: &[(Role, Offer)]) -> Result<CouplingPlan> {
         let giver = |f: FieldId| {
             hellos
@@ -132,7 +133,9 @@ impl CouplingPlan {
                 to,
             });
         }
-        for (role, hello) in hellos {
+        // A server alone has no partner: its inputs stay unfed (at their initial values).
+        let coupled = hellos.len() > 1;
+        for (role, hello) in hellos.iter().filter(|_| coupled) {
             for t in hello.takes {
                 if !exchanges.iter().any(|e| e.target == *t) {
                     bail!(
@@ -231,6 +234,8 @@ mod tests {
             e.contains("`coupling.exchange[2].target`: `pressure_on_particles` is fed twice"),
             "{e}"
         );
+        let alone = CouplingPlan::build(&[], &hellos[..1]).unwrap();
+        assert!(alone.exchanges.is_empty(), "a server alone is fed nothing");
         assert_eq!(MappingKind::between(Location::Nodes, Location::Cells), None);
         assert_eq!(
             MappingKind::between(Location::Particles, Location::Cells),

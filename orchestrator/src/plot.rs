@@ -49,23 +49,25 @@ fn maps(file: &Path, out: &Path) -> Result<Vec<PathBuf>> {
             .find(|(r, f)| *r == role && f.name == name)
             .map(|(_, f)| f.values.as_slice())
     };
-    let (Geometry::Mesh(mesh), Geometry::Particles(particles)) = (
-        recorder::read::read_geometry(file, Role::Flow)?,
-        recorder::read::read_geometry(file, Role::Solid)?,
-    ) else {
-        anyhow::bail!(
-            "{}: the geometries are not a mesh and particles",
-            file.display()
-        );
+    // A run of one server has one geometry.
+    let mesh = match recorder::read::read_geometry(file, Role::Flow).ok() {
+        Some(Geometry::Mesh(m)) => Some(m),
+        Some(_) => anyhow::bail!("{}: the flow geometry is not a mesh", file.display()),
+        None => None,
+    };
+    let particles = match recorder::read::read_geometry(file, Role::Solid).ok() {
+        Some(Geometry::Particles(p)) => Some(p),
+        Some(_) => anyhow::bail!("{}: the solid geometry is not particles", file.display()),
+        None => None,
     };
     field_maps(
         out,
         &MapFields {
             window,
             time,
-            mesh: &mesh,
+            mesh: mesh.as_ref(),
             pressure: field(Role::Flow, "pressure"),
-            particles: &particles,
+            particles: particles.as_ref(),
             damage: field(Role::Solid, "damage"),
             displacement: field(Role::Solid, "displacement"),
         },
@@ -77,10 +79,12 @@ pub struct MapFields<'a> {
     pub window: u64,
     /// s.
     pub time: f64,
-    pub mesh: &'a MeshGeometry,
+    /// The flow's mesh (absent in a solid-only run).
+    pub mesh: Option<&'a MeshGeometry>,
     /// Pa, per node.
     pub pressure: Option<&'a [f64]>,
-    pub particles: &'a ParticleGeometry,
+    /// The solid's particles (absent in a flow-only run).
+    pub particles: Option<&'a ParticleGeometry>,
     /// Per particle.
     pub damage: Option<&'a [f64]>,
     /// m, `dim` per particle.
@@ -92,10 +96,10 @@ pub struct MapFields<'a> {
 pub fn field_maps(out: &Path, f: &MapFields) -> Result<Vec<PathBuf>> {
     let mut written = Vec::new();
     let when = format!("window {} (t = {:.3e} s)", f.window, f.time);
-    if let Some(damage) = f.damage {
+    if let (Some(particles), Some(damage)) = (f.particles, f.damage) {
         let path = out.join("map_damage.png");
         plots::particle_map(
-            f.particles,
+            particles,
             damage,
             f.displacement,
             &format!("damage, {when}"),
@@ -104,9 +108,9 @@ pub fn field_maps(out: &Path, f: &MapFields) -> Result<Vec<PathBuf>> {
         )?;
         written.push(path);
     }
-    if let Some(pressure) = f.pressure {
+    if let (Some(mesh), Some(pressure)) = (f.mesh, f.pressure) {
         let path = out.join("map_pressure.png");
-        plots::mesh_map(f.mesh, pressure, &format!("pressure, {when}"), "Pa", &path)?;
+        plots::mesh_map(mesh, pressure, &format!("pressure, {when}"), "Pa", &path)?;
         written.push(path);
     }
     Ok(written)

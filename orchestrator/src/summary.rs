@@ -31,6 +31,30 @@ pub struct Summary {
     pub recording: Option<RecordingSummary>,
     /// The PNG plots in the output directory.
     pub plots: Vec<String>,
+    /// `<server>.<name>`: parameters the servers derived from their tables at setup
+    /// (e.g. `solid.critical_stretch`, `solid.kl_eigenvalues`).
+    pub derived: BTreeMap<String, DerivedSummary>,
+}
+
+/// One derived parameter: its unit and value (a scalar) or values (a list).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DerivedSummary {
+    pub unit: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub value: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub values: Option<Vec<f64>>,
+}
+
+impl DerivedSummary {
+    pub fn from_wire(d: &proto::DerivedValue) -> Self {
+        let scalar = d.values.len() == 1;
+        Self {
+            unit: d.unit.clone(),
+            value: scalar.then(|| d.values[0]),
+            values: (!scalar).then(|| d.values.clone()),
+        }
+    }
 }
 
 #[derive(Debug, Default, Serialize)]

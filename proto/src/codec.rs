@@ -62,6 +62,11 @@ mod tests {
                     entities: 4,
                     components: 1,
                 }],
+                derived: vec![DerivedValue {
+                    name: "critical_stretch".into(),
+                    unit: "-".into(),
+                    values: vec![2.5e-3],
+                }],
             }),
             ToOrchestrator::Snapshot(Checkpoint {
                 server: "solid-server".into(),

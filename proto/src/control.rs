@@ -129,6 +129,9 @@ pub struct Setup {
     pub base_dir: String,
     /// Length of one tick, s. Wire times are integer ticks.
     pub tick_seconds: f64,
+    /// The inputs the run feeds (every one the server takes in a run of two servers,
+    /// none in a run of this server alone); the server reads only these.
+    pub fed: Vec<FieldId>,
 }
 
 /// Reply to [`Setup`]: the server built its discretization and published its
@@ -137,6 +140,18 @@ pub struct Setup {
 pub struct Ready {
     /// Entities (nodes, cells or particles) and components of every field it publishes.
     pub outputs: Vec<FieldSpec>,
+    /// Parameters the server derived from its table at setup (a critical stretch from a
+    /// fracture energy, the eigenvalues of a random field), for the run's summary.
+    pub derived: Vec<DerivedValue>,
+}
+
+/// One parameter a server derived at setup: a name, its unit and its values (one for a
+/// scalar, several for a list such as eigenvalues).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DerivedValue {
+    pub name: String,
+    pub unit: String,
+    pub values: Vec<f64>,
 }
 
 /// What `SERVER check CONFIG` prints on its standard output (as TOML) when the

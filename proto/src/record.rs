@@ -10,7 +10,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::{Checkpoint, Location};
+use crate::{Checkpoint, Location, Role};
 
 /// Capability a server announces when it answers [`crate::ToServer::Record`].
 pub const CAPABILITY_RECORD: &str = "record";
@@ -79,6 +79,8 @@ pub struct RunInfo {
     /// The run configuration file and its full text.
     pub config_file: String,
     pub config_text: String,
+    /// The servers of the run (one or both); the other's build id is empty.
+    pub roles: Vec<Role>,
     pub flow_build_id: String,
     pub solid_build_id: String,
     pub orchestrator_build_id: String,
@@ -134,8 +136,9 @@ pub struct RunCheckpoint {
     /// The orchestrator's own state (bincode of its type: only the same build reads it).
     pub orchestrator_build_id: String,
     pub orchestrator: Vec<u8>,
-    pub flow: Checkpoint,
-    pub solid: Checkpoint,
+    /// Each server's state; `None` for a server the run does not have.
+    pub flow: Option<Checkpoint>,
+    pub solid: Option<Checkpoint>,
 }
 
 /// Recorder → orchestrator, on the run's recorder status service.

@@ -71,11 +71,14 @@ pub struct Built {
     pub geometry: Geometry,
     /// Entities and components of every field the solver publishes.
     pub outputs: Vec<FieldSpec>,
+    /// Parameters derived from the table, reported in the run's summary.
+    pub derived: Vec<crate::DerivedValue>,
 }
 
 /// What the loop needs from a solver.
 pub trait Solver {
-    /// The fields this solver reads each window, in the order [`Solver::step`] gets them.
+    /// The fields this solver can read each window, in the order [`Solver::step`] gets
+    /// them. A run feeds all of them (two servers) or none (a run of this server alone).
     fn inputs(&self) -> Vec<FieldId>;
     /// The fields this solver publishes after each window.
     fn gives(&self) -> Vec<FieldId>;
@@ -89,8 +92,15 @@ pub trait Solver {
     /// name the full key (`` `flow.rock.permeability`: must be positive ``). `check` mode
     /// calls this too, so everything a run would refuse at setup is refused by `check`.
     fn setup(&mut self, table: &ServerTable) -> Result<Built, String>;
-    /// Advances over `[t_start, t_end]` (s) with this window's input fields.
-    fn step(&mut self, t_start: f64, t_end: f64, inputs: &[&[f64]]) -> Result<StepReport, String>;
+    /// Advances over `[t_start, t_end]` (s) with this window's input fields, one per
+    /// [`Solver::inputs`] entry: `None` for a field the run does not feed (no partner
+    /// server gives it), which the solver then holds at its initial value.
+    fn step(
+        &mut self,
+        t_start: f64,
+        t_end: f64,
+        inputs: &[Option<&[f64]>],
+    ) -> Result<StepReport, String>;
     /// The current values of an output field announced by [`Solver::setup`].
     fn output(&self, id: FieldId) -> &[f64];
     /// The evolving state as bytes (the solver's own encoding).
@@ -149,7 +159,9 @@ pub enum ServerLoopError {
 struct Running {
     specs: Vec<FieldSpec>,
     writers: Vec<(FieldId, FieldWriter)>,
-    inputs: Vec<FieldReader>,
+    /// One per [`Solver::inputs`] entry: a reader for a fed input, `None` for one the run
+    /// does not feed.
+    inputs: Vec<Option<FieldReader>>,
     /// Kept alive so late subscribers receive the geometry.
     geometry: GeometryPublisher,
     tick_seconds: f64,
@@ -245,11 +257,12 @@ pub fn run<S: Solver>(
                     .setup(&table)
                     .map_err(|e| format!("{file}: {e}"))
                     .and_then(|built| {
-                        let r = start(&node, &names, role, solver, built, setup.tick_seconds)
+                        let derived = built.derived.clone();
+                        let r = start(&node, &names, role, solver, built, &setup)
                             .map_err(|e| e.to_string())?;
                         let outputs = r.specs.clone();
                         running = Some(r);
-                        Ok(ToOrchestrator::Ready(Ready { outputs }))
+                        Ok(ToOrchestrator::Ready(Ready { outputs, derived }))
                     })
             }
             (ToServer::Setup(_), Some(_)) => Err("a second setup command came".to_string()),
@@ -294,8 +307,9 @@ fn start<S: Solver>(
     role: Role,
     solver: &S,
     built: Built,
-    tick_seconds: f64,
+    setup: &crate::Setup,
 ) -> Result<Running, ProtoError> {
+    let tick_seconds = setup.tick_seconds;
     let geometry = GeometryChannel::open(node, names, role)?.publish(&built.geometry)?;
     let mut writers = Vec::new();
     for spec in &built.outputs {
@@ -306,7 +320,13 @@ fn start<S: Solver>(
     let inputs = solver
         .inputs()
         .into_iter()
-        .map(|id| FieldChannel::open(node, names, id)?.reader())
+        .map(|id| {
+            setup
+                .fed
+                .contains(&id)
+                .then(|| FieldChannel::open(node, names, id)?.reader())
+                .transpose()
+        })
         .collect::<Result<_, _>>()?;
     let r = Running {
         specs: built.outputs,
@@ -416,9 +436,18 @@ fn run_step<S: Solver>(
             iteration: step.iteration,
             len: None,
         };
-        samples.push(reader.read(expect).map_err(|e| e.to_string())?);
+        samples.push(
+            reader
+                .as_ref()
+                .map(|reader| reader.read(expect))
+                .transpose()
+                .map_err(|e| e.to_string())?,
+        );
     }
-    let views: Vec<&[f64]> = samples.iter().map(|s| s.payload()).collect();
+    let views: Vec<Option<&[f64]>> = samples
+        .iter()
+        .map(|s| s.as_ref().map(|s| s.payload()))
+        .collect();
     let t_start = step.start_tick as f64 * r.tick_seconds;
     let t_end = step.end_tick as f64 * r.tick_seconds;
     let started = Instant::now();

@@ -150,6 +150,8 @@ impl FieldsFile {
         attr_str(p, "/", root, "run_id", &info.run_id)?;
         attr_str(p, "/", root, "config_file", &info.config_file)?;
         attr_str(p, "/", root, "config_text", &info.config_text)?;
+        let servers: Vec<&str> = info.roles.iter().map(|r| r.key()).collect();
+        attr_str(p, "/", root, "servers", &servers.join(","))?;
         attr_str(p, "/", root, "flow_build_id", &info.flow_build_id)?;
         attr_str(p, "/", root, "solid_build_id", &info.solid_build_id)?;
         attr_str(
@@ -756,7 +758,8 @@ impl FieldsFile {
             &[cp.orchestrator.len()],
             &cp.orchestrator,
         )?;
-        for (name, s) in [("flow", &cp.flow), ("solid", &cp.solid)] {
+        let held = [("flow", &cp.flow), ("solid", &cp.solid)];
+        for (name, s) in held.into_iter().filter_map(|(n, s)| Some((n, s.as_ref()?))) {
             let (ds, dpath) = dataset(p, &g, &gpath, name, &[s.state.len()], &s.state)?;
             attr_str(p, &dpath, &ds, "server", &s.server)?;
             attr_str(p, &dpath, &ds, "build_id", &s.build_id)?;

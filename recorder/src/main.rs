@@ -7,8 +7,10 @@ use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, bail, Context, Result};
 use clap::{Parser, Subcommand};
-use proto::channel::{self, GeometryChannel, RecordChannel, RecordReader, RecordSource};
-use proto::{Geometry, RecorderStatus, Role, RunRecord, ServerRecord, ServiceNames};
+use proto::channel::{
+    self, GeometryChannel, GeometryReader, RecordChannel, RecordReader, RecordSource,
+};
+use proto::{RecorderStatus, Role, RunRecord, ServerRecord, ServiceNames};
 use recorder::h5::FieldsFile;
 
 #[derive(Parser)]
@@ -51,7 +53,10 @@ struct Attached {
     solid: RecordReader,
     run: RecordReader,
     status: channel::StatusSender,
-    geometry: Vec<(Role, Geometry)>,
+    /// Subscribers of both geometry services: the first record says which servers the run
+    /// has, and their geometries are read then (the services keep them).
+    geometry: Vec<(Role, GeometryReader)>,
+    geometry_timeout: Duration,
 }
 
 fn attach(run_id: &str, geometry_timeout: Duration) -> Result<Attached> {
@@ -72,11 +77,10 @@ fn attach(run_id: &str, geometry_timeout: Duration) -> Result<Attached> {
     let run = open(RecordSource::Run)?;
     let mut geometry = Vec::new();
     for role in Role::ALL {
-        let reader = GeometryChannel::open(&node, &names, role)?.subscriber()?;
-        let g = reader.receive(geometry_timeout)?.ok_or_else(|| {
-            anyhow!("the {role} geometry did not arrive within {geometry_timeout:?}")
-        })?;
-        geometry.push((role, g));
+        geometry.push((
+            role,
+            GeometryChannel::open(&node, &names, role)?.subscriber()?,
+        ));
     }
     let status = channel::StatusChannel::open(&node, &names)?.sender()?;
     Ok(Attached {
@@ -87,6 +91,7 @@ fn attach(run_id: &str, geometry_timeout: Duration) -> Result<Attached> {
         run,
         status,
         geometry,
+        geometry_timeout,
     })
 }
 
@@ -156,8 +161,18 @@ fn record(a: &Attached, out: &Path) -> Result<()> {
             Some(f) => f,
             None => {
                 let mut f = FieldsFile::create(&h5, &run.info)?;
-                for (role, g) in &a.geometry {
-                    f.write_geometry(*role, g)?;
+                for (role, reader) in a
+                    .geometry
+                    .iter()
+                    .filter(|(r, _)| run.info.roles.contains(r))
+                {
+                    let g = reader.receive(a.geometry_timeout)?.ok_or_else(|| {
+                        anyhow!(
+                            "the {role} geometry did not arrive within {:?}",
+                            a.geometry_timeout
+                        )
+                    })?;
+                    f.write_geometry(*role, &g)?;
                 }
                 file.insert(f)
             }

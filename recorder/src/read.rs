@@ -67,6 +67,21 @@ pub fn read_run_info(path: &Path) -> Result<RunInfo, RecorderError> {
         run_id: s("run_id")?,
         config_file: s("config_file")?,
         config_text: s("config_text")?,
+        roles: {
+            let servers = s("servers")?;
+            let roles: Vec<Role> = Role::ALL
+                .into_iter()
+                .filter(|r| servers.split(',').any(|k| k == r.key()))
+                .collect();
+            if roles.is_empty() {
+                return Err(malformed(
+                    path,
+                    "/",
+                    format!("attribute `servers` is {servers:?}, not a list of flow, solid"),
+                ));
+            }
+            roles
+        },
         flow_build_id: s("flow_build_id")?,
         solid_build_id: s("solid_build_id")?,
         orchestrator_build_id: s("orchestrator_build_id")?,
@@ -116,8 +131,12 @@ pub fn last_checkpoint(path: &Path) -> Result<RunCheckpoint, RecorderError> {
         end_tick: read_attr(path, &gpath, &g, "end_tick")?,
         orchestrator_build_id: read_attr_str(path, &gpath, &g, "orchestrator_build_id")?,
         orchestrator: bytes("orchestrator")?.2,
-        flow: server("flow")?,
-        solid: server("solid")?,
+        // A run of one server holds one server state.
+        flow: g.link_exists("flow").then(|| server("flow")).transpose()?,
+        solid: g
+            .link_exists("solid")
+            .then(|| server("solid"))
+            .transpose()?,
     })
 }
 

@@ -14,6 +14,7 @@ pub(crate) fn info() -> RunInfo {
         run_id: "test-run.1".into(),
         config_file: "/tmp/run.toml".into(),
         config_text: "[run]\nwindows = 6 # \"quoted\" & <tagged>\n".into(),
+        roles: proto::Role::ALL.to_vec(),
         flow_build_id: "flow-server 0.1.0 (abc)".into(),
         solid_build_id: "solid-server 0.1.0 (abc)".into(),
         orchestrator_build_id: "orchestrator 0.1.0 (abc)".into(),
@@ -161,20 +162,20 @@ pub(crate) fn checkpoint(window: u64) -> RunCheckpoint {
         end_tick: window * 100,
         orchestrator_build_id: "orchestrator 0.1.0 (abc)".into(),
         orchestrator: vec![1, 2, 3, window as u8],
-        flow: Checkpoint {
+        flow: Some(Checkpoint {
             server: "flow-server".into(),
             build_id: "flow-server 0.1.0 (abc)".into(),
             window,
             end_tick: window * 100,
             state: (0..=255u8).cycle().take(1000 + window as usize).collect(),
-        },
-        solid: Checkpoint {
+        }),
+        solid: Some(Checkpoint {
             server: "solid-server".into(),
             build_id: "solid-server 0.1.0 (abc)".into(),
             window,
             end_tick: window * 100,
             state: Vec::new(),
-        },
+        }),
     }
 }
 

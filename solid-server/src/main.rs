@@ -70,6 +70,7 @@ impl Solver for SolidSolver {
                 field_spec(FieldId::Damage, n, 1),
                 field_spec(FieldId::Displacement, n, model.dim() as u32),
             ],
+            derived: Vec::new(),
         };
         tracing::info!(
             particles = n,
@@ -79,11 +80,19 @@ impl Solver for SolidSolver {
         self.model = Some(model);
         Ok(built)
     }
-    fn step(&mut self, t_start: f64, t_end: f64, inputs: &[&[f64]]) -> Result<StepReport, String> {
+    fn step(
+        &mut self,
+        t_start: f64,
+        t_end: f64,
+        inputs: &[Option<&[f64]>],
+    ) -> Result<StepReport, String> {
         let model = self.model()?;
-        model
-            .set_pore_pressure(inputs[0])
-            .map_err(|e| e.to_string())?;
+        // Unfed (a solid-only run): the particles keep their initial pore pressure.
+        if let Some(pressure) = inputs[0] {
+            model
+                .set_pore_pressure(pressure)
+                .map_err(|e| e.to_string())?;
+        }
         let stats = model.advance(t_start, t_end).map_err(|e| e.to_string())?;
         Ok(StepReport {
             qois: model.qois(),

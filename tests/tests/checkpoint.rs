@@ -147,6 +147,7 @@ impl Driven {
             config_file: "caprock_tension.toml".into(),
             base_dir: configs_dir().display().to_string(),
             tick_seconds: TICK,
+            fed: vec![input_id],
         }));
         let ToOrchestrator::Ready(_) = d.receive("setting up") else {
             panic!("not ready");

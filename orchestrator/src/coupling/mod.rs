@@ -57,8 +57,8 @@ struct Session<'a> {
     cfg: &'a ValidatedConfig,
     node: Node<Svc>,
     servers: Servers,
-    flow: Peer,
-    solid: Peer,
+    /// The servers of the run (one or two), in [`Role::ALL`] order.
+    peers: Vec<(Role, Peer)>,
     /// Servers that said goodbye (their exit is no failure).
     said_bye: Vec<Role>,
     step_timeout: Duration,
@@ -66,10 +66,15 @@ struct Session<'a> {
 
 impl Session<'_> {
     fn peer(&mut self, role: Role) -> &mut Peer {
-        match role {
-            Role::Flow => &mut self.flow,
-            Role::Solid => &mut self.solid,
-        }
+        self.peers
+            .iter_mut()
+            .find(|(r, _)| *r == role)
+            .map(|(_, p)| p)
+            .unwrap_or_else(|| panic!("the run has no {role}"))
+    }
+
+    fn roles(&self) -> Vec<Role> {
+        self.peers.iter().map(|(r, _)| *r).collect()
     }
 
     fn send(&mut self, role: Role, msg: &ToServer) -> Result<()> {
@@ -123,7 +128,7 @@ impl Session<'_> {
             }
             if let Err(exited) = self.servers.check_alive(&self.said_bye) {
                 // A server that failed says why before it exits: report its words.
-                for other in Role::ALL {
+                for other in self.roles() {
                     if let Some(why) = self.last_error(other) {
                         bail!("{other} failed while {what}: {why} ({exited})");
                     }
@@ -164,71 +169,101 @@ fn check_hello(role: Role, hello: &Hello, exe: &std::path::Path) -> Result<()> {
     Ok(())
 }
 
-/// Both discretizations, as the servers published them.
-struct Discretizations {
-    mesh: mesh::Mesh,
+/// The particles of the solid, as it published them.
+struct Particles {
     positions: Vec<f64>,
     volumes: Vec<f64>,
 }
 
+/// The discretizations of the run's servers, as they published them (a run of one
+/// server has one).
+struct Discretizations {
+    mesh: Option<mesh::Mesh>,
+    particles: Option<Particles>,
+}
+
 impl Discretizations {
-    fn from(flow: Geometry, solid: Geometry) -> Result<Discretizations> {
-        let Geometry::Mesh(mg) = flow else {
-            bail!("flow-server published particles, expected a mesh");
+    fn from(flow: Option<Geometry>, solid: Option<Geometry>) -> Result<Discretizations> {
+        let mesh = match flow {
+            Some(Geometry::Mesh(mg)) => Some(mg),
+            Some(_) => bail!("flow-server published particles, expected a mesh"),
+            None => None,
         };
-        let Geometry::Particles(pg) = solid else {
-            bail!("solid-server published a mesh, expected particles");
+        let particles = match solid {
+            Some(Geometry::Particles(pg)) => Some(pg),
+            Some(_) => bail!("solid-server published a mesh, expected particles"),
+            None => None,
         };
-        if pg.dim != mg.dim {
-            bail!(
-                "flow-server runs in {}D, solid-server in {}D",
-                mg.dim,
-                pg.dim
-            );
+        if let (Some(mg), Some(pg)) = (&mesh, &particles) {
+            if pg.dim != mg.dim {
+                bail!(
+                    "flow-server runs in {}D, solid-server in {}D",
+                    mg.dim,
+                    pg.dim
+                );
+            }
         }
-        let n = pg.volumes.len();
-        if pg.positions.len() != n * pg.dim as usize {
-            bail!(
-                "solid-server published {} coordinates for {n} particles in {}D",
-                pg.positions.len(),
-                pg.dim
-            );
-        }
-        let mesh = mesh::wire::from_geometry(&mg)
-            .map_err(|e| anyhow!("the flow-server's mesh is invalid: {e}"))?;
-        Ok(Discretizations {
-            mesh,
-            positions: pg.positions,
-            volumes: pg.volumes,
-        })
+        let particles = particles
+            .map(|pg| {
+                let n = pg.volumes.len();
+                if pg.positions.len() != n * pg.dim as usize {
+                    bail!(
+                        "solid-server published {} coordinates for {n} particles in {}D",
+                        pg.positions.len(),
+                        pg.dim
+                    );
+                }
+                Ok(Particles {
+                    positions: pg.positions,
+                    volumes: pg.volumes,
+                })
+            })
+            .transpose()?;
+        let mesh = mesh
+            .map(|mg| {
+                mesh::wire::from_geometry(&mg)
+                    .map_err(|e| anyhow!("the flow-server's mesh is invalid: {e}"))
+            })
+            .transpose()?;
+        Ok(Discretizations { mesh, particles })
+    }
+
+    fn nodes(&self) -> usize {
+        self.mesh.as_ref().map_or(0, |m| m.num_nodes())
+    }
+    fn cells(&self) -> usize {
+        self.mesh.as_ref().map_or(0, |m| m.num_cells())
+    }
+    fn num_particles(&self) -> usize {
+        self.particles.as_ref().map_or(0, |p| p.volumes.len())
     }
 
     fn entities(&self, at: Location) -> usize {
         match at {
-            Location::Nodes => self.mesh.num_nodes(),
-            Location::Cells => self.mesh.num_cells(),
-            Location::Particles => self.volumes.len(),
+            Location::Nodes => self.nodes(),
+            Location::Cells => self.cells(),
+            Location::Particles => self.num_particles(),
         }
     }
 
-    fn mapper(
-        &self,
-        kind: MappingKind,
-        locator: &mesh::PointLocator,
-        cfg: &ValidatedConfig,
-    ) -> Result<Mapper> {
+    /// The mapping of an exchange (which needs both discretizations).
+    fn mapper(&self, kind: MappingKind, cfg: &ValidatedConfig) -> Result<Mapper> {
+        let (Some(mesh), Some(p)) = (&self.mesh, &self.particles) else {
+            bail!("an exchange needs both servers' discretizations");
+        };
+        let locator = mesh::PointLocator::new(mesh);
         Ok(match kind {
             MappingKind::NodesToParticles => Mapper::NodesToParticles(NodalToParticles::build(
-                &self.mesh,
-                locator,
-                &self.positions,
+                mesh,
+                &locator,
+                &p.positions,
                 cfg.config.mapping.outside_pressure,
             )),
             MappingKind::ParticlesToCells => Mapper::ParticlesToCells(CellsFromParticles::build(
-                &self.mesh,
-                locator,
-                &self.positions,
-                &self.volumes,
+                mesh,
+                &locator,
+                &p.positions,
+                &p.volumes,
             )?),
         })
     }
@@ -303,12 +338,18 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
     })?;
     let names = ServiceNames::new(&opts.run_id)?;
     let node = channel::create_node(&names.orchestrator_node())?;
-    let flow = Peer {
-        link: ControlLink::create_for_orchestrator(&node, &names, Role::Flow)?,
-    };
-    let solid = Peer {
-        link: ControlLink::create_for_orchestrator(&node, &names, Role::Solid)?,
-    };
+    let roles = cfg.roles();
+    let peers = roles
+        .iter()
+        .map(|&role| {
+            Ok((
+                role,
+                Peer {
+                    link: ControlLink::create_for_orchestrator(&node, &names, role)?,
+                },
+            ))
+        })
+        .collect::<Result<Vec<_>>>()?;
     let mut fields = std::collections::HashMap::new();
     for id in FieldId::ALL {
         fields.insert(id, FieldChannel::create(&node, &names, id)?);
@@ -328,6 +369,8 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
             .into_iter()
             .map(|id| Ok((id, fields[&id].reader()?)))
             .collect::<Result<_>>()?;
+    // Every role's geometry service exists (recorders subscribe to both); only the run's
+    // servers publish theirs.
     let geometry_readers: Vec<(Role, GeometryReader)> = Role::ALL
         .into_iter()
         .map(|role| {
@@ -343,13 +386,12 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
         cfg,
         node,
         servers: Servers::default(),
-        flow,
-        solid,
+        peers,
         said_bye: Vec::new(),
         step_timeout: Duration::from_secs_f64(cfg.config.coupling.step_timeout),
     };
     recording.spawn(cfg, &opts.run_id, &opts.out_dir)?;
-    for role in Role::ALL {
+    for &role in &roles {
         let pid = s
             .servers
             .spawn(role, cfg.executable(role), cfg.args(role), &opts.run_id)?;
@@ -357,7 +399,7 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
     }
     let setup_timeout = Duration::from_secs_f64(cfg.config.coupling.setup_timeout);
     let mut hellos = Vec::new();
-    for role in Role::ALL {
+    for &role in &roles {
         let msg = s.receive(role, setup_timeout, "starting up", "coupling.setup_timeout")?;
         let ToOrchestrator::Hello(hello) = msg else {
             bail!("{role} sent {msg:?} before its hello");
@@ -403,6 +445,7 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
         config_file: cfg.path.display().to_string(),
         config_text: std::fs::read_to_string(&cfg.path)
             .with_context(|| format!("cannot read {}", cfg.path.display()))?,
+        roles: roles.clone(),
         flow_build_id: build_of(Role::Flow),
         solid_build_id: build_of(Role::Solid),
         orchestrator_build_id: build_id(),
@@ -411,7 +454,7 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
         checkpoint_every: recorder_section.checkpoint_every,
         windows_planned: cfg.config.coupling.windows,
     };
-    for role in Role::ALL {
+    for &role in &roles {
         let config_toml = cfg
             .server_table(role)
             .context("cannot serialise a server table")?;
@@ -423,28 +466,35 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
                 config_file: cfg.path.display().to_string(),
                 base_dir: cfg.base_dir().display().to_string(),
                 tick_seconds: tick,
+                fed: plan.into_role(role).map(|e| e.target).collect(),
             }),
         )?;
     }
     let mut ready = Vec::new();
-    for role in Role::ALL {
+    for &role in &roles {
         match s.receive(role, setup_timeout, "setting up", "coupling.setup_timeout")? {
             ToOrchestrator::Ready(r) => ready.push((role, r)),
             other => bail!("{role} sent {other:?} instead of being ready"),
         }
     }
-    let mut geometries = Vec::new();
-    for (role, reader) in &geometry_readers {
+    let mut geometries = [None, None];
+    for (role, reader) in geometry_readers.iter().filter(|(r, _)| roles.contains(r)) {
         let g = reader
             .receive(setup_timeout)?
             .ok_or_else(|| anyhow!("{role} was ready but its geometry did not arrive"))?;
-        geometries.push(g);
+        geometries[role.wire() as usize] = Some(g);
     }
-    let solid_geometry = geometries.pop().expect("two geometries");
-    let flow_geometry = geometries.pop().expect("two geometries");
+    let [flow_geometry, solid_geometry] = geometries;
     let map_geometry = (flow_geometry.clone(), solid_geometry.clone());
     let disc = Discretizations::from(flow_geometry, solid_geometry)?;
-    let locator = mesh::PointLocator::new(&disc.mesh);
+    for (role, r) in &ready {
+        for d in &r.derived {
+            summary.derived.insert(
+                format!("{}.{}", role.key(), d.name),
+                crate::summary::DerivedSummary::from_wire(d),
+            );
+        }
+    }
     let mut routes = Vec::new();
     for e in &plan.exchanges {
         let (_, giver) = ready
@@ -460,21 +510,21 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
             // the plan gives each source one exchange
             reader: sources.remove(&e.source).expect("a reader per source"),
             source_len,
-            mapper: disc.mapper(e.mapping, &locator, cfg)?,
+            mapper: disc.mapper(e.mapping, cfg)?,
             writer: fields[&e.target].writer(target_len, 1)?,
             target_len,
         });
     }
     tracing::info!(
-        nodes = disc.mesh.num_nodes(),
-        cells = disc.mesh.num_cells(),
-        particles = disc.volumes.len(),
+        nodes = disc.nodes(),
+        cells = disc.cells(),
+        particles = disc.num_particles(),
         exchanges = routes.len(),
         "coupling plan and mappings built"
     );
-    summary.discretization.nodes = disc.mesh.num_nodes();
-    summary.discretization.cells = disc.mesh.num_cells();
-    summary.discretization.particles = disc.volumes.len();
+    summary.discretization.nodes = disc.nodes();
+    summary.discretization.cells = disc.cells();
+    summary.discretization.particles = disc.num_particles();
     let mut csv = QoiCsv::create(&opts.out_dir)?;
     let mut state = OrchestratorState::default();
     if let Some(checkpoint) = &opts.restart {
@@ -518,7 +568,7 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
         };
         let _span = tracing::info_span!("window", window).entered();
         let mut results = Vec::with_capacity(2);
-        for role in Role::ALL {
+        for &role in &roles {
             let t = Instant::now();
             for route in routes.iter().filter(|r| r.to == role) {
                 route
@@ -618,10 +668,10 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
         timing.coupling_seconds - timing.flow_compute_seconds - timing.solid_compute_seconds;
     summary.timing = timing;
 
-    for role in Role::ALL {
+    for &role in &roles {
         s.send(role, &ToServer::Shutdown)?;
     }
-    for role in Role::ALL {
+    for &role in &roles {
         match s.receive(role, SHUTDOWN_GRACE, "shutting down", "(fixed)") {
             Ok(ToOrchestrator::Bye) => {}
             Ok(other) => tracing::warn!(%role, "sent {other:?} instead of goodbye"),
@@ -640,12 +690,17 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
 fn last_window_maps(
     out: &std::path::Path,
     readers: &[(FieldId, FieldReader)],
-    (flow, solid): &(Geometry, Geometry),
+    (flow, solid): &(Option<Geometry>, Option<Geometry>),
     window: u64,
     time: f64,
 ) -> Result<Vec<PathBuf>> {
-    let (Geometry::Mesh(mesh), Geometry::Particles(particles)) = (flow, solid) else {
-        bail!("the geometries are not a mesh and particles");
+    let mesh = match flow {
+        Some(Geometry::Mesh(m)) => Some(m),
+        _ => None,
+    };
+    let particles = match solid {
+        Some(Geometry::Particles(p)) => Some(p),
+        _ => None,
     };
     let mut samples = std::collections::HashMap::new();
     for (id, reader) in readers {
@@ -701,10 +756,29 @@ fn restart(
             info.windows_planned
         );
     }
-    for (role, c) in [
-        (Role::Flow, &checkpoint.flow),
-        (Role::Solid, &checkpoint.solid),
-    ] {
+    for role in Role::ALL {
+        let held = match role {
+            Role::Flow => checkpoint.flow.is_some(),
+            Role::Solid => checkpoint.solid.is_some(),
+        };
+        if held && !s.roles().contains(&role) {
+            bail!(
+                "the checkpoint of window {} holds a {role} state, and this run has no {role}",
+                checkpoint.window
+            );
+        }
+    }
+    for role in s.roles() {
+        let c = match role {
+            Role::Flow => &checkpoint.flow,
+            Role::Solid => &checkpoint.solid,
+        };
+        let Some(c) = c else {
+            bail!(
+                "the checkpoint of window {} holds no {role} state, and this run has a {role}",
+                checkpoint.window
+            );
+        };
         s.send(
             role,
             &ToServer::Restore(proto::RestoreFrom::Checkpoint(c.clone())),

@@ -360,8 +360,15 @@ impl Recording {
             }
         }
         let checkpoint = if checkpoint_due {
-            let flow = snapshot(s, Role::Flow, window)?;
-            let solid = snapshot(s, Role::Solid, window)?;
+            let roles = s.roles();
+            let mut state_of = |role: Role| {
+                roles
+                    .contains(&role)
+                    .then(|| snapshot(s, role, window))
+                    .transpose()
+            };
+            let flow = state_of(Role::Flow)?;
+            let solid = state_of(Role::Solid)?;
             self.checkpoints += 1;
             Some(RunCheckpoint {
                 window,

@@ -72,6 +72,24 @@ pub fn variant(windows: u64, extra: &str) -> String {
     )
 }
 
+/// `text` without the tables of one server (`"flow"` or `"solid"`): every `[key...]` and
+/// `[[key...]]` table and the lines under it, up to the next table of another key.
+pub fn without_server(text: &str, key: &str) -> String {
+    let mut kept = Vec::new();
+    let mut skipping = false;
+    for line in text.lines() {
+        let header = line.trim_start().trim_start_matches('[');
+        if line.trim_start().starts_with('[') {
+            skipping =
+                header.starts_with(&format!("{key}.")) || header.starts_with(&format!("{key}]"));
+        }
+        if !skipping {
+            kept.push(line);
+        }
+    }
+    kept.join("\n") + "\n"
+}
+
 pub struct Case {
     pub dir: tempfile::TempDir,
     pub run_id: String,

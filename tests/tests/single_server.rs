@@ -1,0 +1,189 @@
+//! Runs of one server alone: a config with only `[flow]` or only `[solid]` starts that
+//! server and no partner (no dummy), with or without a recorder, and restarts.
+
+mod common;
+
+use common::*;
+use std::time::Duration;
+
+use proto::Role;
+
+fn summary(dir: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+}
+
+/// The example with only the `keep` server's tables.
+fn alone(keep: &str, windows: u64, extra: &str) -> String {
+    let other = if keep == "flow" { "solid" } else { "flow" };
+    let text = without_server(&variant(windows, extra), other);
+    assert!(!text.contains(&format!("[{other}.")), "{text}");
+    text
+}
+
+#[test]
+fn a_flow_only_run_starts_no_solid_and_reaches_the_linear_steady_state() {
+    let case = Case::new("flow-only");
+    let config = case.write_config(&alone("flow", 6, ""));
+    let check = output_within(
+        {
+            let mut c = orchestrator();
+            c.arg("check").arg(&config);
+            c
+        },
+        Duration::from_secs(60),
+    );
+    let said = String::from_utf8_lossy(&check.stdout).to_string();
+    assert!(check.status.success(), "{}", stderr(&check));
+    assert!(said.contains("flow-server alone"), "{said}");
+    assert!(!said.contains("solid-server"), "{said}");
+    let out = case.run(&config);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let s = summary(&case.out());
+    assert_eq!(s["status"], "completed");
+    let servers: Vec<&str> = s["servers"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v["role"].as_str().unwrap())
+        .collect();
+    assert_eq!(servers, ["flow-server"]);
+    assert_eq!(s["discretization"]["particles"], 0);
+    let (header, cols) = read_qoi(&case.out());
+    assert!(
+        header.iter().all(|h| !h.starts_with("solid.")),
+        "{header:?}"
+    );
+    // Undamaged, uniform rock between 2 MPa (bottom) and 0 (top): once pressure has
+    // diffused (the example's storage makes that one window) the profile is linear, so
+    // the centre holds 1 MPa and the top flux is k/μ · Δp/H · W per unit depth.
+    let p = cols["flow.p_center [Pa]"].last().copied().unwrap();
+    assert!((p - 1.0e6).abs() < 1e-6 * 1.0e6, "p_center = {p}");
+    let flux = cols["flow.flux_top [m^2/s]"].last().copied().unwrap();
+    let expected = 1.0e-15 / 1.0e-3 * 2.0e6 / 0.05 * 0.1;
+    assert!(
+        (flux.abs() - expected).abs() < 1e-6 * expected,
+        "flux_top = {flux}, expected magnitude {expected}"
+    );
+}
+
+#[test]
+fn a_solid_only_run_starts_no_flow_and_cracks_the_plate() {
+    let case = Case::new("solid-only");
+    let config = case.write_config(&alone("solid", 12, ""));
+    let out = case.run(&config);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let s = summary(&case.out());
+    let servers: Vec<&str> = s["servers"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v["role"].as_str().unwrap())
+        .collect();
+    assert_eq!(servers, ["solid-server"]);
+    assert_eq!(s["discretization"]["nodes"], 0);
+    let (header, cols) = read_qoi(&case.out());
+    assert!(header.iter().all(|h| !h.starts_with("flow.")), "{header:?}");
+    let broken = cols["solid.broken_bonds [-]"].last().copied().unwrap();
+    assert!(broken > 0.0, "the grips pull the notched plate apart");
+}
+
+#[test]
+fn a_server_alone_records_its_geometry_only_and_restarts_bit_identical() {
+    for keep in ["flow", "solid"] {
+        let role = if keep == "flow" {
+            Role::Flow
+        } else {
+            Role::Solid
+        };
+        let other = if keep == "flow" {
+            Role::Solid
+        } else {
+            Role::Flow
+        };
+        let text = alone(keep, 8, "[recorder]\ncheckpoint_every = 4\n");
+        let whole = Case::new(&format!("alone-rec-{keep}"));
+        let config = whole.write_config(&text);
+        let out = whole.run(&config);
+        assert!(out.status.success(), "{keep}: {}", stderr(&out));
+        let file = whole.out().join("fields.h5");
+        assert!(recorder::read::read_geometry(&file, role).is_ok());
+        assert!(recorder::read::read_geometry(&file, other).is_err());
+        let info = recorder::read::read_run_info(&file).unwrap();
+        assert_eq!(info.roles, vec![role]);
+        let checkpoint = recorder::read::last_checkpoint(&file).unwrap();
+        assert_eq!(checkpoint.window, 8);
+        assert_eq!(
+            (checkpoint.flow.is_some(), checkpoint.solid.is_some()),
+            (role == Role::Flow, role == Role::Solid)
+        );
+        assert!(whole.out().join("fields.xdmf").is_file());
+        // Resume from the checkpoint of window 4 of a copy holding only that one.
+        let partial = Case::new(&format!("alone-part-{keep}"));
+        let config_part =
+            partial.write_config(&alone(keep, 4, "[recorder]\ncheckpoint_every = 4\n"));
+        let out = partial.run(&config_part);
+        assert!(out.status.success(), "{keep}: {}", stderr(&out));
+        let resumed = Case::new(&format!("alone-res-{keep}"));
+        let config = resumed.write_config(&text);
+        let mut cmd = resumed.run_command(&config);
+        cmd.arg("--restart").arg(partial.out());
+        let out = output_within(cmd, Duration::from_secs(300));
+        assert!(out.status.success(), "{keep}: {}", stderr(&out));
+        assert_eq!(summary(&resumed.out())["restarted_from"], 4);
+        let csv = |c: &Case| std::fs::read_to_string(c.out().join("qoi.csv")).unwrap();
+        assert_eq!(
+            csv(&resumed),
+            csv(&whole),
+            "{keep}: qoi.csv differs after the restart"
+        );
+        // A checkpoint of a one-server run does not restart a run of the other server.
+        let wrong = Case::new(&format!("alone-wrong-{keep}"));
+        let other_key = if keep == "flow" { "solid" } else { "flow" };
+        let config = wrong.write_config(&alone(other_key, 8, "[recorder]\ncheckpoint_every = 4\n"));
+        let mut cmd = wrong.run_command(&config);
+        cmd.arg("--restart").arg(whole.out());
+        let out = output_within(cmd, Duration::from_secs(120));
+        assert!(!out.status.success());
+        assert!(
+            stderr(&out).contains(&format!("holds a {role} state, and this run has no {role}")),
+            "{keep}: {}",
+            stderr(&out)
+        );
+    }
+}
+
+#[test]
+fn a_run_of_one_server_with_exchanges_or_of_none_is_refused() {
+    let case = Case::new("alone-bad");
+    let exchange =
+        "[[coupling.exchange]]\nsource = \"pressure\"\ntarget = \"pressure_on_particles\"\n";
+    let text = alone("flow", 2, "").replace("[mapping]", &format!("{exchange}\n[mapping]"));
+    let config = case.write_config(&text);
+    let out = output_within(
+        {
+            let mut c = orchestrator();
+            c.arg("check").arg(&config);
+            c
+        },
+        Duration::from_secs(60),
+    );
+    assert!(!out.status.success(), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("`coupling.exchange`: a run of the flow-server alone"),
+        "{}",
+        stderr(&out)
+    );
+    let none = without_server(&alone("flow", 2, ""), "flow");
+    let config = case.write_config(&none);
+    let out = case.run(&config);
+    assert!(!out.status.success());
+    assert!(
+        stderr(&out).contains("neither a `[flow]` nor a `[solid]` table"),
+        "{}",
+        stderr(&out)
+    );
+    assert!(
+        !case.out().exists(),
+        "nothing is started for a refused config"
+    );
+}
