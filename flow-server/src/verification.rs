@@ -195,6 +195,8 @@ fn thiem_radial_flow_converges_and_gives_the_well_flux() {
                     r_outer: re,
                     n_radial: n,
                     n_angular: n,
+                    radial_grading: None,
+                    radial_ratio: None,
                 },
                 vec![
                     bc("inner", BcKind::Dirichlet, pw),

@@ -5,6 +5,7 @@
 use std::f64::consts::{FRAC_PI_2, PI};
 
 use crate::{Boundary, CellKind, Mesh, MeshError};
+use serde::{Deserialize, Serialize};
 
 /// One layer of a layered mesh: a named region of `thickness` m meshed with `cells` cells
 /// across its thickness.
@@ -436,6 +437,105 @@ pub fn quarter_annulus(
     n_angular: usize,
     kind: CellKind,
 ) -> Result<Mesh, MeshError> {
+    quarter_annulus_graded(
+        r_inner,
+        r_outer,
+        n_radial,
+        n_angular,
+        kind,
+        RadialSpacing::Uniform,
+    )
+}
+
+/// How the node circles of a [`quarter_annulus_graded`] are spaced (the config's
+/// `radial_grading` key).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RadialGrading {
+    /// Equal radial cell sizes.
+    Uniform,
+    /// Radii in geometric progression, `r_i = r_inner (r_outer/r_inner)^(i/n)`: every cell
+    /// has the same radial-to-angular aspect ratio.
+    Logarithmic,
+    /// Radial cell sizes in geometric progression; needs `radial_ratio`.
+    Geometric,
+}
+
+/// The radii of the node circles, from [`RadialGrading`] and `radial_ratio`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RadialSpacing {
+    Uniform,
+    Logarithmic,
+    /// Outermost over innermost radial cell size (> 0).
+    Geometric {
+        ratio: f64,
+    },
+}
+
+impl RadialSpacing {
+    /// From the config keys; an error names the key (`radial_ratio`, `radial_grading`).
+    pub fn from_keys(
+        grading: Option<RadialGrading>,
+        ratio: Option<f64>,
+    ) -> Result<RadialSpacing, (&'static str, String)> {
+        match (grading.unwrap_or(RadialGrading::Uniform), ratio) {
+            (RadialGrading::Geometric, Some(q)) if q.is_finite() && q > 0.0 => {
+                Ok(RadialSpacing::Geometric { ratio: q })
+            }
+            (RadialGrading::Geometric, Some(q)) => Err((
+                "radial_ratio",
+                format!("must be a positive finite number (got {q})"),
+            )),
+            (RadialGrading::Geometric, None) => Err((
+                "radial_ratio",
+                "is required by radial_grading = \"geometric\" (outermost over innermost radial cell size)".into(),
+            )),
+            (g, Some(_)) => Err((
+                "radial_ratio",
+                format!("applies to radial_grading = \"geometric\" only, not {g:?}"),
+            )),
+            (RadialGrading::Uniform, None) => Ok(RadialSpacing::Uniform),
+            (RadialGrading::Logarithmic, None) => Ok(RadialSpacing::Logarithmic),
+        }
+    }
+
+    /// The `n + 1` node radii from `a` to `b` (both exact).
+    pub fn radii(self, a: f64, b: f64, n: usize) -> Vec<f64> {
+        let mut r = match self {
+            RadialSpacing::Uniform => linspace(a, b, n),
+            RadialSpacing::Logarithmic => (0..=n)
+                .map(|i| a * (b / a).powf(i as f64 / n as f64))
+                .collect(),
+            RadialSpacing::Geometric { ratio } if n > 1 && ratio != 1.0 => {
+                // h_i = h_0 q^i, q^(n-1) = ratio, Σ h_i = b − a.
+                let q = ratio.powf(1.0 / (n - 1) as f64);
+                let h0 = (b - a) * (q - 1.0) / (q.powi(n as i32) - 1.0);
+                let mut r = Vec::with_capacity(n + 1);
+                let mut x = a;
+                for i in 0..=n {
+                    r.push(x);
+                    x += h0 * q.powi(i as i32);
+                }
+                r
+            }
+            RadialSpacing::Geometric { .. } => linspace(a, b, n),
+        };
+        r[0] = a;
+        r[n] = b;
+        r
+    }
+}
+
+/// [`quarter_annulus`] with node circles spaced by `spacing` (node `(i, j)` at radius
+/// `spacing.radii(r_inner, r_outer, n_radial)[i]`).
+pub fn quarter_annulus_graded(
+    r_inner: f64,
+    r_outer: f64,
+    n_radial: usize,
+    n_angular: usize,
+    kind: CellKind,
+    spacing: RadialSpacing,
+) -> Result<Mesh, MeshError> {
     check_2d_kind(kind)?;
     check_positive("r_inner", r_inner)?;
     check_positive("r_outer", r_outer)?;
@@ -451,7 +551,7 @@ pub fn quarter_annulus(
     // Mesh the (r, θ) rectangle, then map; (r, θ) → (r cos θ, r sin θ) preserves
     // orientation (Jacobian r > 0), so cells stay counter-clockwise and facets outward.
     let (mut p, c, mut b) = grid_2d(
-        &linspace(r_inner, r_outer, n_radial),
+        &spacing.radii(r_inner, r_outer, n_radial),
         &linspace(0.0, FRAC_PI_2, n_angular),
         kind,
     );

@@ -89,6 +89,16 @@ pub enum MeshSpec {
         n_radial: usize,
         /// Cells along the quarter circle.
         n_angular: usize,
+        /// Spacing of the node circles: `"uniform"` (default), `"logarithmic"` (radii in
+        /// geometric progression from `r_inner` to `r_outer`, so every cell has the same
+        /// aspect ratio: fine at a borehole, coarse far away) or `"geometric"` (radial cell
+        /// sizes in geometric progression with `radial_ratio`).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        radial_grading: Option<generate::RadialGrading>,
+        /// `"geometric"` grading: size of the outermost radial cell over the innermost
+        /// (> 0; 1 is uniform, > 1 grows outward).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        radial_ratio: Option<f64>,
     },
     /// Hex8 cylinder along z; tags `side`, `bottom`, `top`; regions `charge` (+ `gap`).
     Cylinder {
@@ -218,7 +228,17 @@ impl MeshSpec {
                 r_outer,
                 n_radial,
                 n_angular,
-            } => generate::quarter_annulus(*r_inner, *r_outer, *n_radial, *n_angular, *cell),
+                radial_grading,
+                radial_ratio,
+            } => generate::quarter_annulus_graded(
+                *r_inner,
+                *r_outer,
+                *n_radial,
+                *n_angular,
+                *cell,
+                generate::RadialSpacing::from_keys(*radial_grading, *radial_ratio)
+                    .map_err(|(name, reason)| MeshError::InvalidParameter { name, reason })?,
+            ),
             MeshSpec::Cylinder {
                 radius,
                 height,
@@ -354,12 +374,16 @@ impl MeshSpec {
                 r_outer,
                 n_radial,
                 n_angular,
+                radial_grading,
+                radial_ratio,
             } => {
                 cell2(*cell)?;
                 positive("r_inner", *r_inner)?;
                 range("r_outer", &[*r_inner, *r_outer])?;
                 count("n_radial", *n_radial)?;
                 count("n_angular", *n_angular)?;
+                generate::RadialSpacing::from_keys(*radial_grading, *radial_ratio)
+                    .map_err(|(key, reason)| Invalid::new(key, reason))?;
             }
             MeshSpec::Cylinder {
                 radius,
@@ -580,8 +604,35 @@ ny = 20
             r_outer: 0.5,
             n_radial: 1,
             n_angular: 1,
+            radial_grading: None,
+            radial_ratio: None,
         };
         assert_eq!(annulus.validate().unwrap_err().key, "r_outer");
+        let graded = |g, q| MeshSpec::QuarterAnnulus {
+            cell: CellKind::Quad4,
+            r_inner: 0.5,
+            r_outer: 1.0,
+            n_radial: 4,
+            n_angular: 4,
+            radial_grading: g,
+            radial_ratio: q,
+        };
+        use generate::RadialGrading::*;
+        assert!(graded(Some(Logarithmic), None).validate().is_ok());
+        assert!(graded(Some(Geometric), Some(3.0)).validate().is_ok());
+        for (g, q) in [
+            (Some(Geometric), None),
+            (Some(Geometric), Some(0.0)),
+            (Some(Geometric), Some(f64::NAN)),
+            (Some(Uniform), Some(2.0)),
+            (None, Some(2.0)),
+        ] {
+            assert_eq!(
+                graded(g, q).validate().unwrap_err().key,
+                "radial_ratio",
+                "{g:?} {q:?}"
+            );
+        }
         assert_eq!(
             MeshSpec::Gmsh {
                 file: String::new()

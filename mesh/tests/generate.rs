@@ -488,3 +488,57 @@ fn large_boxes_generate() {
         );
     }
 }
+
+#[test]
+fn graded_quarter_annuli_place_their_circles_as_asked_and_stay_exact_on_the_boundary() {
+    use mesh::generate::{quarter_annulus_graded, RadialSpacing};
+    let (ri, ro, n) = (0.1, 1.0, 8);
+    let radii = |spacing: RadialSpacing| {
+        let m = quarter_annulus_graded(ri, ro, n, 4, CellKind::Quad4, spacing).unwrap();
+        // nodes (i, 0) lie on the x axis at the circle radii
+        (0..=n).map(|i| m.point(i)[0]).collect::<Vec<f64>>()
+    };
+    let log = radii(RadialSpacing::Logarithmic);
+    for w in log.windows(2) {
+        assert!(
+            close(w[1] / w[0], (ro / ri).powf(1.0 / n as f64), 1e-13),
+            "{log:?}"
+        );
+    }
+    let geo = radii(RadialSpacing::Geometric { ratio: 4.0 });
+    let h: Vec<f64> = geo.windows(2).map(|w| w[1] - w[0]).collect();
+    assert!(close(h[n - 1] / h[0], 4.0, 1e-12), "{h:?}");
+    for w in h.windows(2) {
+        assert!(close(w[1] / w[0], 4f64.powf(1.0 / (n - 1) as f64), 1e-12));
+    }
+    assert!(close(h.iter().sum::<f64>(), ro - ri, 1e-14));
+    let uni = radii(RadialSpacing::Geometric { ratio: 1.0 });
+    assert_eq!(uni, radii(RadialSpacing::Uniform));
+    for spacing in [
+        RadialSpacing::Logarithmic,
+        RadialSpacing::Geometric { ratio: 0.25 },
+    ] {
+        for kind in [CellKind::Tri3, CellKind::Quad4] {
+            let m = quarter_annulus_graded(ri, ro, n, 16, kind, spacing).unwrap();
+            for &k in &m.boundary_nodes("inner").unwrap() {
+                let p = m.point(k as usize);
+                assert!((p[0].hypot(p[1]) - ri).abs() < 1e-15);
+            }
+            for &k in &m.boundary_nodes("outer").unwrap() {
+                let p = m.point(k as usize);
+                assert!((p[0].hypot(p[1]) - ro).abs() < 1e-15);
+            }
+            assert!(close(m.boundary_measure("bottom").unwrap(), ro - ri, 1e-14));
+            let exact = PI / 4.0 * (ro * ro - ri * ri);
+            assert!((m.total_volume() - exact).abs() < 2e-2 * exact);
+            common::check_outward(&m);
+        }
+    }
+    // Spec keys reach the generator: the logarithmic annulus from TOML has the same nodes.
+    let spec: mesh::MeshSpec = toml::from_str(
+        "generator = \"quarter_annulus\"\ncell = \"quad4\"\nr_inner = 0.1\nr_outer = 1.0\nn_radial = 8\nn_angular = 4\nradial_grading = \"logarithmic\"\n",
+    )
+    .unwrap();
+    let m = spec.generate().unwrap();
+    assert_eq!((0..=n).map(|i| m.point(i)[0]).collect::<Vec<_>>(), log);
+}

@@ -92,6 +92,8 @@ fn mesh_is_checked_naming_mesh_keys() {
         r_outer: 0.1,
         n_radial: 4,
         n_angular: 4,
+        radial_grading: None,
+        radial_ratio: None,
     })
     .unwrap_err();
     assert_eq!(e.key, "mesh.generator");
