@@ -187,3 +187,38 @@ fn a_run_of_one_server_with_exchanges_or_of_none_is_refused() {
         "nothing is started for a refused config"
     );
 }
+
+/// `configs/thiem_borehole.toml`, the flow-server alone on a logarithmically graded
+/// quarter annulus: the well flux and the pressure at r = 1 m against Thiem's closed form,
+/// and the same mesh with uniform radial spacing an order of magnitude worse.
+#[test]
+fn the_thiem_example_matches_the_closed_form_and_grading_helps() {
+    let text = std::fs::read_to_string(configs_dir().join("thiem_borehole.toml")).unwrap();
+    let q_exact = std::f64::consts::FRAC_PI_2 * 1.0e-13 / 1.0e-3 * 1.0e6 / 100f64.ln();
+    let mut errors = Vec::new();
+    for grading in ["logarithmic", "uniform"] {
+        let case = Case::new(&format!("thiem-{grading}"));
+        let config = case.write_config(&text.replace(
+            "radial_grading = \"logarithmic\"",
+            &format!("radial_grading = \"{grading}\""),
+        ));
+        let out = case.run(&config);
+        assert!(out.status.success(), "{}", stderr(&out));
+        let (_, cols) = read_qoi(&case.out());
+        let q = -cols["flow.well_flux [m^2/s]"][0];
+        let p = cols["flow.p_r1 [Pa]"][0];
+        errors.push(((q - q_exact).abs() / q_exact, (p - 5.0e5).abs() / 5.0e5));
+    }
+    let (log, uniform) = (errors[0], errors[1]);
+    assert!(
+        log.0 < 5e-3,
+        "well flux error {} with logarithmic grading",
+        log.0
+    );
+    assert!(
+        log.1 < 1e-9,
+        "p(r = 1 m) error {} (a node circle lies on r = 1 m)",
+        log.1
+    );
+    assert!(uniform.0 > 10.0 * log.0, "{errors:?}");
+}
