@@ -48,6 +48,25 @@ impl Value {
         }
     }
 
+    /// Exact integral `∫_a^b v(t) dt` (a ≤ b) of the constant or the piecewise-linear
+    /// table (held constant beyond its ends): the trapezoid rule on every piece between
+    /// `a`, the table times inside `(a, b)`, and `b`.
+    pub fn integral(&self, a: f64, b: f64) -> f64 {
+        match self {
+            Value::Constant(v) => v * (b - a),
+            Value::Table(rows) => {
+                let (mut t0, mut v0) = (a, self.at(a));
+                let mut sum = 0.0;
+                let first = rows.partition_point(|r| r[0] <= a);
+                for r in rows[first..].iter().take_while(|r| r[0] < b) {
+                    sum += 0.5 * (v0 + r[1]) * (r[0] - t0);
+                    (t0, v0) = (r[0], r[1]);
+                }
+                sum + 0.5 * (v0 + self.at(b)) * (b - t0)
+            }
+        }
+    }
+
     /// Checks finiteness and, for a table, at least one row and strictly increasing times.
     pub fn validate(&self, key: &str) -> Result<(), ConfigError> {
         match self {
@@ -102,5 +121,24 @@ mod tests {
         assert!(Value::Table(vec![]).validate("k").is_err());
         assert!(Value::Table(vec![[0.0, f64::NAN]]).validate("k").is_err());
         assert!(Value::Constant(f64::INFINITY).validate("k").is_err());
+    }
+
+    #[test]
+    fn integrals_are_exact_for_constants_and_tables() {
+        assert_eq!(Value::Constant(2.0).integral(1.0, 4.0), 6.0);
+        let v = Value::Table(vec![[0.0, 0.0], [10.0, 100.0], [20.0, 100.0]]);
+        // Held at 0 before t = 0, ramp to 100 at 10, then 100.
+        assert_eq!(v.integral(-5.0, 0.0), 0.0);
+        assert!((v.integral(-5.0, 10.0) - 500.0).abs() < 1e-12);
+        assert!((v.integral(2.0, 4.0) - 60.0).abs() < 1e-12);
+        assert!((v.integral(5.0, 30.0) - (375.0 + 2000.0)).abs() < 1e-12);
+        assert_eq!(v.integral(25.0, 30.0), 500.0);
+        // Additive over any split.
+        let whole = v.integral(-1.0, 27.0);
+        let parts: f64 = (0..28)
+            .map(|k| v.integral(f64::from(k) - 1.0, f64::from(k)))
+            .sum();
+        assert!((whole - parts).abs() < 1e-11, "{whole} vs {parts}");
+        assert_eq!(Value::Table(vec![[3.0, 7.0]]).integral(0.0, 10.0), 70.0);
     }
 }

@@ -1,9 +1,21 @@
-//! Reaction rate `S = A exp(−E/(R T)) (p/p0)^r X^n (1 − aX)^m` and its derivatives.
+//! Reaction rate `S = A exp(−E/(R T)) (p/p0)^r X^n (1 − aX)^m φ(X)` and its derivatives.
+//!
+//! Depletion: `φ(X) = 1 − exp(−X/X_ε)` (`reaction.depletion_scale` = X_ε, default 1e-6)
+//! takes the rate smoothly to 0 as the reactant runs out, for every order n, including
+//! n = 0, so that a reaction that uses up its reactant simply stops (backward Euler then
+//! keeps `0 < X ≤ X_old`: `X_new = X_old − Δt S(X_new)` has its root there because S ≥ 0
+//! and S(0) = 0). φ is 1 to double precision for `X > 37 X_ε` (the relative change is
+//! `exp(−X/X_ε)`), so closed forms hold unchanged until the last ~40 X_ε of reactant; its
+//! effect there: zeroth order at constant T, `dX/dt = −k φ(X)`, integrates to
+//! `X(t) = X_ε ln(1 + (exp(X0/X_ε) − 1) exp(−k t/X_ε))`, i.e. `max(X0 − k t, 0)` smoothed
+//! over a width X_ε (softplus), burn-out at `t ≈ X0/k` (then an exponential tail of time
+//! constant X_ε/k); order n ≥ 1 changes only below X ≈ 40 X_ε, where it decays as
+//! `X^(n+1)/X_ε` instead of `X^n`. φ'(0) = 1/X_ε keeps the Jacobian regular at X = 0.
 //!
 //! Guards (so that no NaN can appear, whatever the state):
 //! - pressure: `max(p, 0)` is used; `r = 0` gives the factor 1 even at `p = 0`;
-//! - species: `X` is clamped to [0, 1], and `1 − aX` is clamped to ≥ 0; `n = 0` (`m = 0`)
-//!   gives the factor 1 even at 0;
+//! - species: `X` is clamped to [0, 1] (so `S = 0` for `X ≤ 0`), and `1 − aX` is clamped to
+//!   ≥ 0; `m = 0` gives the factor 1 even at 0;
 //! - temperature: `T ≤ 0` (or NaN) gives `S = 0`; `exp(−E/RT)` underflows to 0 harmlessly;
 //! - a result that overflows is capped at `f64::MAX` and its derivatives set to 0.
 //!
@@ -15,6 +27,9 @@ use crate::config::ReactionConfig;
 /// Gas constant R, J/(mol K).
 pub const GAS_CONSTANT: f64 = 8.314_462_618;
 
+/// Default depletion scale X_ε of `φ(X) = 1 − exp(−X/X_ε)`.
+pub const DEFAULT_DEPLETION_SCALE: f64 = 1e-6;
+
 /// Rate parameters (see the module documentation).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Rate {
@@ -25,6 +40,8 @@ pub(crate) struct Rate {
     pub(crate) n: f64,
     pub(crate) a: f64,
     pub(crate) m: f64,
+    /// Depletion scale X_ε (> 0).
+    pub(crate) x_eps: f64,
 }
 
 /// Rate and its partial derivatives.
@@ -63,6 +80,7 @@ impl Rate {
             n: c.order,
             a: c.coefficient_a,
             m: c.exponent_m,
+            x_eps: c.depletion_scale.unwrap_or(DEFAULT_DEPLETION_SCALE),
         }
     }
 
@@ -104,8 +122,15 @@ impl Rate {
         } else {
             (power(0.0, self.m).0, 0.0)
         };
-        let f_x = f_n * f_m;
-        let df_x = if inside { df_n * f_m + f_n * df_m } else { 0.0 };
+        // Depletion φ = 1 − exp(−X/X_ε), φ' = exp(−X/X_ε)/X_ε.
+        let u = xc / self.x_eps;
+        let (f_d, df_d) = (-(-u).exp_m1(), (-u).exp() / self.x_eps);
+        let f_x = f_n * f_m * f_d;
+        let df_x = if inside {
+            (df_n * f_m + f_n * df_m) * f_d + f_n * f_m * df_d
+        } else {
+            0.0
+        };
         let s = self.a_pre * f_t * f_p * f_x;
         let out = RateEval {
             s,
@@ -143,6 +168,7 @@ mod tests {
             n,
             a,
             m,
+            x_eps: 1e-6,
         }
     }
 
@@ -205,6 +231,7 @@ mod tests {
                 n: 0.3,
                 a: -1e300,
                 m: 7.0,
+                x_eps: 1e-300,
             },
             Rate {
                 a_pre: 1.0,
@@ -238,9 +265,19 @@ mod tests {
         // r = 0 at p = 0 gives the factor 1; r > 0 at p ≤ 0 gives 0.
         assert!(rate(0.0, 1.0, 0.0, 0.0).eval(0.0, 500.0, 1.0).s > 0.0);
         assert_eq!(rate(1.0, 1.0, 0.0, 0.0).eval(-5.0, 500.0, 1.0).s, 0.0);
-        // n = 0: X = 0 still reacts (zero order); n > 0: no reaction at X ≤ 0.
-        assert!(rate(0.0, 0.0, 0.0, 0.0).eval(0.0, 500.0, -0.2).s > 0.0);
-        assert_eq!(rate(0.0, 1.0, 0.0, 0.0).eval(0.0, 500.0, -0.2).s, 0.0);
+        // Every order stops at X ≤ 0, zeroth order included (the depletion factor); n = 0
+        // has the slope S/X_ε there, n > 0 none.
+        for n in [0.0, 0.5, 1.0, 2.0] {
+            assert_eq!(rate(0.0, n, 0.0, 0.0).eval(0.0, 500.0, -0.2).s, 0.0);
+            assert_eq!(rate(0.0, n, 0.0, 0.0).eval(0.0, 500.0, 0.0).s, 0.0);
+        }
+        let k = rate(0.0, 0.0, 0.0, 0.0);
+        let full = k.eval(0.0, 500.0, 1.0).s;
+        assert!((k.eval(0.0, 500.0, 0.0).ds_dx - full / 1e-6).abs() < 1e-12 * full / 1e-6);
+        // Far from depletion the factor is 1 to the last bit; at X = X_ε it is 1 − 1/e.
+        assert_eq!(k.eval(0.0, 500.0, 40e-6).s, full);
+        let r = k.eval(0.0, 500.0, 1e-6).s / full;
+        assert!((r - (1.0 - (-1.0f64).exp())).abs() < 1e-15, "{r}");
         // Clamped (1 − aX) ≤ 0 gives 0 for m > 0.
         assert_eq!(rate(0.0, 1.0, 2.0, 1.0).eval(0.0, 500.0, 0.9).s, 0.0);
     }

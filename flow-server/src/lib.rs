@@ -8,10 +8,18 @@
 //!
 //! ```text
 //! mass:     S_s ∂p/∂t − div((k/μ)(grad p − ρ_f g)) = q_src + β S − α_B ∂ε_v/∂t
-//! energy:   ρ C_p ∂T/∂t − div(κ grad T) = ρ q̇ S          (conduction only, no advection)
+//! energy:   ρ C_p ∂T/∂t − div(κ grad T) = ρ q̇ S + q'''   (conduction only, no advection)
 //! species:  dX/dt = −S                                    (at the nodes, no diffusion)
-//! rate:     S = A exp(−E/(R T)) (p/p0)^r X^n (1 − aX)^m   (guarded, see `chemistry`)
+//! rate:     S = A exp(−E/(R T)) (p/p0)^r X^n (1 − aX)^m φ(X),  φ = 1 − exp(−X/X_ε)
 //! ```
+//!
+//! (the rate guarded and vanishing smoothly at X = 0 for every order, see `chemistry`).
+//! The capacity of the energy and species equations is lumped (row sums), so a uniform
+//! body stays uniform and no node passes the adiabatic bound `T0 + q̇ X0 / C_p`; the
+//! pressure keeps its consistent storage (see `newton`). The heat source q''' (W/m³) is a
+//! constant or a time table, globally and per region (see `energy`), and the energy
+//! budget (stored, released by the reaction, in through the boundary, from the sources)
+//! is accumulated on the discrete solution, where it closes to the Newton tolerance.
 //!
 //! Darcy velocity per cell `v = −(k/μ)(grad p − ρ_f g)`. Permeability per cell: `damage`
 //! model `k = (1 − d) k0 + d kf`, or `cubic_law` `k = max(k0, w²/12)` with the crack opening
@@ -24,8 +32,10 @@
 //!   computed once in [`FlowModel::new`]; a step refactorises numerically only when the
 //!   permeability or Δt changed, and otherwise only solves. Equal sub-steps of `max_step`.
 //! - coupled (thermal and/or reaction): Newton on the monolithic (p, T, X) system with the
-//!   analytic Jacobian and faer sparse LU (symbolic analysis once), adaptive sub-steps
-//!   (halve on failure, grow after success, land on the window end); see `newton`.
+//!   analytic Jacobian and faer sparse LU (symbolic analysis once), adaptive sub-steps that
+//!   follow the reaction's time scale (limited by the local runaway rate and the timing
+//!   error of the reaction, halved on Newton failure, grown when quiet, landing on the
+//!   window end); see `newton` (system) and `stepping` (Newton, step control).
 //!
 //! Everything runs sequentially (`Par::Seq`), so results are bit-identical whatever the
 //! thread count; the pressure time loop does not allocate.
@@ -38,6 +48,7 @@
 //! Modules: [`config`] (the `[flow]` table: types in `config`, checks in `config::validate`),
 //! `bc` (time tables), `chemistry` (rate and derivatives), `assembly` (element and facet
 //! kernels, pattern, scatter), `solver` (faer Cholesky and LU), `newton` (coupled system),
+//! `stepping` (Newton iteration and step control), `energy` (heat sources, energy budget),
 //! [`model`] (`FlowModel` and its construction; `model::state`: the state, snapshot and
 //! restore; `model::pressure`: time stepping and the pressure-only fast path; `model::post`:
 //! fluxes, velocities, QoIs; `model::record`: the fields of a record), `qoi` (QoI plan and
@@ -57,20 +68,27 @@ pub mod model;
 mod assembly;
 mod bc;
 mod chemistry;
+mod energy;
+#[cfg(test)]
+mod energy_tests;
+#[cfg(test)]
+mod ignition_tests;
 mod newton;
 mod qoi;
 #[cfg(test)]
 mod snapshot_tests;
 mod solver;
+mod stepping;
 #[cfg(test)]
 mod verification;
 
-pub use chemistry::GAS_CONSTANT;
+pub use chemistry::{DEFAULT_DEPLETION_SCALE, GAS_CONSTANT};
 pub use config::{
     BcField, BcKind, BoundaryConfig, ConfigError, FlowConfig, FluidConfig, InitialConfig,
     LayerConfig, MeshConfig, PermeabilityModel, ProbeField, ProbeStat, QoiConfig, ReactionConfig,
     RegionConfig, RockConfig, ThermalConfig, TimeConfig, Value, DIMENSIONS,
 };
+pub use energy::HeatBudget;
 pub use model::{FlowModel, FlowState};
 
 /// A view of the last assembled reduced pressure system (pressure-only mode): the lower
@@ -100,7 +118,8 @@ pub struct FlowStepStats {
     pub solves: u32,
     /// Newton iterations (coupled mode; 0 for pressure only).
     pub newton_iterations: u32,
-    /// Sub-steps rejected and retried with Δt/2 (coupled mode).
+    /// Sub-steps rejected and retried (coupled mode): Newton failures (retried with Δt/2)
+    /// and steps whose reaction timing error was above `time.reaction_tolerance`.
     pub rejected_steps: u32,
     /// Wall time in assembly (matrices, loads, residuals), s.
     pub assembly_seconds: f64,

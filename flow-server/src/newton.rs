@@ -1,37 +1,40 @@
-//! The coupled (p, T, X) system: block pattern, residual and analytic Jacobian, Newton with
-//! step-size control.
+//! The coupled (p, T, X) system: block pattern, residual and analytic Jacobian; the
+//! Newton iteration and the step control are in `stepping`.
 //!
 //! Unknowns are stored field by field: `u = [p (nn), T (nn, with [thermal]), X (nn, with
 //! [reaction])]`. Residuals (per node `i`, lumped volume `m_i = ∫ N_i`):
 //!
 //! ```text
 //! R_p = S_s M (p − p_old)/Δt + K_p p − f_p(t) − β m_i S_i
-//! R_T = ρC_p M (T − T_old)/Δt + (K_κ + H_robin) T − f_T(t) − q̇ (Σρ∫N_i) S_i
+//! R_T = C_i (T_i − T_old,i)/Δt + (K_κ + H_robin) T − f_T(t) − Q_i − q̇ (Σρ∫N_i) S_i
 //! R_X = m_i ((X − X_old)/Δt + S_i)
 //! ```
 //!
-//! with consistent mass M, stiffness K, and the reaction terms lumped to the nodes (so the
-//! reaction couples the blocks only through their diagonals). Dirichlet rows are replaced by
-//! identity rows with zero residual (the values are imposed before the iteration); the
-//! unmasked residual is kept: it gives the consistent boundary reactions (fluxes).
+//! with the consistent storage mass M and stiffness K of the pressure, the lumped
+//! (row-sum) heat capacity `C_i = Σ_cells ρC_p ∫ N_i`, the heat source
+//! `Q_i = Σ_cells (1/Δt) ∫_step q''' dt ∫ N_i`, and the reaction terms lumped to the nodes
+//! (so the reaction couples the blocks only through their diagonals).
 //!
-//! Convergence (tolerance `tol`, default 1e-8): after each evaluation, for every field f,
-//! the Jacobi-scaled residual `max_i |R_i / J_ii|` and the last update `max_i |δu_i|` are
-//! compared with `tol · (max_i |u_i| + 1)` (units of the field: Pa, K, -). The step has
-//! converged when the scaled residual or the last update is below it for every field.
-//! It fails (and is retried with Δt/2) when the iteration limit is hit, a value is not
-//! finite, the LU factorisation fails, or X leaves [−1e-6, 1 + 1e-6].
+//! Why lumped for T and X: with every term of the energy and species rows diagonal except
+//! conduction, a uniform body obeys the same ODE at every node (conduction of a uniform
+//! field is zero to round-off), and each node keeps `C_i T_i + q̇ (Σρ∫N_i) X_i` exactly in
+//! an adiabatic step, so no node passes `T0 + q̇ X0 / C_p` (the consistent capacity couples
+//! the node rates and lets a node overshoot: no discrete maximum principle). The pressure
+//! keeps the consistent storage: its equation is linear and diffusive with no source that
+//! feeds on its own value, the consistent mass is the more accurate in time (the
+//! pressure-only Cholesky path and its tests use it), and no bound is at stake.
+//!
+//! Dirichlet rows are replaced by identity rows with zero residual (the values are
+//! imposed before the iteration); the unmasked residual is kept: it gives the consistent
+//! boundary reactions (fluxes, boundary heat).
 
 use crate::chemistry::Rate;
 use crate::config::{BcField, BcKind, FlowConfig};
+use crate::energy::HeatSource;
 use crate::model::{Bc, FlowModel, FlowState};
 use crate::solver::LuSolver;
-use crate::{assembly::Pattern, FlowError, FlowStepStats};
+use crate::{assembly::Pattern, FlowError};
 use mesh::Mesh;
-use std::time::Instant;
-
-/// Tolerance on X outside [0, 1] before a step is rejected.
-const X_BOUND_TOL: f64 = 1e-6;
 
 /// A field of the coupled system.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -47,7 +50,7 @@ pub(crate) enum Field {
 #[derive(Debug)]
 pub(crate) struct Coupled {
     pub(crate) fields: Vec<Field>,
-    nn: usize,
+    pub(crate) nn: usize,
     #[cfg_attr(not(test), allow(dead_code))]
     pub(crate) col_ptr: Vec<usize>,
     #[cfg_attr(not(test), allow(dead_code))]
@@ -56,23 +59,35 @@ pub(crate) struct Coupled {
     block_map: Vec<Vec<usize>>,
     /// `diag[g * F + f][i]`: position of (row (g, i), column (f, i)).
     diag: Vec<Vec<usize>>,
-    dirichlet: Vec<bool>,
+    pub(crate) dirichlet: Vec<bool>,
     dirichlet_positions: Vec<usize>,
     pub(crate) values: Vec<f64>,
     pub(crate) res: Vec<f64>,
-    res_full: Vec<f64>,
-    du: Vec<f64>,
+    pub(crate) res_full: Vec<f64>,
+    pub(crate) du: Vec<f64>,
     /// The unknowns at the start of the current step, field by field (scratch).
     pub(crate) u_old: Vec<f64>,
-    lu: LuSolver,
+    pub(crate) lu: LuSolver,
     pub(crate) rate: Option<Rate>,
     beta: f64,
-    qdot: f64,
     kt_full: Vec<f64>,
-    mt_full: Vec<f64>,
-    rho_lumped: Vec<f64>,
+    /// Lumped heat capacity `C_i = Σ ρC_p ∫ N_i` per node, J/K (J/(K m) in 2D).
+    pub(crate) cap: Vec<f64>,
+    /// `q̇ Σ ρ ∫ N_i`: reaction heat per unit rate, per node (empty without thermal).
+    pub(crate) heat_coef: Vec<f64>,
+    /// Boundary heat loads (total flux, Robin ambient) at the step's end.
     f_t: Vec<f64>,
-    t_fixed: f64,
+    /// Volumetric heat source, mean over the current step, per node (W, or W/m in 2D).
+    pub(crate) f_q: Vec<f64>,
+    pub(crate) sources: Vec<HeatSource>,
+    /// The rate S at every node from the last assembly, 1/s.
+    pub(crate) s_node: Vec<f64>,
+    /// The rate S at every node at the start of the current step, 1/s.
+    pub(crate) s_start: Vec<f64>,
+    pub(crate) t_fixed: f64,
+    /// Test-only: `(time, max T)` after every accepted sub-step.
+    #[cfg(test)]
+    pub(crate) trace: Vec<(f64, f64)>,
 }
 
 impl Coupled {
@@ -84,8 +99,9 @@ impl Coupled {
         p_dirichlet: &[bool],
         t_dirichlet: &[bool],
         kt_full: Vec<f64>,
-        mt_full: Vec<f64>,
+        cap: Vec<f64>,
         rho_lumped: Vec<f64>,
+        sources: Vec<HeatSource>,
     ) -> Result<Coupled, FlowError> {
         let nn = mesh.num_nodes();
         let mut fields = vec![Field::P];
@@ -171,16 +187,21 @@ impl Coupled {
             lu,
             rate: cfg.reaction.as_ref().map(Rate::from_config),
             beta,
-            qdot,
             f_t: vec![0.0; if kt_full.is_empty() { 0 } else { nn }],
+            f_q: vec![0.0; if kt_full.is_empty() { 0 } else { nn }],
             kt_full,
-            mt_full,
-            rho_lumped,
+            cap,
+            heat_coef: rho_lumped.iter().map(|r| qdot * r).collect(),
+            sources,
+            s_node: vec![0.0; nn],
+            s_start: vec![0.0; nn],
+            #[cfg(test)]
+            trace: Vec::new(),
             t_fixed: cfg.initial.temperature.unwrap_or(0.0),
         })
     }
 
-    fn slot(&self, f: Field) -> Option<usize> {
+    pub(crate) fn slot(&self, f: Field) -> Option<usize> {
         self.fields.iter().position(|&g| g == f)
     }
 
@@ -189,11 +210,30 @@ impl Coupled {
         self.slot(f).map_or(0.0, |s| self.res_full[s * self.nn + i])
     }
 
-    /// Thermal boundary loads at time `t`, and Dirichlet temperatures into `temp`.
-    fn update_thermal(&mut self, bcs: &[Bc], t: f64, temp: Option<&mut [f64]>) {
+    /// Thermal loads of the step `[t_old, t]`: boundary loads at `t`, Dirichlet
+    /// temperatures at `t` into `temp`, and the heat sources' mean over the step.
+    pub(crate) fn update_thermal(
+        &mut self,
+        bcs: &[Bc],
+        t_old: f64,
+        t: f64,
+        temp: Option<&mut [f64]>,
+    ) {
         let Some(temp) = temp else {
             return;
         };
+        self.f_q.fill(0.0);
+        let dt = t - t_old;
+        for src in &self.sources {
+            let q = if dt > 0.0 {
+                src.value.integral(t_old, t) / dt
+            } else {
+                src.value.at(t)
+            };
+            for &(n, w) in &src.weights {
+                self.f_q[n] += q * w;
+            }
+        }
         self.f_t.fill(0.0);
         for b in bcs.iter().filter(|b| b.field == BcField::Temperature) {
             let v = b.value.at(t);
@@ -238,25 +278,39 @@ impl Coupled {
         let u_of = |s: usize| state.field(self.fields[s]);
         self.values.fill(0.0);
         self.res.fill(0.0);
-        // Diffusion + storage blocks.
+        // Diffusion + storage blocks: consistent storage for p, lumped capacity for T.
         for (s, &f) in self.fields.iter().enumerate() {
-            let (k, m, load) = match f {
-                Field::P => (k_full, m_full, f_full),
-                Field::T => (&self.kt_full[..], &self.mt_full[..], &self.f_t[..]),
-                Field::X => continue,
-            };
             let (u, u_old) = (u_of(s), &self.u_old[s * nn..(s + 1) * nn]);
             let res = &mut self.res[s * nn..(s + 1) * nn];
-            for j in 0..nn {
-                for pos in pattern.col_ptr[j]..pattern.col_ptr[j + 1] {
-                    let i = pattern.row_idx[pos];
-                    let a = k[pos] + inv_dt * m[pos];
-                    res[i] += a * u[j] - inv_dt * m[pos] * u_old[j];
-                    self.values[self.block_map[s][pos]] += a;
+            match f {
+                Field::P => {
+                    for j in 0..nn {
+                        for pos in pattern.col_ptr[j]..pattern.col_ptr[j + 1] {
+                            let i = pattern.row_idx[pos];
+                            let a = k_full[pos] + inv_dt * m_full[pos];
+                            res[i] += a * u[j] - inv_dt * m_full[pos] * u_old[j];
+                            self.values[self.block_map[s][pos]] += a;
+                        }
+                    }
+                    for i in 0..nn {
+                        res[i] -= f_full[i];
+                    }
                 }
-            }
-            for i in 0..nn {
-                res[i] -= load[i];
+                Field::T => {
+                    for j in 0..nn {
+                        for pos in pattern.col_ptr[j]..pattern.col_ptr[j + 1] {
+                            let i = pattern.row_idx[pos];
+                            res[i] += self.kt_full[pos] * u[j];
+                            self.values[self.block_map[s][pos]] += self.kt_full[pos];
+                        }
+                    }
+                    for i in 0..nn {
+                        let ci = inv_dt * self.cap[i];
+                        res[i] += ci * (u[i] - u_old[i]) - self.f_t[i] - self.f_q[i];
+                        self.values[self.diag[s * nf + s][i]] += ci;
+                    }
+                }
+                Field::X => {}
             }
         }
         // Reaction (lumped at the nodes).
@@ -268,6 +322,7 @@ impl Coupled {
                 let t = st.map_or(self.t_fixed, |s| u_of(s)[i]);
                 let x = u_of(sx)[i];
                 let e = rate.eval(u_of(sp)[i], t, x);
+                self.s_node[i] = e.s;
                 let m = lumped[i];
                 let d = [e.ds_dp, e.ds_dt, e.ds_dx];
                 let cols = [Some(sp), st, Some(sx)];
@@ -283,7 +338,7 @@ impl Coupled {
                 }
                 // Row T.
                 if let Some(st) = st {
-                    let c = self.qdot * self.rho_lumped[i];
+                    let c = self.heat_coef[i];
                     self.res[st * nn + i] -= c * e.s;
                     for (col, dv) in cols.iter().zip(d) {
                         if let Some(col) = col {
@@ -317,23 +372,21 @@ impl Coupled {
         }
     }
 
-    /// Per field: `(max |R_i/J_ii|, max |u_i| + 1)`.
-    fn scaled_residual(&self, state: &FlowState) -> Vec<(f64, f64)> {
+    /// Per field: `max_i |R_i / J_ii|`, the Jacobi estimate of the correction still to
+    /// come, in the field's unit (NaN counts as infinite).
+    pub(crate) fn jacobi_residual(&self) -> Vec<f64> {
         let nn = self.nn;
         let nf = self.fields.len();
         (0..nf)
             .map(|s| {
-                let us = state.field(self.fields[s]);
                 let mut r: f64 = 0.0;
-                let mut u: f64 = 0.0;
                 for i in 0..nn {
                     let jii = self.values[self.diag[s * nf + s][i]].abs();
                     let ri = self.res[s * nn + i];
                     let v = if jii > 0.0 { ri.abs() / jii } else { ri.abs() };
                     r = if v.is_nan() { f64::INFINITY } else { r.max(v) };
-                    u = u.max(us[i].abs());
                 }
-                (r, u + 1.0)
+                r
             })
             .collect()
     }
@@ -368,164 +421,5 @@ impl FlowModel {
         let f = c.fields[k / c.nn];
         let nn = c.nn;
         &mut self.state.field_mut(f)[k % nn]
-    }
-
-    /// One backward-Euler Newton step from the current state to `t_new` with `dt`.
-    /// `Ok(Err(reason))`: no convergence (the state is restored).
-    fn newton_step(
-        &mut self,
-        t_new: f64,
-        dt: f64,
-        stats: &mut FlowStepStats,
-    ) -> Result<Result<(), String>, FlowError> {
-        let t_asm = Instant::now();
-        if self.cache.k_full_version != self.cache.perm_version {
-            self.assemble_stiffness();
-        }
-        // The start of the step, before the boundary values move to `t_new`.
-        {
-            let c = self.cache.coupled.as_mut().expect("coupled mode");
-            let nn = c.nn;
-            for (s, &f) in c.fields.iter().enumerate() {
-                c.u_old[s * nn..(s + 1) * nn].copy_from_slice(self.state.field(f));
-            }
-        }
-        self.update_load(t_new);
-        let inv_dt = 1.0 / dt;
-        let tol = self.par.newton_tol;
-        let max_it = self.par.max_newton;
-        let k = &mut self.cache;
-        let state = &mut self.state;
-        let c = k.coupled.as_mut().expect("coupled mode");
-        let nn = c.nn;
-        c.update_thermal(&self.par.bcs, t_new, state.temperature.as_deref_mut());
-        stats.assembly_seconds += t_asm.elapsed().as_secs_f64();
-        let nf = c.fields.len();
-        let mut last_update: Option<Vec<f64>> = None;
-        let mut it = 0;
-        let outcome = loop {
-            let t_asm = Instant::now();
-            c.assemble(
-                &k.pattern, &k.k_full, &k.m_full, &k.f_full, &k.lumped, inv_dt, true, state,
-            );
-            let scaled = c.scaled_residual(state);
-            stats.assembly_seconds += t_asm.elapsed().as_secs_f64();
-            if scaled.iter().any(|(r, u)| !r.is_finite() || !u.is_finite()) {
-                break Err("non-finite residual".to_string());
-            }
-            let res_ok = scaled.iter().all(|&(r, u)| r <= tol * u);
-            let upd_ok = last_update
-                .as_ref()
-                .is_some_and(|d| d.iter().zip(&scaled).all(|(&d, &(_, u))| d <= tol * u));
-            if res_ok || upd_ok {
-                break Ok(());
-            }
-            if it >= max_it {
-                break Err(format!(
-                    "no convergence in {max_it} Newton iterations (scaled residuals {:?})",
-                    scaled.iter().map(|(r, u)| r / u).collect::<Vec<_>>()
-                ));
-            }
-            let t_fac = Instant::now();
-            let fac = c.lu.factorise(&c.values);
-            stats.factorisation_seconds += t_fac.elapsed().as_secs_f64();
-            if let Err(e) = fac {
-                break Err(e.to_string());
-            }
-            stats.factorisations += 1;
-            let t_sol = Instant::now();
-            for (d, r) in c.du.iter_mut().zip(&c.res) {
-                *d = -r;
-            }
-            c.lu.solve_in_place(&mut c.du)?;
-            stats.solve_seconds += t_sol.elapsed().as_secs_f64();
-            stats.solves += 1;
-            let mut upd = vec![0.0f64; nf];
-            for (s, &f) in c.fields.iter().enumerate() {
-                let du = &c.du[s * nn..(s + 1) * nn];
-                for (u, d) in state.field_mut(f).iter_mut().zip(du) {
-                    *u += d;
-                    upd[s] = if d.is_nan() {
-                        f64::INFINITY
-                    } else {
-                        upd[s].max(d.abs())
-                    };
-                }
-            }
-            last_update = Some(upd);
-            it += 1;
-            stats.newton_iterations += 1;
-        };
-        let outcome = outcome.and_then(|()| match &state.mass_fraction {
-            Some(x) => match x
-                .iter()
-                .position(|&x| !(-X_BOUND_TOL..=1.0 + X_BOUND_TOL).contains(&x))
-            {
-                Some(i) => Err(format!("X = {} at node {i} left [0, 1]", x[i])),
-                None => Ok(()),
-            },
-            None => Ok(()),
-        });
-        match outcome {
-            Ok(()) => {
-                k.p_old.copy_from_slice(&c.u_old[..nn]);
-                k.last_inv_dt = inv_dt;
-            }
-            Err(_) => {
-                for (s, &f) in c.fields.iter().enumerate() {
-                    state
-                        .field_mut(f)
-                        .copy_from_slice(&c.u_old[s * nn..(s + 1) * nn]);
-                }
-            }
-        }
-        Ok(outcome)
-    }
-
-    /// Adaptive Newton sub-stepping over `[t_start, t_end]` (see the module documentation):
-    /// the first trial step is the last accepted one (or `max_step`, or the window), cut in
-    /// half on failure down to `min_step` (default 1e-9 of the window), grown by
-    /// `step_growth` after success up to `max_step`, and the last step lands exactly on
-    /// `t_end`.
-    pub(crate) fn advance_coupled(
-        &mut self,
-        t_start: f64,
-        t_end: f64,
-    ) -> Result<FlowStepStats, FlowError> {
-        let span = t_end - t_start;
-        let max_h = self.par.max_step.unwrap_or(span);
-        let min_h = self.par.min_step.unwrap_or(1e-9 * span).min(max_h);
-        let growth = self.par.growth;
-        let mut h = self.state.next_step.unwrap_or(max_h).min(max_h);
-        let mut t = t_start;
-        let mut stats = FlowStepStats::default();
-        loop {
-            let remaining = t_end - t;
-            let last = t + h >= t_end - 1e-12 * span.abs().max(t_end.abs());
-            let (dt, t_new) = if last { (remaining, t_end) } else { (h, t + h) };
-            match self.newton_step(t_new, dt, &mut stats)? {
-                Ok(()) => {
-                    stats.substeps += 1;
-                    t = t_new;
-                    if last {
-                        break;
-                    }
-                    h = (h * growth).min(max_h);
-                }
-                Err(reason) => {
-                    stats.rejected_steps += 1;
-                    h = 0.5 * dt;
-                    if h < min_h {
-                        return Err(FlowError::StepFailed {
-                            time: t,
-                            dt,
-                            reason,
-                        });
-                    }
-                }
-            }
-        }
-        self.state.next_step = Some(h);
-        Ok(stats)
     }
 }

@@ -29,6 +29,11 @@ pub(crate) enum QoiPlan {
         name: String,
         tag: String,
     },
+    /// A term of the energy budget, cumulative since t = 0 (see `energy`).
+    Heat {
+        name: String,
+        term: HeatTerm,
+    },
     /// A field reduced over fixed entities (`point_pressure`, `boundary_mean_pressure`,
     /// `point`, `region`, `boundary`).
     Probe {
@@ -36,6 +41,17 @@ pub(crate) enum QoiPlan {
         field: ProbeField,
         reduce: Reduce,
     },
+}
+
+/// A term of the energy budget (`heat_stored`, `reaction_heat`, `boundary_heat`,
+/// `source_heat`).
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum HeatTerm {
+    Stored,
+    Reaction,
+    /// Through one boundary tag, or all.
+    Boundary(Option<String>),
+    Source,
 }
 
 /// How a probe reduces its field; indices are nodes or cells, as the field's location.
@@ -290,6 +306,13 @@ fn stat_of(i: usize, name: &str) -> Result<ProbeStat, FlowError> {
     Ok(ProbeStat::from_config(format!("qoi[{i}].stat"), name)?)
 }
 
+fn heat(name: &str, term: HeatTerm) -> QoiPlan {
+    QoiPlan::Heat {
+        name: name.to_string(),
+        term,
+    }
+}
+
 pub(crate) fn plan(mesh: &Mesh, qois: &[QoiConfig]) -> Result<Vec<QoiPlan>, FlowError> {
     let mut locator = None;
     let mut plans = Vec::with_capacity(qois.len());
@@ -308,6 +331,10 @@ pub(crate) fn plan(mesh: &Mesh, qois: &[QoiConfig]) -> Result<Vec<QoiPlan>, Flow
                 name: name.clone(),
                 tag: tag.clone(),
             },
+            QoiConfig::HeatStored { name } => heat(name, HeatTerm::Stored),
+            QoiConfig::ReactionHeat { name } => heat(name, HeatTerm::Reaction),
+            QoiConfig::BoundaryHeat { name, tag } => heat(name, HeatTerm::Boundary(tag.clone())),
+            QoiConfig::SourceHeat { name } => heat(name, HeatTerm::Source),
             QoiConfig::PointPressure { point, .. } => {
                 let loc = locator.get_or_insert_with(|| PointLocator::new(mesh));
                 probe(
@@ -371,6 +398,18 @@ fn probe_value(model: &FlowModel, field: ProbeField, reduce: &Reduce) -> f64 {
     }
 }
 
+/// A term of the energy budget; NaN without `[thermal]` (refused by the config checks).
+fn heat_value(model: &FlowModel, term: &HeatTerm) -> f64 {
+    let budget = model.heat_budget();
+    match term {
+        HeatTerm::Stored => model.heat_stored(),
+        HeatTerm::Reaction => budget.map(|b| b.reaction),
+        HeatTerm::Boundary(tag) => model.boundary_heat(tag.as_deref()),
+        HeatTerm::Source => budget.map(|b| b.source),
+    }
+    .unwrap_or(f64::NAN)
+}
+
 pub(crate) fn evaluate(model: &FlowModel, plans: &[QoiPlan]) -> Vec<QoiValue> {
     let mesh = model.mesh();
     let mut out = Vec::with_capacity(plans.len() + 3);
@@ -385,6 +424,11 @@ pub(crate) fn evaluate(model: &FlowModel, plans: &[QoiPlan]) -> Vec<QoiValue> {
                 name.clone(),
                 if mesh.dim == 2 { "W/m" } else { "W" },
                 model.boundary_heat_flux(tag).unwrap_or(0.0),
+            ),
+            QoiPlan::Heat { name, term } => QoiValue::new(
+                name.clone(),
+                if mesh.dim == 2 { "J/m" } else { "J" },
+                heat_value(model, term),
             ),
             QoiPlan::Probe {
                 name,

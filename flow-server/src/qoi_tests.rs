@@ -169,6 +169,7 @@ fn thermal_and_reaction_fields_are_probed_at_points_and_over_regions() {
         density: 2000.0,
         heat_capacity: 1000.0,
         conductivity: 2.0,
+        heat_source: None,
     });
     cfg.reaction = Some(ReactionConfig {
         prefactor: 1.0,
@@ -180,6 +181,7 @@ fn thermal_and_reaction_fields_are_probed_at_points_and_over_regions() {
         exponent_m: 0.0,
         heat_of_reaction: 0.0,
         gas_generation: 0.0,
+        depletion_scale: None,
     });
     cfg.initial.temperature = Some(300.0);
     let p = [0.77, 1.4];

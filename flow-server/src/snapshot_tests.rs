@@ -80,6 +80,7 @@ pub(crate) fn coupled_cfg() -> FlowConfig {
         density: 2000.0,
         heat_capacity: 1000.0,
         conductivity: 2.0,
+        heat_source: Some(crate::bc::Value::Table(vec![[0.0, 0.0], [20.0, 5e4]])),
     });
     cfg.reaction = Some(ReactionConfig {
         prefactor: 1e3,
@@ -91,6 +92,7 @@ pub(crate) fn coupled_cfg() -> FlowConfig {
         exponent_m: 0.0,
         heat_of_reaction: 1e4,
         gas_generation: 0.1,
+        depletion_scale: None,
     });
     cfg.initial.temperature = Some(500.0);
     cfg.initial.pressure = 1e5;

@@ -15,7 +15,7 @@ fn rect(cell: CellKind, x: [f64; 2], y: [f64; 2], nx: usize, ny: usize) -> MeshC
 }
 
 /// L2 norm of `u_h − exact` over the mesh (cell quadrature), for a nodal field `u`.
-fn l2_error(m: &FlowModel, u: &[f64], exact: &dyn Fn(&[f64]) -> f64) -> f64 {
+pub(crate) fn l2_error(m: &FlowModel, u: &[f64], exact: &dyn Fn(&[f64]) -> f64) -> f64 {
     let mesh = m.mesh();
     let kind = mesh.kind;
     let npc = kind.nodes_per_cell();
@@ -39,7 +39,7 @@ fn l2_error(m: &FlowModel, u: &[f64], exact: &dyn Fn(&[f64]) -> f64) -> f64 {
 }
 
 /// Least-squares slope of log(err) against log(h).
-fn slope(h: &[f64], e: &[f64]) -> f64 {
+pub(crate) fn slope(h: &[f64], e: &[f64]) -> f64 {
     let n = h.len() as f64;
     let (lx, ly): (Vec<f64>, Vec<f64>) = h.iter().zip(e).map(|(h, e)| (h.ln(), e.ln())).unzip();
     let (mx, my) = (lx.iter().sum::<f64>() / n, ly.iter().sum::<f64>() / n);
@@ -228,6 +228,7 @@ fn thermal_cfg(nx: usize, length: f64) -> FlowConfig {
         density: 1.0,
         heat_capacity: 1.0,
         conductivity: 1.0,
+        heat_source: None,
     });
     cfg.initial.temperature = Some(300.0);
     cfg
@@ -312,6 +313,7 @@ fn fk_cfg(delta: f64, e_ratio: f64, b: f64) -> (FlowConfig, f64) {
         exponent_m: 0.0,
         heat_of_reaction: qdot,
         gas_generation: 0.0,
+        depletion_scale: None,
     });
     (cfg, scale)
 }
@@ -420,6 +422,7 @@ fn newton_jacobian_matches_finite_differences() {
         exponent_m: 1.2,
         heat_of_reaction: 1e5,
         gas_generation: 0.3,
+        depletion_scale: None,
     });
     cfg.boundary = vec![
         bc("left", BcKind::TotalFlux, 1e-6),

@@ -143,9 +143,17 @@ pub struct RegionConfig {
     /// κ, W/(m K).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub conductivity: Option<f64>,
+    /// Volumetric heat source q''' of the region's cells, W/m³ (thermal): a number or a
+    /// `[[t, q], ...]` time table (t in s), replacing `thermal.heat_source` there.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub heat_source: Option<Value>,
 }
 
-/// Heat conduction `ρ C_p ∂T/∂t − div(κ grad T) = ρ q̇ S` (no advection term).
+/// Heat conduction `ρ C_p ∂T/∂t − div(κ grad T) = ρ q̇ S + q'''` (no advection term).
+///
+/// The capacity `ρ C_p` is lumped (row sums of the consistent matrix: `Σ ρC_p ∫ N_i` at
+/// node i), as are the reaction and species terms, so a uniform body stays uniform and no
+/// node passes the adiabatic bound `T0 + q̇ X0 / C_p`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ThermalConfig {
@@ -155,6 +163,14 @@ pub struct ThermalConfig {
     pub heat_capacity: f64,
     /// Conductivity κ, W/(m K) (> 0).
     pub conductivity: f64,
+    /// Volumetric heat source q''', W/m³ (default none): a number, or a `[[t, q], ...]`
+    /// time table (t in s, strictly increasing; linear in between, held constant beyond
+    /// the ends). `regions.<name>.heat_source` replaces it in a region. Each sub-step
+    /// deposits the exact integral of q''' over the step (its mean over the step, as the
+    /// table gives it), so the heat put in is `∫ q''' dt` times the volume whatever the
+    /// step sizes.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub heat_source: Option<Value>,
 }
 
 /// Rate `S = A exp(−E/(R T)) (p/p0)^r X^n (1 − aX)^m`, 1/s.
@@ -186,6 +202,12 @@ pub struct ReactionConfig {
     /// Gas generation β (default 0); the fluid source is `β S`, 1/s.
     #[serde(default)]
     pub gas_generation: f64,
+    /// Depletion scale X_ε of the factor `φ(X) = 1 − exp(−X/X_ε)` that takes the rate
+    /// smoothly to 0 as the reactant runs out (every order n, also n = 0), - (in (0, 0.01];
+    /// default 1e-6). The rate is unchanged (to the last bit) for X > ~37 X_ε; see the
+    /// `chemistry` module for its effect on the closed forms.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub depletion_scale: Option<f64>,
 }
 
 fn default_p0() -> f64 {
@@ -195,12 +217,15 @@ fn one() -> f64 {
     1.0
 }
 
-/// Default Newton tolerance (scaled residual and update, see `FlowModel`).
-pub const DEFAULT_NEWTON_TOLERANCE: f64 = 1e-8;
+/// Default Newton tolerance (scaled residual and update, relative to each field's
+/// magnitude). 1e-10 keeps the energy budget closed to ~1e-8 over thousands of steps.
+pub const DEFAULT_NEWTON_TOLERANCE: f64 = 1e-10;
 /// Default Newton iteration limit per step.
 pub const DEFAULT_MAX_NEWTON_ITERATIONS: u32 = 20;
 /// Default growth factor of Δt after an accepted step.
 pub const DEFAULT_STEP_GROWTH: f64 = 1.5;
+/// Default reaction tolerance (`time.reaction_tolerance`).
+pub const DEFAULT_REACTION_TOLERANCE: f64 = 2e-5;
 
 /// Time stepping.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -211,18 +236,29 @@ pub struct TimeConfig {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_step: Option<f64>,
     /// Smallest sub-step the Newton step control may cut to, s (> 0; default 1e-9 of the
-    /// window).
+    /// window). A step at `min_step` is accepted whatever its reaction timing error; a
+    /// Newton failure there fails the window.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub min_step: Option<f64>,
-    /// Newton tolerance (default 1e-8).
+    /// Newton tolerance, relative to each field's magnitude (default 1e-10): the update or
+    /// the Jacobi-scaled residual below `tol · (max |u| + floor)` (floors 1 Pa, 1 K, 1).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub newton_tolerance: Option<f64>,
     /// Newton iteration limit per step (default 20).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_newton_iterations: Option<u32>,
-    /// Growth factor of Δt after an accepted Newton step, in (1, 2] (default 1.5).
+    /// Largest growth factor of Δt after an accepted Newton step, in (1, 2] (default 1.5).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub step_growth: Option<f64>,
+    /// Timing tolerance of the reaction, - (in (0, 1); default 2e-5; with `[reaction]`):
+    /// each sub-step may shift the reaction's progress at a node (backward Euler takes the
+    /// rate at the step's end for the whole step) by at most this fraction of the model
+    /// time t (t from 0). The time of an ignition is then accurate to about
+    /// `(π/2) sqrt(tol / 2)` relative (0.5 % by default); the runaway itself is stepped at
+    /// `Δt ≤ 0.25 / λ` (λ the local runaway growth rate), the consumption at `Δt S ≤ 0.2`.
+    /// See `flow_server`'s `stepping` module for the controller.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reaction_tolerance: Option<f64>,
 }
 
 /// Initial state.
@@ -293,7 +329,9 @@ pub struct BoundaryConfig {
 /// of `qoi.csv`.
 ///
 /// Besides the fixed kinds (`boundary_flux`, `point_pressure`, `boundary_mean_pressure`,
-/// `boundary_heat_flux`), three probe kinds follow any field of [`ProbeField`] (`field =
+/// `boundary_heat_flux`) and the energy budget (`heat_stored`, `reaction_heat`,
+/// `boundary_heat`, `source_heat`, cumulative since t = 0, J/m in 2D, J in 3D), three
+/// probe kinds follow any field of [`ProbeField`] (`field =
 /// "pressure"` (Pa), `"temperature"` (K, needs `[thermal]`), `"conversion"` (-, 1 − X,
 /// needs `[reaction]`), `"permeability"` (m², per cell)); a probe's unit is its field's:
 ///
@@ -317,6 +355,15 @@ pub struct BoundaryConfig {
 /// field = "pressure"
 /// stat = "mean"
 /// tag = "inner"
+///
+/// [[qoi]]                        # energy budget: stored = reaction + boundary + source
+/// name = "E_stored"
+/// kind = "heat_stored"           # also "reaction_heat", "source_heat"
+///
+/// [[qoi]]
+/// name = "E_wall"
+/// kind = "boundary_heat"         # heat in through `tag`; absent: all boundaries
+/// tag = "right"
 /// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
@@ -379,6 +426,41 @@ pub enum QoiConfig {
         /// the whole mesh.
         #[serde(default, skip_serializing_if = "Option::is_none")]
         region: Option<String>,
+    },
+    /// Heat stored in the body since t = 0, J/m (2D, per unit depth) or J (3D):
+    /// `Σ_i C_i (T_i − T_i(0))` with the lumped capacity `C_i = Σ_cells ρ C_p ∫ N_i` that
+    /// the energy equation uses, and `T_i(0)` the initial nodal temperature
+    /// (`initial.temperature`; a Dirichlet node its boundary value at t = 0). Needs
+    /// `[thermal]`. On the discrete solution `heat_stored = reaction_heat + boundary_heat +
+    /// source_heat` (all boundaries) to the Newton tolerance.
+    HeatStored {
+        /// Column name in the QoI output.
+        name: String,
+    },
+    /// Heat released by the reaction since t = 0, J/m (2D) or J (3D): the sum over the
+    /// accepted sub-steps of `Δt Σ_i q̇ (Σ_cells ρ ∫ N_i) S_i` with the rate at the end of
+    /// each step (the term backward Euler integrates). Needs `[thermal]` and `[reaction]`.
+    ReactionHeat {
+        /// Column name in the QoI output.
+        name: String,
+    },
+    /// Heat that entered the body through its boundary since t = 0, positive inward, J/m
+    /// (2D) or J (3D): through the boundary `tag`, or through every thermal condition
+    /// without `tag`. Per sub-step `Δt` times the inflow at its end: Dirichlet: the
+    /// consistent nodal reactions; `total_flux`: the prescribed total; Robin:
+    /// `−∫ h (T − T_ambient) dΓ`; natural boundaries: 0. Needs `[thermal]`.
+    BoundaryHeat {
+        /// Column name in the QoI output.
+        name: String,
+        /// Boundary tag; absent: all boundaries.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        tag: Option<String>,
+    },
+    /// Heat put in by the volumetric heat sources (`heat_source`) since t = 0,
+    /// `∫∫ q''' dV dt`, J/m (2D) or J (3D). Needs `[thermal]`.
+    SourceHeat {
+        /// Column name in the QoI output.
+        name: String,
     },
     /// A statistic of a field over a tagged boundary, in the field's unit. `mean`:
     /// measure-weighted, `∫_Γ u dΓ / |Γ|` (as `boundary_mean_pressure`; a cell field takes
@@ -466,7 +548,11 @@ impl QoiConfig {
             | QoiConfig::BoundaryHeatFlux { name, .. }
             | QoiConfig::Point { name, .. }
             | QoiConfig::Region { name, .. }
-            | QoiConfig::Boundary { name, .. } => name,
+            | QoiConfig::Boundary { name, .. }
+            | QoiConfig::HeatStored { name }
+            | QoiConfig::ReactionHeat { name }
+            | QoiConfig::BoundaryHeat { name, .. }
+            | QoiConfig::SourceHeat { name } => name,
         }
     }
 }

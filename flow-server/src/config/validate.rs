@@ -58,8 +58,14 @@ impl FlowConfig {
             if let Some(v) = r.source {
                 finite(&key("source"), v)?;
             }
+            if let Some(q) = &r.heat_source {
+                q.validate(&key("heat_source"))?;
+            }
             if self.thermal.is_none()
-                && (r.density.is_some() || r.heat_capacity.is_some() || r.conductivity.is_some())
+                && (r.density.is_some()
+                    || r.heat_capacity.is_some()
+                    || r.conductivity.is_some()
+                    || r.heat_source.is_some())
             {
                 return Err(ConfigError::new(
                     format!("regions.{name}"),
@@ -71,6 +77,9 @@ impl FlowConfig {
             positive("thermal.density", th.density)?;
             positive("thermal.heat_capacity", th.heat_capacity)?;
             positive("thermal.conductivity", th.conductivity)?;
+            if let Some(q) = &th.heat_source {
+                q.validate("thermal.heat_source")?;
+            }
         }
         if let Some(r) = &self.reaction {
             non_negative("reaction.prefactor", r.prefactor)?;
@@ -82,6 +91,14 @@ impl FlowConfig {
             non_negative("reaction.exponent_m", r.exponent_m)?;
             finite("reaction.heat_of_reaction", r.heat_of_reaction)?;
             finite("reaction.gas_generation", r.gas_generation)?;
+            if let Some(e) = r.depletion_scale {
+                if !(e > 0.0 && e <= 0.01) {
+                    return Err(ConfigError::new(
+                        "reaction.depletion_scale",
+                        format!("must be in (0, 0.01], got {e}"),
+                    ));
+                }
+            }
         }
         let t = &self.time;
         if let Some(h) = t.max_step {
@@ -115,6 +132,14 @@ impl FlowConfig {
                 return Err(ConfigError::new(
                     "time.step_growth",
                     format!("must be in (1, 2], got {g}"),
+                ));
+            }
+        }
+        if let Some(tol) = t.reaction_tolerance {
+            if !(tol > 0.0 && tol < 1.0) {
+                return Err(ConfigError::new(
+                    "time.reaction_tolerance",
+                    format!("must be in (0, 1), got {tol}"),
                 ));
             }
         }
@@ -239,6 +264,24 @@ impl FlowConfig {
                         ));
                     }
                 }
+                QoiConfig::HeatStored { .. } | QoiConfig::SourceHeat { .. } => {
+                    self.needs_thermal(i)?;
+                }
+                QoiConfig::ReactionHeat { .. } => {
+                    self.needs_thermal(i)?;
+                    if self.reaction.is_none() {
+                        return Err(ConfigError::new(
+                            format!("qoi[{i}].kind"),
+                            "reaction_heat needs a [reaction] table",
+                        ));
+                    }
+                }
+                QoiConfig::BoundaryHeat { tag, .. } => {
+                    self.needs_thermal(i)?;
+                    if let Some(tag) = tag {
+                        known(format!("qoi[{i}].tag"), tag)?;
+                    }
+                }
                 QoiConfig::PointPressure { point, .. } => self.check_point(i, point)?,
                 QoiConfig::Point { field, point, .. } => {
                     self.probe_field(i, field)?;
@@ -267,6 +310,23 @@ impl FlowConfig {
                     known(format!("qoi[{i}].tag"), tag)?;
                 }
             }
+        }
+        Ok(())
+    }
+
+    /// `qoi[i].kind` is an energy-budget kind: it needs `[thermal]`.
+    fn needs_thermal(&self, i: usize) -> Result<(), ConfigError> {
+        if self.thermal.is_none() {
+            let kind = match &self.qoi[i] {
+                QoiConfig::HeatStored { .. } => "heat_stored",
+                QoiConfig::ReactionHeat { .. } => "reaction_heat",
+                QoiConfig::BoundaryHeat { .. } => "boundary_heat",
+                _ => "source_heat",
+            };
+            return Err(ConfigError::new(
+                format!("qoi[{i}].kind"),
+                format!("{kind} needs a [thermal] table"),
+            ));
         }
         Ok(())
     }
@@ -339,7 +399,12 @@ impl FlowConfig {
                 QoiConfig::BoundaryFlux { tag: t, .. }
                 | QoiConfig::BoundaryMeanPressure { tag: t, .. }
                 | QoiConfig::BoundaryHeatFlux { tag: t, .. }
-                | QoiConfig::Boundary { tag: t, .. } => tag(format!("qoi[{i}].tag"), t)?,
+                | QoiConfig::Boundary { tag: t, .. }
+                | QoiConfig::BoundaryHeat { tag: Some(t), .. } => tag(format!("qoi[{i}].tag"), t)?,
+                QoiConfig::HeatStored { .. }
+                | QoiConfig::ReactionHeat { .. }
+                | QoiConfig::BoundaryHeat { tag: None, .. }
+                | QoiConfig::SourceHeat { .. } => {}
                 QoiConfig::PointPressure { point, .. } | QoiConfig::Point { point, .. } => {
                     if point.len() != mesh.dim {
                         return Err(ConfigError::new(

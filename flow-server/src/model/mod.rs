@@ -98,12 +98,16 @@ pub(crate) struct Params {
     pub(crate) newton_tol: f64,
     pub(crate) max_newton: u32,
     pub(crate) growth: f64,
+    /// `time.reaction_tolerance`.
+    pub(crate) reaction_tol: f64,
     pub(crate) bcs: Vec<Bc>,
     pub(crate) qois: Vec<QoiPlan>,
     /// `[thermal]` is on (the state has a temperature).
     pub(crate) thermal: bool,
     /// `[reaction]` is on (the state has a mass fraction).
     pub(crate) reaction: bool,
+    /// Initial nodal temperature (the reference of `heat_stored`; empty without thermal).
+    pub(crate) t_init: Vec<f64>,
 }
 
 /// Everything rebuildable from the parameters, the mesh and the state.
@@ -255,9 +259,11 @@ impl FlowModel {
         };
         let mut m_full = vec![0.0; pattern.nnz()];
         let mut kt_full = vec![0.0; if th.is_some() { pattern.nnz() } else { 0 }];
-        let mut mt_full = kt_full.clone();
         let mut lumped = vec![0.0; nn];
         let mut rho_lumped = vec![0.0; if th.is_some() { nn } else { 0 }];
+        let mut cap_lumped = rho_lumped.clone();
+        let (source_values, source_group) = crate::energy::source_groups(cfg, &mesh);
+        let mut source_weights = vec![vec![0.0; nn]; source_values.len()];
         let mut f_src = vec![0.0; nn];
         let cell_volume: Vec<f64> = (0..nc).map(|c| mesh.cell_volume(c)).collect();
         let mut coords = [0.0; MAX_NODES_PER_CELL * MAX_DIM];
@@ -280,7 +286,6 @@ impl FlowModel {
                 m_full[pos] += ss[c] * mass[k];
                 if th.is_some() {
                     kt_full[pos] += kappa[c] * ke[k];
-                    mt_full[pos] += rho_cp[c] * mass[k];
                 }
             }
             for (a, &n) in nodes.iter().enumerate() {
@@ -289,6 +294,10 @@ impl FlowModel {
                 f_src[n as usize] += src[c] * nint;
                 if th.is_some() {
                     rho_lumped[n as usize] += rho[c] * nint;
+                    cap_lumped[n as usize] += rho_cp[c] * nint;
+                }
+                if let Some(g) = source_group[c] {
+                    source_weights[g][n as usize] += nint;
                 }
                 if gravity_on {
                     elem_grav[c * npc + a] = cfg.fluid.density
@@ -365,8 +374,9 @@ impl FlowModel {
                 &is_dirichlet,
                 &t_dirichlet,
                 kt_full,
-                mt_full,
+                cap_lumped,
                 rho_lumped,
+                crate::energy::heat_sources(source_values, source_weights),
             )?)
         } else {
             None
@@ -384,6 +394,10 @@ impl FlowModel {
         };
         let red_values = vec![0.0; reduced.row_idx.len()];
 
+        let n_thermal_bcs = bcs
+            .iter()
+            .filter(|b| b.field == BcField::Temperature)
+            .count();
         let par = Params {
             viscosity: cfg.fluid.viscosity,
             perm_model: cfg.rock.permeability_model,
@@ -404,10 +418,15 @@ impl FlowModel {
                 .time
                 .step_growth
                 .unwrap_or(crate::config::DEFAULT_STEP_GROWTH),
+            reaction_tol: cfg
+                .time
+                .reaction_tolerance
+                .unwrap_or(crate::config::DEFAULT_REACTION_TOLERANCE),
             bcs,
             qois,
             thermal: cfg.thermal.is_some(),
             reaction: cfg.reaction.is_some(),
+            t_init: if th.is_some() { temp.clone() } else { vec![] },
             k0,
             kf,
         };
@@ -423,6 +442,10 @@ impl FlowModel {
             committed_strain: vec![0.0; nc],
             next_step: None,
             factored_inv_dt: None,
+            heat: par.thermal.then(|| crate::energy::HeatBudget {
+                boundary: vec![0.0; n_thermal_bcs],
+                ..Default::default()
+            }),
             pressure: p,
         };
         let cache = Caches {

@@ -107,26 +107,14 @@ impl FlowModel {
     pub fn boundary_heat_flux(&self, tag: &str) -> Option<f64> {
         let c = self.cache.coupled.as_ref()?;
         let temp = self.state.temperature.as_deref()?;
-        let time = self.state.time;
         let bc = self
             .par
             .bcs
             .iter()
             .find(|b| b.tag == tag && b.field == BcField::Temperature);
         match bc {
-            Some(b) if b.kind == BcKind::Dirichlet => Some(
-                -b.owned_nodes
-                    .iter()
-                    .map(|&i| c.reaction(Field::T, i))
-                    .sum::<f64>(),
-            ),
-            Some(b) if b.kind == BcKind::TotalFlux => Some(-b.value.at(time)),
-            Some(b) if b.kind == BcKind::Robin => {
-                let amb = b.value.at(time);
-                let mt: f64 = b.facet_mass.iter().map(|&(_, j, m)| m * temp[j]).sum();
-                Some(b.h * (mt - amb * b.measure))
-            }
-            _ => self.mesh.boundary(tag).map(|_| 0.0),
+            Some(b) => Some(-crate::energy::thermal_inflow(b, c, temp, self.state.time)),
+            None => self.mesh.boundary(tag).map(|_| 0.0),
         }
     }
 

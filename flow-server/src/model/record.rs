@@ -203,6 +203,7 @@ mod tests {
             density: 2000.0,
             heat_capacity: 1000.0,
             conductivity: 2.0,
+            heat_source: None,
         });
         cfg.reaction = Some(ReactionConfig {
             prefactor: 1.0,
@@ -214,6 +215,7 @@ mod tests {
             exponent_m: 0.0,
             heat_of_reaction: 0.0,
             gas_generation: 0.0,
+            depletion_scale: None,
         });
         cfg.initial.temperature = Some(300.0);
         cfg.initial.mass_fraction = Some(0.75);

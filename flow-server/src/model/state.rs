@@ -37,6 +37,8 @@ pub struct FlowState {
     /// changed since, 1/s. A step whose 1/Δt agrees with it to a relative 1e-10 uses it
     /// exactly (and reuses the factorisation).
     pub factored_inv_dt: Option<f64>,
+    /// The cumulative heat budget since t = 0 (with `[thermal]`).
+    pub heat: Option<crate::energy::HeatBudget>,
 }
 
 impl FlowState {
@@ -149,6 +151,26 @@ impl FlowModel {
             ("committed_strain", &state.committed_strain),
         ] {
             check_len(field, v.len(), nc)?;
+        }
+        let n_thermal = self
+            .par
+            .bcs
+            .iter()
+            .filter(|b| b.field == crate::config::BcField::Temperature)
+            .count();
+        match (&state.heat, self.par.thermal) {
+            (Some(h), true) => check_len("heat.boundary", h.boundary.len(), n_thermal)?,
+            (None, false) => {}
+            (Some(_), false) => {
+                return Err(snapshot_error(
+                    "`heat` is present but the model has no [thermal]",
+                ))
+            }
+            (None, true) => {
+                return Err(snapshot_error(
+                    "`heat` is missing but the model has [thermal]",
+                ))
+            }
         }
         if !state.time.is_finite() {
             return Err(snapshot_error(format!("`time` is {}", state.time)));
