@@ -222,3 +222,72 @@ fn the_thiem_example_matches_the_closed_form_and_grading_helps() {
     );
     assert!(uniform.0 > 10.0 * log.0, "{errors:?}");
 }
+
+/// `configs/cookoff_slab.toml`, the flow-server alone with its default time settings: a
+/// slab heated past Frank-Kamenetskii criticality ignites, burns out completely, and the
+/// energy budget (stored = released + wall) closes in every window.
+#[test]
+fn the_cookoff_slab_ignites_burns_out_and_balances_its_energy() {
+    let case = Case::new("cookoff-slab");
+    let text = std::fs::read_to_string(configs_dir().join("cookoff_slab.toml")).unwrap();
+    assert!(
+        !text.contains("[flow.time]"),
+        "the example uses the default time settings"
+    );
+    let config = case.write_config(&text);
+    let out = case.run(&config);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert_eq!(summary(&case.out())["status"], "completed");
+    let (_, cols) = read_qoi(&case.out());
+    let t_max = cols["flow.max_temperature [K]"]
+        .iter()
+        .copied()
+        .fold(0.0, f64::max);
+    assert!(t_max > 1500.0, "the slab must ignite: hottest {t_max} K");
+    let conversion = *cols["flow.mean_conversion [-]"].last().unwrap();
+    assert!(
+        conversion >= 0.999,
+        "burn-out: mean conversion {conversion}"
+    );
+    let stored = &cols["flow.heat_stored [J/m]"];
+    let released = &cols["flow.reaction_heat [J/m]"];
+    let wall = &cols["flow.wall_heat [J/m]"];
+    for w in 0..stored.len() {
+        let scale = stored[w].abs().max(released[w].abs()).max(wall[w].abs());
+        let residual = (stored[w] - released[w] - wall[w]).abs() / scale;
+        assert!(
+            residual < 1e-6,
+            "window {}: energy balance {residual:e}",
+            w + 1
+        );
+    }
+    // Full conversion releases q ρ V: 2e6 J/kg · 1800 kg/m³ · 1e-5 m² per metre of depth.
+    let total = 2.0e6 * 1800.0 * 0.01 * 0.001;
+    let last = *released.last().unwrap();
+    assert!(
+        (last - total).abs() < 1e-3 * total,
+        "released {last} J/m of {total}"
+    );
+}
+
+/// `configs/bar_traction.toml`, the solid-server alone: a bar under an end traction
+/// against uniaxial stress (ε = σ/E, u_end = σ(L − a)/E, reaction −σh).
+#[test]
+fn the_bar_under_traction_stretches_by_sigma_l_over_e() {
+    let case = Case::new("bar-traction");
+    let text = std::fs::read_to_string(configs_dir().join("bar_traction.toml")).unwrap();
+    let config = case.write_config(&text);
+    let out = case.run(&config);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let (_, cols) = read_qoi(&case.out());
+    let (sigma, e) = (1.0e6, 9.0 * 1.0e10 * 6.0e9 / (3.0 * 1.0e10 + 6.0e9));
+    let u_end = cols["solid.u_end [m]"][0] / (sigma * 0.039 / e);
+    let eps = cols["solid.eps_xx [-]"][0] / (sigma / e);
+    let reaction = cols["solid.reaction_left [N/m]"][0] / (-sigma * 0.006);
+    assert!((u_end - 1.0).abs() < 0.02, "u_end / (σ(L − a)/E) = {u_end}");
+    assert!((eps - 1.0).abs() < 0.02, "ε / (σ/E) = {eps}");
+    assert!(
+        (reaction - 1.0).abs() < 1e-6,
+        "reaction / (−σh) = {reaction}"
+    );
+}
