@@ -11,6 +11,11 @@
 //! velocity Verlet with Δt = 5e-8 s. Each of our runs is a child process of its
 //! own (`--single`) so its peak RSS is its own.
 //!
+//! Our runs come twice: with `correction = "none"` (plain LPS, the LAMMPS parity run:
+//! same broken bonds) and with the default position-aware correction (other weights, so
+//! another crack; it runs the portable loops, never the AVX-512 ones). Each gets its own
+//! ratio to LAMMPS.
+//!
 //! LAMMPS's pair time also holds its short-range contact forces, which we do not
 //! compute. The `LAMMPS no contact` row separates them: the same input with
 //! `neigh_modify exclude type 1 1` before the timed run, which empties the contact
@@ -24,6 +29,7 @@ use anyhow::{bail, Context, Result};
 use clap::Parser;
 use continua_bench::peak_rss_mb;
 use serde::{Deserialize, Serialize};
+use solid_server::config::Correction;
 use solid_server::{SolidConfig, SolidModel};
 
 const A: f64 = 5.0e-4;
@@ -39,6 +45,12 @@ struct Args {
     /// LAMMPS runner (installs Debian's lammps if missing); empty to skip LAMMPS.
     #[arg(long, default_value = "../shared/bench/lammps/run.sh")]
     lammps: String,
+    /// Our corrections to run (`none` = plain LPS, the LAMMPS parity run;
+    /// `position_aware` = the default correction).
+    #[arg(long, value_delimiter = ',', default_value = "none,position_aware")]
+    corrections: Vec<String>,
+    #[arg(long, hide = true, default_value = "none")]
+    correction: String,
     #[arg(long, hide = true)]
     single: bool,
     #[arg(long, hide = true, default_value_t = 40)]
@@ -81,9 +93,19 @@ impl Run {
     }
 }
 
-fn single(n: usize, steps: usize) -> Result<()> {
-    let cfg: SolidConfig =
+/// The `correction` value of a command-line name.
+fn correction(name: &str) -> Result<Correction> {
+    match name {
+        "none" => Ok(Correction::None),
+        "position_aware" | "pals" => Ok(Correction::PositionAware),
+        _ => bail!("unknown correction `{name}` (none, position_aware)"),
+    }
+}
+
+fn single(n: usize, steps: usize, corr: &str) -> Result<()> {
+    let mut cfg: SolidConfig =
         toml::from_str(&solid_server::anchor::lammps_plate(n, NZ)).context("plate config")?;
+    cfg.model.correction = correction(corr)?;
     cfg.validate().map_err(|e| anyhow::anyhow!("{e}"))?;
     let mut model = SolidModel::new(&cfg, None)?;
     let layout = {
@@ -122,7 +144,7 @@ fn single(n: usize, steps: usize) -> Result<()> {
     Ok(())
 }
 
-fn ours(n: usize, steps: usize, threads: usize) -> Result<Run> {
+fn ours(n: usize, steps: usize, threads: usize, corr: &str) -> Result<Run> {
     let out = Command::new(std::env::current_exe()?)
         .args([
             "--single",
@@ -130,6 +152,8 @@ fn ours(n: usize, steps: usize, threads: usize) -> Result<Run> {
             &n.to_string(),
             "--steps",
             &steps.to_string(),
+            "--correction",
+            corr,
         ])
         .env("RAYON_NUM_THREADS", threads.to_string())
         .output()?;
@@ -225,7 +249,10 @@ fn lammps(script: &str, n: usize, steps: usize, ranks: usize) -> Result<Run> {
 fn main() -> Result<()> {
     let args = Args::parse();
     if args.single {
-        return single(args.n, args.steps);
+        return single(args.n, args.steps, &args.correction);
+    }
+    for c in &args.corrections {
+        correction(c)?;
     }
     let mut table = String::new();
     writeln!(table, "| n | particles | directed bonds | steps | code | threads/ranks | loop s | bond-updates/s | per core | speedup 2 vs 1 | peak B/particle | broken bonds | damage sum | sites d>0.3 | crack tip (sites) |")?;
@@ -241,9 +268,15 @@ fn main() -> Result<()> {
             .and_then(|(n, s)| Some((n.parse::<usize>().ok()?, s.parse::<usize>().ok()?)))
             .with_context(|| format!("case `{case}` is not n:steps"))?;
         let mut rows: Vec<(String, usize, Run)> = Vec::new();
-        for threads in [1, 2] {
-            eprintln!("ours n={n} steps={steps} threads={threads} ...");
-            rows.push(("continua".into(), threads, ours(n, steps, threads)?));
+        for corr in &args.corrections {
+            for threads in [1, 2] {
+                eprintln!("ours ({corr}) n={n} steps={steps} threads={threads} ...");
+                rows.push((
+                    format!("continua ({corr})"),
+                    threads,
+                    ours(n, steps, threads, corr)?,
+                ));
+            }
         }
         if !args.lammps.is_empty() {
             for ranks in [1, 2] {
@@ -269,12 +302,14 @@ fn main() -> Result<()> {
         if let Some(l) = rows.iter().find_map(|(_, _, r)| r.layout) {
             layouts.push((n, l));
         }
-        if let (Some(o), Some(l), Some(lc)) = (
-            per_core("continua", 1),
-            per_core("LAMMPS", 1),
-            per_core("LAMMPS no contact", 1),
-        ) {
-            ratios.push((n, o / l, o / lc));
+        for corr in &args.corrections {
+            if let (Some(o), Some(l), Some(lc)) = (
+                per_core(&format!("continua ({corr})"), 1),
+                per_core("LAMMPS", 1),
+                per_core("LAMMPS no contact", 1),
+            ) {
+                ratios.push((n, corr.clone(), o / l, o / lc));
+            }
         }
         for (code, t, r) in &rows {
             let speedup = if *t == 2 {
@@ -311,8 +346,8 @@ fn main() -> Result<()> {
             l.bond_store_bytes_per_particle
         );
     }
-    for (n, r, rc) in ratios {
-        println!("n={n}: continua / LAMMPS bond-updates per second per core (1 thread vs 1 rank) = {r:.2}x ({rc:.2}x against LAMMPS without its contact forces)");
+    for (n, corr, r, rc) in ratios {
+        println!("n={n}: continua ({corr}) / LAMMPS bond-updates per second per core (1 thread vs 1 rank) = {r:.2}x ({rc:.2}x against LAMMPS without its contact forces)");
     }
     Ok(())
 }

@@ -1,7 +1,8 @@
 //! The LAMMPS peri/lps anchor problem (`shared/bench/lammps/in.lps_plate`) as a `[solid]`
 //! table: one definition shared by the anchor tests and the `solid-bench` benchmark.
 //! Simple cubic lattice of spacing a = 0.5 mm, n x (n+1) x nz sites, the notch row
-//! deleted, δ = 3.015a, ω = 1/r, LAMMPS's partial volume, K = 12 GPa, μ = 9 GPa,
+//! deleted, δ = 3.015a, ω = 1/r, LAMMPS's partial volume, plain LPS (`correction =
+//! "none"`, for parity), K = 12 GPa, μ = 9 GPa,
 //! s0 = 5e-4, the uniaxial-stress pre-strain ε0 = 4e-4 about the lattice centre, grips
 //! (3 rows at each end) held, velocity Verlet with Δt = 5e-8 s.
 
@@ -42,6 +43,7 @@ critical_stretch = 5.0e-4
 horizon = {delta:e}
 influence = "inverse_distance"
 partial_volume = "lammps"
+correction = "none"
 [integrator]
 kind = "verlet"
 time_step = 5.0e-8

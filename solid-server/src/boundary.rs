@@ -1,6 +1,7 @@
 //! Boundary conditions on particle sets: a compact list of constrained degrees of freedom
 //! (only constrained dofs cost memory), a dense body-force field when one is configured,
-//! and initial velocities.
+//! and initial velocities. Traction and pressure loads are built by [`crate::traction`]
+//! on the same sets ([`select`]).
 
 use crate::config::{BoundaryConfig, BoundaryKind, ConfigError};
 
@@ -24,7 +25,7 @@ pub enum Rule {
 }
 
 /// Piecewise-linear value and slope of a table at t (constant beyond the ends).
-fn interp(tab: &[[f64; 2]], t: f64) -> (f64, f64) {
+pub(crate) fn interp(tab: &[[f64; 2]], t: f64) -> (f64, f64) {
     if t <= tab[0][0] {
         return (tab[0][1], 0.0);
     }
@@ -109,10 +110,48 @@ pub struct BoundarySetup {
     pub initial_velocity: Vec<(usize, Vec<f64>)>,
 }
 
-/// Builds the constraints. A particle is selected by its reference position in the
-/// inclusive `region` box widened by `tol` (m), or by its block (`block_names[id]`).
-/// Boundaries apply in order; where sets overlap, the later entry wins per component.
-/// A set that selects no particle is an error naming `boundary[i].region` (or `.block`).
+/// The particles boundary `bi` selects, ascending: by reference position in the inclusive
+/// `region` box widened by `tol` (m), or by block (`block_names[id]`). An empty set is an
+/// error naming `boundary[bi].region` (or `.block`).
+pub fn select(
+    dim: usize,
+    positions: &[f64],
+    block_ids: &[u32],
+    block_names: &[String],
+    bi: usize,
+    b: &BoundaryConfig,
+    tol: f64,
+) -> Result<Vec<usize>, ConfigError> {
+    let n = positions.len() / dim;
+    let block = b
+        .block
+        .as_ref()
+        .map(|name| block_names.iter().position(|s| s == name).map(|k| k as u32));
+    let selected: Vec<usize> = (0..n)
+        .filter(|&i| match (&b.region, block) {
+            (Some(r), _) => r.contains(&positions[i * dim..(i + 1) * dim], tol),
+            (None, Some(Some(id))) => block_ids[i] == id,
+            _ => false,
+        })
+        .collect();
+    if selected.is_empty() {
+        let k = if b.region.is_some() {
+            "region"
+        } else {
+            "block"
+        };
+        return Err(ConfigError::new(
+            format!("boundary[{bi}].{k}"),
+            format!("selects no particle (boundary `{}`)", b.name),
+        ));
+    }
+    Ok(selected)
+}
+
+/// Builds the constraints, body forces and initial velocities (traction and pressure are
+/// [`crate::traction`]'s). Particles are selected by [`select`]. Boundaries apply in
+/// order; where sets overlap, the later entry wins per component. A set that selects no
+/// particle is an error naming `boundary[i].region` (or `.block`).
 pub fn build_constraints(
     dim: usize,
     positions: &[f64],
@@ -127,28 +166,7 @@ pub fn build_constraints(
     let mut body: Option<Vec<f64>> = None;
     let mut init_v = Vec::new();
     for (bi, b) in boundaries.iter().enumerate() {
-        let block = b
-            .block
-            .as_ref()
-            .map(|name| block_names.iter().position(|s| s == name).map(|k| k as u32));
-        let selected: Vec<usize> = (0..n)
-            .filter(|&i| match (&b.region, block) {
-                (Some(r), _) => r.contains(&positions[i * dim..(i + 1) * dim], tol),
-                (None, Some(Some(id))) => block_ids[i] == id,
-                _ => false,
-            })
-            .collect();
-        if selected.is_empty() {
-            let k = if b.region.is_some() {
-                "region"
-            } else {
-                "block"
-            };
-            return Err(ConfigError::new(
-                format!("boundary[{bi}].{k}"),
-                format!("selects no particle (boundary `{}`)", b.name),
-            ));
-        }
+        let selected = select(dim, positions, block_ids, block_names, bi, b, tol)?;
         let comp = || -> Result<usize, ConfigError> {
             b.component.map(|c| c.index()).ok_or_else(|| {
                 ConfigError::new(
@@ -215,6 +233,7 @@ pub fn build_constraints(
                     init_v.push((i, v.clone()));
                 }
             }
+            BoundaryKind::Traction | BoundaryKind::Pressure => {}
         }
     }
     let list = rule_of
@@ -313,6 +332,7 @@ mod tests {
             rate: None,
             table: None,
             vector: None,
+            normal: None,
         }
     }
 

@@ -80,7 +80,9 @@ pub fn micromodulus_3d(bulk: f64, horizon: f64) -> f64 {
 
 /// Silling & Askari (2005) stable step: min_i sqrt(2ρ_i / Σ_j V_j c_i/|ξ_ij|) over the
 /// initial families, with ρ_i and c_i the density and micromodulus of i's block (s; not
-/// multiplied by the safety factor). `f64::INFINITY` if no particle has a bond.
+/// multiplied by the safety factor). `f64::INFINITY` if no particle has a bond. With the
+/// position-aware correction the model passes c_i × the particle's stiffness ratio
+/// ([`crate::correction::PositionAware::stiffness_ratio`]).
 pub fn stable_time_step(
     bonds: &BondList,
     volumes: &[f64],

@@ -20,13 +20,16 @@
 //! locality order for mesh particles), [`neighbors`] (cell-list search, CSR families),
 //! [`bond_list`] (the model's bond store), [`kernel`] (the model's two-pass 2D/3D LPS
 //! kernels: dilatation + per-particle coefficients, then force + breaking; portable loops
-//! and AVX-512 loops chosen at run time, agreeing to a few ulp), [`lps`] and [`damage`]
+//! and AVX-512 loops chosen at run time, agreeing to a few ulp; the corrected loops of the
+//! default position-aware correction, set up by [`correction`]), [`lps`] and [`damage`]
 //! (reference kernels on f64 bonds, notches), [`integrator`] (velocity Verlet, stable
 //! step), [`boundary`], [`model`] (parameters, caches and the [`SolidState`] that
 //! [`SolidModel::snapshot`] / [`SolidModel::restore`] save and reinstall bit-exactly), and
 //! the self-contained [`random_field`], [`fragments`],
 //! [`adr`], [`fracture`] modules, wired in by the private `wiring` module (which also
-//! resolves the `point` / `region` probe QoIs of [`config::ProbeField`]s on the particles).
+//! resolves the `point` / `region` probe QoIs of [`config::ProbeField`]s, and the
+//! `reaction` / `strain` QoIs, on the particles), and [`traction`] (traction and pressure
+//! boundaries as body-force densities).
 //!
 //! Outputs: [`SolidModel::qois`] ([`QoiValue`]s) and [`SolidModel::record_fields`]
 //! (`proto::RecordField`s: displacement, velocity, damage and the dilatation θ of the
@@ -37,6 +40,7 @@ pub mod anchor;
 pub mod bond_list;
 pub mod boundary;
 pub mod config;
+pub mod correction;
 pub mod damage;
 pub mod error;
 pub mod fracture;
@@ -48,6 +52,7 @@ pub mod lps;
 pub mod model;
 pub mod neighbors;
 pub mod random_field;
+pub mod traction;
 mod wiring;
 
 pub use bond_list::BondList;

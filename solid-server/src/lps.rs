@@ -16,6 +16,9 @@
 //! with A_i = (d/m_i)(κθ_i − αp_i) − (c_d μ/m_i) θ_i/d and B_i = c_d μ/m_i
 //! ([`force_coefficients`]), the pair term is w [(A_i + A_j)|ξ| + (B_i + B_j) e] Y/|Y|.
 //!
+//! These reference kernels are plain LPS; the model's position-aware correction (the
+//! default) lives in [`crate::correction`] and [`crate::kernel`].
+//!
 //! Every kernel gathers: particle i computes only its own outputs, reading its neighbours'
 //! (θ_j, A_j, B_j), with a fixed summation order (CSR order). Results are therefore
 //! bit-identical for any rayon thread count. Sites with m_i = 0 (no family) get θ = 0 and

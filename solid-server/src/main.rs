@@ -70,7 +70,7 @@ impl Solver for SolidSolver {
                 field_spec(FieldId::Damage, n, 1),
                 field_spec(FieldId::Displacement, n, model.dim() as u32),
             ],
-            derived: Vec::new(),
+            derived: model.derived().to_vec(),
         };
         tracing::info!(
             particles = n,

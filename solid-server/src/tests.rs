@@ -26,6 +26,7 @@ fn plate(nx: usize, ny: usize, h: f64) -> SolidConfig {
             influence: Influence::One,
             partial_volume: Default::default(),
             interface: Default::default(),
+            correction: Default::default(),
         },
         integrator: IntegratorConfig::default(),
         initial: None,
@@ -66,6 +67,7 @@ fn bc(
         rate,
         table: None,
         vector: None,
+        normal: None,
     }
 }
 

@@ -25,6 +25,7 @@ critical_stretch = inf
 horizon = {d:e}
 influence = "{influence}"
 partial_volume = "{pv}"
+correction = "none"
 {extra}
 "#,
         d = 3.015 * a
@@ -206,6 +207,7 @@ critical_stretch = inf
 plane = "{plane}"
 horizon = {d:e}
 influence = "one"
+correction = "none"
 "#,
         d = 3.015 * a
     ))
@@ -434,6 +436,36 @@ fn kl_critical_stretch_stays_in_bounds_and_is_seeded() {
         .iter()
         .fold((f32::MAX, f32::MIN), |(a, b), &s| (a.min(s), b.max(s)));
     assert!(hi - lo > 0.01, "the field must vary: [{lo}, {hi}]");
+    // The summary's derived values: the retained KL eigenvalues (descending, summing to
+    // the captured fraction of the block volume), their number, the captured variance
+    // (at least the requested 0.95) and the sampled range.
+    let derived = |m: &SolidModel, name: &str| -> Vec<f64> {
+        m.derived()
+            .iter()
+            .find(|d| d.name == name)
+            .unwrap_or_else(|| panic!("no derived `{name}` in {:?}", m.derived()))
+            .values
+            .clone()
+    };
+    let lambda = derived(&m, "kl_eigenvalues");
+    assert!(lambda.windows(2).all(|w| w[0] >= w[1]), "{lambda:?}");
+    assert_eq!(derived(&m, "kl_terms"), vec![lambda.len() as f64]);
+    let captured = derived(&m, "kl_captured_variance")[0];
+    assert!((0.95..=1.0).contains(&captured), "{captured}");
+    // tr A is the volume of the coarse grid: the bounding box of the particle centres.
+    let side = |k: usize| {
+        let x = m.positions().iter().skip(k).step_by(3);
+        x.clone().copied().fold(f64::MIN, f64::max) - x.copied().fold(f64::MAX, f64::min)
+    };
+    let volume = side(0) * side(1) * side(2);
+    let sum: f64 = lambda.iter().sum();
+    assert!(
+        (sum / captured / volume - 1.0).abs() < 1e-9,
+        "Σλ / captured = {} vs the grid volume {volume}",
+        sum / captured
+    );
+    assert!((derived(&m, "critical_stretch_min")[0] - lo as f64).abs() < 1e-7);
+    assert!((derived(&m, "critical_stretch_max")[0] - hi as f64).abs() < 1e-7);
     let again = crate::test_support::model(&cfg).expect("model");
     assert_eq!(again.critical_stretch(), sc);
     let mut other = cfg.clone();
@@ -457,6 +489,12 @@ fn kl_critical_stretch_stays_in_bounds_and_is_seeded() {
     let s0 =
         crate::fracture::critical_stretch_from_energy(3, false, 100.0, 12.0e9, 9.0e9, 3.015e-3);
     assert!(m.critical_stretch().iter().all(|&s| s == s0 as f32));
+    let reported = derived(&m, "critical_stretch");
+    assert!(
+        reported.len() == 1 && (reported[0] / s0 - 1.0).abs() < 1e-12,
+        "{reported:?} vs {s0}"
+    );
+    assert_eq!(m.derived().len(), 1);
 }
 
 #[test]

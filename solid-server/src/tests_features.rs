@@ -7,7 +7,9 @@
 //! - [`mesh_particles`]: particles at mesh cell centroids;
 //! - [`fracture`]: the `interface` rule for the critical stretch of cross-block bonds, and
 //!   ADR quasi-static fracture;
-//! - [`probes`]: the `point` / `region` probe QoIs.
+//! - [`probes`]: the `point` / `region` probe QoIs;
+//! - [`traction`]: traction and pressure boundaries (total force, bars under traction,
+//!   a thick cylinder under internal pressure), the `reaction` and `strain` QoIs.
 //!
 //! This file holds what they share: the test bodies' constants and configs, and small
 //! helpers on a model.
@@ -17,6 +19,7 @@ mod influence;
 mod loads;
 mod mesh_particles;
 mod probes;
+mod traction;
 
 use crate::config::SolidConfig;
 use crate::SolidModel;
@@ -38,10 +41,22 @@ fn parse(s: &str) -> SolidConfig {
     SolidConfig::from_toml_str(s).unwrap_or_else(|e| panic!("config: {e}\n{s}"))
 }
 
+/// `correction = "none"` (the plain LPS these tests were written for) unless `extra`
+/// chooses the correction itself.
+fn plain_unless_chosen(extra: &str) -> &'static str {
+    if extra.contains("correction =") {
+        ""
+    } else {
+        "correction = \"none\""
+    }
+}
+
 /// Simple cubic lattice n × n × n of spacing [`A`] from the origin; `extra` is appended
-/// after `[model]` (model keys first, then further tables).
+/// after `[model]` (model keys first, then further tables). Plain LPS unless `extra` sets
+/// `correction` ([`plain_unless_chosen`]).
 fn cube(n: usize, influence: &str, extra: &str) -> SolidConfig {
     let l = n as f64 * A;
+    let plain = plain_unless_chosen(extra);
     parse(&format!(
         r#"[lattice]
 x = [0.0, {l:e}]
@@ -56,14 +71,17 @@ critical_stretch = inf
 [model]
 horizon = {DELTA:e}
 influence = "{influence}"
+{plain}
 {extra}
 "#
     ))
 }
 
-/// Square lattice nx × ny of spacing [`A`] from the origin (2D, `plane` given).
+/// Square lattice nx × ny of spacing [`A`] from the origin (2D, `plane` given); plain LPS
+/// unless `extra` sets `correction`.
 fn plate(nx: usize, ny: usize, plane: &str, extra: &str) -> SolidConfig {
     let (lx, ly) = (nx as f64 * A, ny as f64 * A);
+    let plain = plain_unless_chosen(extra);
     parse(&format!(
         r#"[lattice]
 x = [0.0, {lx:e}]
@@ -78,6 +96,7 @@ critical_stretch = inf
 plane = "{plane}"
 horizon = {DELTA:e}
 influence = "one"
+{plain}
 {extra}
 "#
     ))

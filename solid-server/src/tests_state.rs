@@ -138,6 +138,7 @@ critical_stretch = 1.0e-4
 plane = "stress"
 horizon = 3.015e-3
 influence = "one"
+correction = "none"
 [integrator]
 kind = "adr"
 tolerance = 1.0e-8

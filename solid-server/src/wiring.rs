@@ -1,11 +1,14 @@
 //! Glue between the model and the self-contained modules: per-particle critical stretch
 //! ([`crate::fracture`], [`crate::random_field`]), configured QoIs ([`crate::fragments`],
-//! and the `point` / `region` probes, resolved on the particles once by [`plan_qois`]),
-//! and quasi-static ADR load steps ([`crate::adr`]).
+//! the `point` / `region` probes, `reaction` and `strain`, resolved on the particles once
+//! by [`plan_qois`]), and quasi-static ADR load steps ([`crate::adr`]).
 
 use crate::adr::{bond_stiffness_sum, fictitious_density_lps, relax, AdrSettings};
 use crate::config::validate::{probe_field, probe_stat};
-use crate::config::{Covariance, MaterialConfig, Plane, ProbeField, ProbeStat, QoiConfig, QoiKind};
+use crate::config::{
+    BoundaryConfig, Covariance, MaterialConfig, Plane, ProbeField, ProbeStat, QoiConfig, QoiKind,
+    RegionConfig,
+};
 use crate::error::SolidError;
 use crate::integrator::{micromodulus_2d, micromodulus_3d};
 use crate::kernel::{self, dilatation_and_coefficients, Ctx, Soa};
@@ -14,12 +17,23 @@ use crate::random_field::{bounded, coarse_grid, KlField};
 use crate::ConfigError;
 use proto::QoiValue;
 
+/// Per-particle critical stretch of one block (pairs (particle, s_c)) and what was
+/// derived from the table for the run's summary.
+pub(crate) type BlockCriticalStretch = (Vec<(usize, f64)>, Vec<proto::DerivedValue>);
+
 /// Critical stretch of the particles of block `block` (pairs (particle, s_c)):
 /// `critical_stretch` as given; `fracture_energy` G0 through
 /// [`crate::fracture::critical_stretch_from_energy`] (with the block's K, μ and δ);
 /// `random_critical_stretch`: s_c(x) = bounded(g(x), min, max), g the KL field built on a
 /// `coarse` cell-centred grid over the bounding box of the block's particles, sampled at
 /// the particle positions. A bond uses the smaller end value (see `interface`).
+///
+/// Also returns what was derived from the table, for the run's summary (names suffixed
+/// with `suffix`, e.g. `.caprock` for a named block): `critical_stretch` from a fracture
+/// energy; for a random field the retained KL eigenvalues (`kl_eigenvalues`, m^dim: the
+/// covariance operator integrates over the block), their number `kl_terms`, the captured
+/// variance fraction `kl_captured_variance`, and the min / mean / max of the sampled
+/// critical stretch.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn critical_stretch(
     key: &str,
@@ -30,7 +44,13 @@ pub(crate) fn critical_stretch(
     positions: &[f64],
     block_ids: &[u32],
     block: u32,
-) -> Result<Vec<(usize, f64)>, SolidError> {
+    suffix: &str,
+) -> Result<BlockCriticalStretch, SolidError> {
+    let derived = |name: &str, unit: &str, values: Vec<f64>| proto::DerivedValue {
+        name: format!("{name}{suffix}"),
+        unit: unit.to_string(),
+        values,
+    };
     let members: Vec<usize> = block_ids
         .iter()
         .enumerate()
@@ -38,7 +58,7 @@ pub(crate) fn critical_stretch(
         .map(|(i, _)| i)
         .collect();
     if let Some(s) = mat.critical_stretch {
-        return Ok(members.into_iter().map(|i| (i, s)).collect());
+        return Ok((members.into_iter().map(|i| (i, s)).collect(), Vec::new()));
     }
     if let Some(g0) = mat.fracture_energy {
         let s = crate::fracture::critical_stretch_from_energy(
@@ -49,14 +69,15 @@ pub(crate) fn critical_stretch(
             mat.shear_modulus,
             horizon,
         );
-        return Ok(members.into_iter().map(|i| (i, s)).collect());
+        let report = vec![derived("critical_stretch", "-", vec![s])];
+        return Ok((members.into_iter().map(|i| (i, s)).collect(), report));
     }
     let r = mat
         .random_critical_stretch
         .as_ref()
         .ok_or_else(|| ConfigError::new(format!("{key}.critical_stretch"), "missing"))?;
     if members.is_empty() {
-        return Ok(Vec::new());
+        return Ok((Vec::new(), Vec::new()));
     }
     let mut lo = vec![f64::INFINITY; dim];
     let mut hi = vec![f64::NEG_INFINITY; dim];
@@ -93,24 +114,92 @@ pub(crate) fn critical_stretch(
     )
     .map_err(|e| ConfigError::new(format!("{key}.random_critical_stretch"), e.to_string()))?;
     let g = field.sample(r.seed, &pts);
-    Ok(members
+    let values: Vec<(usize, f64)> = members
         .into_iter()
         .zip(g)
         .map(|(i, g)| (i, bounded(g, r.min, r.max)))
-        .collect())
+        .collect();
+    let (lo, hi, sum) = values.iter().fold(
+        (f64::INFINITY, f64::NEG_INFINITY, 0.0),
+        |(lo, hi, sum), &(_, s)| (lo.min(s), hi.max(s), sum + s),
+    );
+    let report = vec![
+        derived(
+            "kl_eigenvalues",
+            &format!("m^{dim}"),
+            field.eigenvalues().to_vec(),
+        ),
+        derived("kl_terms", "-", vec![field.terms() as f64]),
+        derived("kl_captured_variance", "-", vec![field.captured()]),
+        derived("critical_stretch_min", "-", vec![lo]),
+        derived(
+            "critical_stretch_mean",
+            "-",
+            vec![sum / values.len() as f64],
+        ),
+        derived("critical_stretch_max", "-", vec![hi]),
+    ];
+    Ok((values, report))
 }
 
 /// A configured `[[qoi]]` resolved on the particles at construction.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) enum QoiPlan {
     /// `crack_length` and `fragments`, evaluated from the config.
-    Configured(QoiConfig),
+    Configured(Box<QoiConfig>),
     /// A `point` or `region` probe.
     Probe {
         name: String,
         field: ProbeField,
         reduce: Reduce,
     },
+    /// `reaction`: −Σ_{i ∈ ids} V_i (f_int + b)_i[comp].
+    Reaction {
+        name: String,
+        ids: Vec<usize>,
+        comp: usize,
+    },
+    /// `strain`: (Σ w_b u[comp] − Σ w_a u[comp]) / span (volume fractions w).
+    Strain {
+        name: String,
+        a: Vec<(usize, f64)>,
+        b: Vec<(usize, f64)>,
+        comp: usize,
+        span: f64,
+    },
+}
+
+/// What a `reaction` QoI needs to find its boundary's particles.
+pub(crate) struct BoundarySets<'a> {
+    /// The `[[boundary]]` entries.
+    pub boundaries: &'a [BoundaryConfig],
+    /// Block id per particle.
+    pub block_ids: &'a [u32],
+    /// Block names by id.
+    pub block_names: &'a [String],
+}
+
+/// Volume fractions of the particles in box `r` (widened by `tol`); an empty box is an
+/// error naming `key`.
+fn box_weights(
+    key: String,
+    r: &RegionConfig,
+    dim: usize,
+    positions: &[f64],
+    volumes: &[f64],
+    tol: f64,
+) -> Result<Vec<(usize, f64)>, ConfigError> {
+    let ids: Vec<usize> = (0..volumes.len())
+        .filter(|&j| r.contains(&positions[j * dim..(j + 1) * dim], tol))
+        .collect();
+    if ids.is_empty() {
+        return Err(ConfigError::new(
+            key,
+            "selects no particle: a gauge box needs particles",
+        ));
+    }
+    let total: f64 = ids.iter().map(|&j| volumes[j]).sum();
+    Ok(ids.iter().map(|&j| (j, volumes[j] / total)).collect())
 }
 
 /// How a probe reduces its field over particles.
@@ -140,7 +229,9 @@ impl Reduce {
 /// Resolves the configured QoIs on the particles (reference `positions`, `dim` each, in
 /// the model's order, and their `volumes`): a point probe finds its nearest particle (a
 /// point farther than `horizon` from every particle is refused), a region probe the
-/// particles of its box widened by `tol` (an empty selection is refused). The keys of the
+/// particles of its box widened by `tol` (an empty selection is refused), a reaction the
+/// particles of its boundary (`sets`), a strain its two gauge boxes (each must select
+/// particles, and their mean positions along the component must differ). The keys of the
 /// errors are `qoi[i].<key>`.
 pub(crate) fn plan_qois(
     qois: &[QoiConfig],
@@ -149,12 +240,13 @@ pub(crate) fn plan_qois(
     volumes: &[f64],
     horizon: f64,
     tol: f64,
+    sets: &BoundarySets,
 ) -> Result<Vec<QoiPlan>, ConfigError> {
     let mut plans = Vec::with_capacity(qois.len());
     for (i, q) in qois.iter().enumerate() {
         let key = |k: &str| format!("qoi[{i}].{k}");
         let plan = match q.kind {
-            QoiKind::CrackLength | QoiKind::Fragments => QoiPlan::Configured(q.clone()),
+            QoiKind::CrackLength | QoiKind::Fragments => QoiPlan::Configured(Box::new(q.clone())),
             QoiKind::Point => {
                 let field = probe_field(i, q.field.as_deref(), dim)?;
                 let p = q.point.as_deref().unwrap_or_default();
@@ -223,10 +315,85 @@ pub(crate) fn plan_qois(
                     reduce,
                 }
             }
+            QoiKind::Reaction => {
+                let comp = component(i, q, dim)?;
+                let target = q.boundary.as_deref().unwrap_or_default();
+                let bi = sets
+                    .boundaries
+                    .iter()
+                    .position(|b| b.name == target)
+                    .ok_or_else(|| {
+                        ConfigError::new(
+                            key("boundary"),
+                            format!("no [[boundary]] is named `{target}`"),
+                        )
+                    })?;
+                let ids = crate::boundary::select(
+                    dim,
+                    positions,
+                    sets.block_ids,
+                    sets.block_names,
+                    bi,
+                    &sets.boundaries[bi],
+                    tol,
+                )?;
+                QoiPlan::Reaction {
+                    name: q.name.clone().unwrap_or_default(),
+                    ids,
+                    comp,
+                }
+            }
+            QoiKind::Strain => {
+                let comp = component(i, q, dim)?;
+                let mut gauge = Vec::new();
+                for (k, r) in [("region_a", &q.region_a), ("region_b", &q.region_b)] {
+                    let r = r
+                        .as_ref()
+                        .ok_or_else(|| ConfigError::new(key(k), "missing"))?;
+                    gauge.push(box_weights(key(k), r, dim, positions, volumes, tol)?);
+                }
+                let mean_x = |w: &[(usize, f64)]| -> f64 {
+                    w.iter().map(|&(j, w)| w * positions[j * dim + comp]).sum()
+                };
+                let (b, a) = (
+                    gauge.pop().unwrap_or_default(),
+                    gauge.pop().unwrap_or_default(),
+                );
+                let span = mean_x(&b) - mean_x(&a);
+                if span.abs() <= tol {
+                    return Err(ConfigError::new(
+                        key("region_b"),
+                        format!(
+                            "its mean position along {} equals that of `region_a`: the gauge \
+                             length is zero",
+                            ["x", "y", "z"][comp]
+                        ),
+                    ));
+                }
+                QoiPlan::Strain {
+                    name: q.name.clone().unwrap_or_default(),
+                    a,
+                    b,
+                    comp,
+                    span,
+                }
+            }
         };
         plans.push(plan);
     }
     Ok(plans)
+}
+
+/// `qoi[i].component` as an index, present in `dim`.
+fn component(i: usize, q: &QoiConfig, dim: usize) -> Result<usize, ConfigError> {
+    match q.component {
+        Some(c) if c.index() < dim => Ok(c.index()),
+        Some(_) => Err(ConfigError::new(
+            format!("qoi[{i}].component"),
+            format!("`z` is 3D only (this model is {dim}D)"),
+        )),
+        None => Err(ConfigError::new(format!("qoi[{i}].component"), "required")),
+    }
 }
 
 /// The value of probe `field` reduced by `reduce` on model `m`; `theta` is the dilatation
@@ -255,10 +422,51 @@ fn probe_value(m: &SolidModel, field: ProbeField, reduce: &Reduce, theta: &[f64]
     })
 }
 
-/// Values of one configured `[[qoi]]` ([`configured_qoi`] or a probe in its field's unit);
-/// `theta` is the dilatation of the current displacement.
+/// Values of the configured `[[qoi]]`s in order ([`planned_qoi`]); the internal force a
+/// reaction needs is computed once ([`SolidModel::internal_force_density`]), and only if
+/// some reaction is configured.
+pub(crate) fn planned_qois(m: &SolidModel, plans: &[QoiPlan], theta: &[f64]) -> Vec<QoiValue> {
+    let mut internal: Option<Vec<f64>> = None;
+    let mut out = Vec::new();
+    for plan in plans {
+        if let QoiPlan::Reaction { name, ids, comp } = plan {
+            let f = internal.get_or_insert_with(|| m.internal_force_density());
+            let (dim, vol) = (m.dim(), m.volumes());
+            let body = m.external_force_density();
+            let r: f64 = ids
+                .iter()
+                .map(|&i| {
+                    let k = i * dim + comp;
+                    vol[i] * (f[k] + body.map_or(0.0, |b| b[k]))
+                })
+                .sum();
+            let unit = if dim == 3 { "N" } else { "N/m" };
+            out.push(QoiValue::new(name.clone(), unit, -r));
+        } else {
+            out.extend(planned_qoi(m, plan, theta));
+        }
+    }
+    out
+}
+
+/// Values of one configured `[[qoi]]` ([`configured_qoi`], a probe in its field's unit, a
+/// strain; a reaction needs [`planned_qois`]); `theta` is the dilatation of the current
+/// displacement.
 pub(crate) fn planned_qoi(m: &SolidModel, plan: &QoiPlan, theta: &[f64]) -> Vec<QoiValue> {
     match plan {
+        QoiPlan::Reaction { .. } => Vec::new(),
+        QoiPlan::Strain {
+            name,
+            a,
+            b,
+            comp,
+            span,
+        } => {
+            let (u, dim) = (m.displacement(), m.dim());
+            let mean =
+                |w: &[(usize, f64)]| -> f64 { w.iter().map(|&(j, w)| w * u[j * dim + comp]).sum() };
+            vec![QoiValue::new(name.clone(), "-", (mean(b) - mean(a)) / span)]
+        }
         QoiPlan::Configured(q) => configured_qoi(m, q),
         QoiPlan::Probe {
             name,
@@ -279,7 +487,7 @@ pub(crate) fn planned_qoi(m: &SolidModel, plan: &QoiPlan, theta: &[f64]) -> Vec<
 pub(crate) fn configured_qoi(m: &SolidModel, q: &QoiConfig) -> Vec<QoiValue> {
     let name = |default: &str| q.name.clone().unwrap_or_else(|| default.to_string());
     match q.kind {
-        QoiKind::Point | QoiKind::Region => Vec::new(),
+        QoiKind::Point | QoiKind::Region | QoiKind::Reaction | QoiKind::Strain => Vec::new(),
         QoiKind::CrackLength => {
             let from = q.from.clone().unwrap_or_default();
             let value = crate::fragments::crack_length(
@@ -312,18 +520,31 @@ pub(crate) fn configured_qoi(m: &SolidModel, q: &QoiConfig) -> Vec<QoiValue> {
     }
 }
 
+/// ‖f‖₂ over the free dofs (`fixed` false).
+fn free_norm(f: &[f64], fixed: &[bool]) -> f64 {
+    f.iter()
+        .zip(fixed)
+        .filter(|(_, &c)| !c)
+        .map(|(x, _)| x * x)
+        .sum::<f64>()
+        .sqrt()
+}
+
 /// Relax-and-break rounds per ADR load step at most.
 const MAX_BREAK_ROUNDS: usize = 200;
 
-/// One ADR load step to the state at `t_end`: constrained components set at `t_end`, then
-/// (relax to equilibrium with [`relax`], break over-stretched bonds) repeated until no bond
-/// breaks. The residual is ‖f‖ over free dofs relative to the initial one
-/// ([`AdrSettings`]); velocities are zeroed afterwards (quasi-static).
+/// One ADR load step to the state at `t_end`: constrained components and loads (traction,
+/// pressure) set at `t_end`, then (relax to equilibrium with [`relax`], break
+/// over-stretched bonds) repeated until no bond breaks. The residual is ‖f‖ over free dofs
+/// relative to the initial one ([`AdrSettings`]), or to the external force density's norm
+/// over the free dofs when that is larger; velocities are zeroed afterwards
+/// (quasi-static).
 pub(crate) fn adr_load_step(
     m: &mut SolidModel,
     _t_start: f64,
     t_end: f64,
 ) -> Result<SolidStepStats, SolidError> {
+    m.set_load_time(t_end);
     let p = m.parts_mut();
     let dim = p.dim;
     let ndof = p.u.len();
@@ -337,11 +558,14 @@ pub(crate) fn adr_load_step(
         p.volumes,
         |i| {
             let mat = &p.materials[p.block_ids[i] as usize];
-            if dim == 3 {
-                micromodulus_3d(mat.kappa + mat.mu, p.weight.horizon)
-            } else {
-                micromodulus_2d(mat.kappa + mat.mu, p.weight.horizon)
-            }
+            // The position-aware correction stiffens thin features (correction::stable).
+            let scale = p.stiffness_ratio.map_or(1.0, |r| r[i]);
+            scale
+                * if dim == 3 {
+                    micromodulus_3d(mat.kappa + mat.mu, p.weight.horizon)
+                } else {
+                    micromodulus_2d(mat.kappa + mat.mu, p.weight.horizon)
+                }
         },
     );
     let lam = fictitious_density_lps(&stiff, dim);
@@ -351,6 +575,11 @@ pub(crate) fn adr_load_step(
         tolerance: p.tolerance,
         ..AdrSettings::default()
     };
+    // With external loads (body force, traction, pressure) the residual scale is at least
+    // their norm over the free dofs: a load step that changes nothing (a constant load
+    // over several windows) then converges at once instead of chasing round-off. Without
+    // them the scale is ‖F(u⁰)‖ of each round, as `relax` takes it.
+    let load_scale = p.body.map(|b| free_norm(b, &fixed));
     let n = p.volumes.len();
     let mut theta = vec![0.0; n];
     let mut coef = vec![[0.0; 2]; n];
@@ -371,14 +600,22 @@ pub(crate) fn adr_load_step(
             weight: p.weight,
             materials: p.materials,
             m: p.m,
+            correction: p.correction,
         };
         let bonds = &*p.bonds;
         let (pressure, dtemp, body) = (p.pressure, p.dtemp, p.body);
-        let report = relax(&mut u, &mut v, &lam, &fixed, &settings, |uu, f| {
+        let mut force = |uu: &[f64], f: &mut [f64]| {
             u_soa.assign(dim, uu);
             dilatation_and_coefficients(&c, bonds, &u_soa, pressure, dtemp, &mut theta, &mut coef);
             kernel::force_only(&c, bonds, &u_soa, &coef, body, f);
-        });
+        };
+        let mut round_settings = settings;
+        if let Some(load) = load_scale {
+            let mut f0 = vec![0.0; ndof];
+            force(&u, &mut f0);
+            round_settings.force_scale = Some(load.max(free_norm(&f0, &fixed)));
+        }
+        let report = relax(&mut u, &mut v, &lam, &fixed, &round_settings, &mut force);
         iterations += report.iterations as u64;
         last = Some(report);
         let broke = kernel::break_only(&c, p.bonds, &u, p.sc, p.rule);

@@ -290,4 +290,18 @@ fn the_bar_under_traction_stretches_by_sigma_l_over_e() {
         (reaction - 1.0).abs() < 1e-6,
         "reaction / (−σh) = {reaction}"
     );
+    // A given critical stretch derives nothing; one from a fracture energy is reported in
+    // summary.json (`derived`), with its unit.
+    assert_eq!(summary(&case.out())["derived"], serde_json::json!({}));
+    let from_energy = Case::new("bar-traction-g0");
+    let config = from_energy.write_config(&text.replace(
+        "critical_stretch = 1.0            # no bond breaks in this test",
+        "fracture_energy = 50.0           # J/m^2",
+    ));
+    let out = from_energy.run(&config);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let derived = &summary(&from_energy.out())["derived"]["solid.critical_stretch"];
+    assert_eq!(derived["unit"], "-");
+    let s0 = derived["value"].as_f64().unwrap();
+    assert!(s0 > 1e-4 && s0 < 1e-2, "critical stretch {s0}");
 }

@@ -9,7 +9,10 @@
 
 use serde::{Deserialize, Serialize};
 
+mod probe;
 pub(crate) mod validate;
+
+pub use probe::ProbeField;
 
 #[cfg(test)]
 pub(crate) mod tests;
@@ -194,6 +197,48 @@ pub struct ModelConfig {
     /// with each end's own material.
     #[serde(default)]
     pub interface: Interface,
+    /// Lattice and surface correction of the LPS weights: `"position_aware"` (default;
+    /// `"pals"` is accepted as an alias) or `"none"` (plain LPS, bit-identical to the
+    /// model without this key and to LAMMPS peri/lps). See [`Correction`].
+    #[serde(default)]
+    pub correction: Correction,
+}
+
+/// Correction of the LPS influence functions ([`ModelConfig::correction`]).
+///
+/// Plain LPS on a lattice with a few spacings per horizon is cubically (square)
+/// anisotropic in the bulk (3D, ω = 1, δ = 3h: E along an axis 0.854 E, ν 0.329 for an
+/// input 0.3) and has a stiff skin within δ of a free surface (bars 4δ wide 8–15 % stiffer
+/// than its bulk); `shared/notes/lps-corrections.md` measures both.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum Correction {
+    /// Position-aware weights (PALS-type, Mitchell, Silling & Littlewood 2015, normalised
+    /// by the local m_i and with a positivity guard; [`crate::correction`]). Each particle
+    /// gets its own dilatation weights ω̂ = (d/m_i) ω + λ_i·(ξ⊗ξ), so that θ_i = tr ε for
+    /// every uniform strain, and deviatoric weights σ = σ⁰ + τ_i·ε_k(ξ)², so that the
+    /// deviatoric energy of the d uniaxial and the simple-shear unit strains is exact.
+    /// The bulk then has the input K and μ exactly (isotropic) at any lattice, horizon,
+    /// influence function and partial volume, and bars and plates come within a few %
+    /// of the input E and ν. Dilatation weights may be negative near faces; deviatoric
+    /// weights are kept ≥ 0.1 × the LPS value. The weights are computed once at
+    /// construction from the bonds intact then (pre-notches are surfaces) and frozen.
+    ///
+    /// Cost: setup solves two small (6×6 in 3D, 3×3 in 2D) systems per particle; the
+    /// model stores 15 numbers per particle (the multipliers λ_i, τ_i and three
+    /// scalars, about 130 bytes with the stiffness ratio); each step evaluates the two
+    /// weights of every bond from them (about 2.5× the arithmetic of plain LPS per bond),
+    /// in portable loops vectorised by the compiler (AVX2 where the CPU has it), never
+    /// the AVX-512 ones: on a CPU without AVX-512 about 10 % slower per step than plain
+    /// LPS, on one with AVX-512 slower than plain LPS's AVX-512 loops. The stable step
+    /// and the ADR density are estimated with the corrected weights (up to ~15 % smaller
+    /// steps in features one horizon thin).
+    #[default]
+    #[serde(alias = "pals")]
+    PositionAware,
+    /// Plain LPS: ω/m_i everywhere (bit-identical to the model before the correction and
+    /// to LAMMPS peri/lps; use it for parity runs).
+    None,
 }
 
 /// 2D idealisation of the 3D material.
@@ -341,7 +386,34 @@ pub struct NotchConfig {
 /// grips), `displacement` (u_c = value + rate·t, or u_c(t) from `table` [[t, u], ...]),
 /// `velocity` (v_c = rate or v_c(t) from `table` [[t, v], ...], u_c = u_c(0) + ∫v),
 /// `body_force` (`vector` N/m^3 added to the force density), `initial_velocity` (`vector`
-/// m/s set at construction). Tables are piecewise linear in t, constant beyond their ends.
+/// m/s set at construction), `traction` (a surface traction, Pa: `vector`, or `component`
+/// with `value` or `table` [[t, Pa], ...]) and `pressure` (Pa along the inward normal:
+/// `value` or `table`; `normal` chooses the normals). Tables are piecewise linear in t,
+/// constant beyond their ends.
+///
+/// Traction and pressure are applied as a body-force density on the selected particles
+/// (peridynamics has no surface; see [`crate::traction`]): with the set's outward normal N
+/// (its net missing first moment, on a lattice the nearest coordinate axis) and its
+/// thickness d along N (lattice: distinct layers × spacing), every particle gets t/d, so
+/// the total force is t × (set volume / d), exactly t × face area on a lattice. `pressure`
+/// with `normal = "particle"` instead gives each particle p M_i / C (M_i its family's
+/// first moment, pointing inwards near a surface): for curved surfaces such as a borehole.
+/// Loads add up where sets overlap (and add to `body_force`).
+///
+/// ```toml
+/// [[boundary]]              # σ = 1 MPa pulling the right end of a bar
+/// name = "pull"
+/// region = { x = [0.099, 0.1], y = [0.0, 0.01], z = [0.0, 0.01] }
+/// kind = "traction"
+/// vector = [1.0e6, 0.0, 0.0]          # Pa; or component = "x" with value / table
+///
+/// [[boundary]]              # a ramped pressure in a borehole (2D, hole of radius 5 mm)
+/// name = "borehole"
+/// region = { x = [-0.009, 0.009], y = [-0.009, 0.009] }   # the hole and δ around it
+/// kind = "pressure"
+/// table = [[0.0, 0.0], [1.0, 2.0e6]]  # [t (s), p (Pa)]; or value = 2.0e6
+/// normal = "particle"                 # "face" (default, flat faces) | "particle"
+/// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BoundaryConfig {
@@ -355,21 +427,42 @@ pub struct BoundaryConfig {
     pub block: Option<String>,
     /// Condition kind.
     pub kind: BoundaryKind,
-    /// Component for `roller`, `displacement`, `velocity`: `"x"`, `"y"` or `"z"`.
+    /// Component for `roller`, `displacement`, `velocity`, and `traction` given by `value`
+    /// or `table`: `"x"`, `"y"` or `"z"`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub component: Option<Component>,
-    /// `displacement`: u_c(0), m. Default 0.
+    /// `displacement`: u_c(0), m. Default 0. `traction`: the traction component t_c, Pa;
+    /// `pressure`: p, Pa (positive pushes on the body). No default for these two.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub value: Option<f64>,
     /// `displacement`: du_c/dt, m/s; `velocity`: v_c, m/s. Default 0.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rate: Option<f64>,
-    /// `displacement` / `velocity`: time table `[[t, value], ...]`, t increasing.
+    /// `displacement` / `velocity` / `traction` / `pressure`: time table `[[t, value], ...]`
+    /// (t in s, increasing; value in m, m/s, Pa, Pa).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub table: Option<Vec<[f64; 2]>>,
-    /// `body_force` (N/m^3) / `initial_velocity` (m/s): `dim` values.
+    /// `body_force` (N/m^3) / `initial_velocity` (m/s) / `traction` (Pa, constant): `dim`
+    /// values.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub vector: Option<Vec<f64>>,
+    /// `pressure`: `"face"` (default: one normal for the whole set, for a flat face) or
+    /// `"particle"` (each particle's own, from its family, for a curved surface).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub normal: Option<LoadNormal>,
+}
+
+/// Normals of a `pressure` boundary (see [`BoundaryConfig`] and [`crate::traction`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum LoadNormal {
+    /// One outward normal N for the set (its net missing first moment, snapped to the
+    /// nearest axis on a lattice); the load p/d along −N on every particle of the set.
+    #[default]
+    Face,
+    /// Each particle's own: p M_i / C along its family's first moment M_i (bulk particles,
+    /// M_i = 0, get none).
+    Particle,
 }
 
 /// Inclusive axis-aligned box, m (`z` ignored in 2D; absent = unbounded in 3D).
@@ -413,6 +506,10 @@ pub enum BoundaryKind {
     BodyForce,
     /// Initial velocity `vector`, m/s.
     InitialVelocity,
+    /// Surface traction, Pa (`vector`, or `component` with `value` / `table`).
+    Traction,
+    /// Pressure along the inward normal, Pa (`value` / `table`, `normal`).
+    Pressure,
 }
 
 /// Displacement component.
@@ -441,7 +538,8 @@ impl Component {
 /// An extra quantity of interest, reported after every window after the built-in ones
 /// (`max_damage`, `mean_damage`, `broken_bonds`, `strain_energy`, `kinetic_energy`).
 ///
-/// Kinds: `crack_length` (needs `from`), `fragments`, and two probes that follow any
+/// Kinds: `crack_length` (needs `from`), `fragments`, `reaction` and `strain` (below), and
+/// two probes that follow any
 /// field of [`ProbeField`] (`damage` \[-\], `displacement_x` / `_y` / `_z` and
 /// `displacement_magnitude` \[m\], `velocity_x` / `_y` / `_z` and `velocity_magnitude`
 /// \[m/s\], `dilatation` \[-\], the LPS θ of the current displacement); a probe's unit is
@@ -460,14 +558,37 @@ impl Component {
 /// field = "damage"
 /// stat = "max"              # "mean" (volume-weighted) | "min" | "max"
 /// region = { x = [0.04, 0.06], y = [0.0, 0.05] }   # optional; z in 3D (absent: all z)
+///
+/// [[qoi]]                   # the force a boundary set's constraint exerts on the body
+/// kind = "reaction"
+/// name = "rx_left"
+/// boundary = "left_grip"    # the `name` of a [[boundary]]
+/// component = "x"           # N in 3D, N/m (per unit thickness) in 2D
+///
+/// [[qoi]]                   # an extensometer: (ū_c(b) − ū_c(a)) / (x̄_c(b) − x̄_c(a)), -
+/// kind = "strain"
+/// name = "eps_xx"
+/// component = "x"
+/// region_a = { x = [0.02, 0.03], y = [0.0, 0.05] }
+/// region_b = { x = [0.07, 0.08], y = [0.0, 0.05] }
 /// ```
+///
+/// `reaction`: R_c = −Σ_{i∈set} V_i (f_i + b_i)_c over the particles the boundary selects,
+/// f the internal (peridynamic, pore pressure included) force density of the current
+/// state and b the external one (body force, traction, pressure): the force the
+/// constraint applies to the body to hold its particles (static: their inertia is not
+/// included), so a bar held at x = 0 and pulled by +F reports −F. At equilibrium the
+/// reactions of all sets and the applied loads sum to zero. `strain`: ū and x̄ are the
+/// volume-weighted means of u_c and X_c (reference positions) over each box.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct QoiConfig {
-    /// `"crack_length"` (needs `from`), `"fragments"`, `"point"` or `"region"`.
+    /// `"crack_length"` (needs `from`), `"fragments"`, `"point"`, `"region"`, `"reaction"`
+    /// or `"strain"`.
     pub kind: QoiKind,
     /// Name of the reported value (default `crack_length` / `fragment_count` and
-    /// `largest_fragment_mass`; required for `point` and `region`, and then unique among
+    /// `largest_fragment_mass`; required for `point`, `region`, `reaction` and `strain`, and
+    /// then unique among
     /// every QoI name of the solid, the built-in ones included).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub name: Option<String>,
@@ -493,6 +614,20 @@ pub struct QoiConfig {
     /// of `[[boundary]]`); absent: every particle. A box selecting no particle is refused.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub region: Option<RegionConfig>,
+    /// reaction: the `name` of the `[[boundary]]` whose particles are summed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub boundary: Option<String>,
+    /// reaction / strain: the component, `"x"`, `"y"` or `"z"` (3D only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub component: Option<Component>,
+    /// strain: the first gauge box (inclusive, by reference position, m); must select
+    /// particles.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub region_a: Option<RegionConfig>,
+    /// strain: the second gauge box; its mean reference position along `component` must
+    /// differ from the first's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub region_b: Option<RegionConfig>,
 }
 
 /// Kind of an extra quantity of interest.
@@ -507,92 +642,28 @@ pub enum QoiKind {
     Point,
     /// A statistic (`stat`) of a field over the particles in `region`, in the field's unit.
     Region,
+    /// Reaction force of a boundary set along `component`, N (N/m in 2D).
+    Reaction,
+    /// Mean strain along `component` between `region_a` and `region_b`, -.
+    Strain,
 }
 
-/// A per-particle field a probe QoI (`kind = "point" | "region"`) can follow.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ProbeField {
-    /// Damage, - (1 − intact / all bond volume of the family).
-    Damage,
-    /// Displacement x component, m.
-    DisplacementX,
-    /// Displacement y component, m.
-    DisplacementY,
-    /// Displacement z component, m (3D only).
-    DisplacementZ,
-    /// Displacement magnitude |u|, m.
-    DisplacementMagnitude,
-    /// Velocity x component, m/s.
-    VelocityX,
-    /// Velocity y component, m/s.
-    VelocityY,
-    /// Velocity z component, m/s (3D only).
-    VelocityZ,
-    /// Velocity magnitude |v|, m/s.
-    VelocityMagnitude,
-    /// LPS dilatation θ of the current displacement, -.
-    Dilatation,
-}
-
-impl ProbeField {
-    /// Every field, in the order [`ProbeField::NAMES`] lists them.
-    pub const ALL: [ProbeField; 10] = [
-        ProbeField::Damage,
-        ProbeField::DisplacementX,
-        ProbeField::DisplacementY,
-        ProbeField::DisplacementZ,
-        ProbeField::DisplacementMagnitude,
-        ProbeField::VelocityX,
-        ProbeField::VelocityY,
-        ProbeField::VelocityZ,
-        ProbeField::VelocityMagnitude,
-        ProbeField::Dilatation,
-    ];
-    /// The names a config writes.
-    pub const NAMES: [&'static str; 10] = [
-        "damage",
-        "displacement_x",
-        "displacement_y",
-        "displacement_z",
-        "displacement_magnitude",
-        "velocity_x",
-        "velocity_y",
-        "velocity_z",
-        "velocity_magnitude",
-        "dilatation",
-    ];
-
-    /// The field of a config name, `None` if unknown.
-    pub fn parse(name: &str) -> Option<ProbeField> {
-        Self::NAMES
-            .iter()
-            .position(|n| *n == name)
-            .map(|i| Self::ALL[i])
-    }
-
-    /// The config name.
+impl QoiKind {
+    /// The config name (`kind = "..."`).
     pub fn name(self) -> &'static str {
-        Self::NAMES[self as usize]
-    }
-
-    /// Unit of the field (and of every probe of it).
-    pub fn unit(self) -> &'static str {
         match self {
-            ProbeField::Damage | ProbeField::Dilatation => "-",
-            ProbeField::DisplacementX
-            | ProbeField::DisplacementY
-            | ProbeField::DisplacementZ
-            | ProbeField::DisplacementMagnitude => "m",
-            _ => "m/s",
+            QoiKind::CrackLength => "crack_length",
+            QoiKind::Fragments => "fragments",
+            QoiKind::Point => "point",
+            QoiKind::Region => "region",
+            QoiKind::Reaction => "reaction",
+            QoiKind::Strain => "strain",
         }
     }
 
-    /// The smallest dimension that has the field (3 for the z components).
-    pub fn min_dim(self) -> usize {
-        match self {
-            ProbeField::DisplacementZ | ProbeField::VelocityZ => 3,
-            _ => 2,
-        }
+    /// Kinds that need a `name`, unique among every QoI name of the solid.
+    pub fn named(self) -> bool {
+        !matches!(self, QoiKind::CrackLength | QoiKind::Fragments)
     }
 }
 
@@ -620,7 +691,9 @@ impl QoiConfig {
                     None => s.to_string(),
                 })
                 .collect(),
-            QoiKind::Point | QoiKind::Region => vec![name("")],
+            QoiKind::Point | QoiKind::Region | QoiKind::Reaction | QoiKind::Strain => {
+                vec![name("")]
+            }
         }
     }
 }

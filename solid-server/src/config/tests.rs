@@ -216,3 +216,201 @@ fn validate_names_the_key() {
     let back = SolidConfig::from_toml_str(&cfg.to_toml_string().expect("ser")).expect("de");
     assert_eq!(back, cfg);
 }
+
+/// The example with `extra` appended (its boundaries are [0] `left_grip`, [1]
+/// `right_pull`; it has no qoi).
+fn example_plus(extra: &str) -> Result<SolidConfig, toml::de::Error> {
+    SolidConfig::from_toml_str(&format!("{EXAMPLE}{extra}"))
+}
+
+#[test]
+fn traction_and_pressure_keys_parse_round_trip_and_are_checked() {
+    const PULL: &str =
+        "[[boundary]]\nname = \"t\"\nregion = { x = [0.099, 0.1], y = [0.0, 0.05] }\n";
+    let good = [
+        "kind = \"traction\"\nvector = [1.0e6, -2.0e5]\n",
+        "kind = \"traction\"\ncomponent = \"y\"\nvalue = 1.0e6\n",
+        "kind = \"traction\"\ncomponent = \"x\"\ntable = [[0.0, 0.0], [1.0, 1.0e6]]\n",
+        "kind = \"pressure\"\nvalue = 2.0e6\n",
+        "kind = \"pressure\"\ntable = [[0.0, 0.0], [1.0, 2.0e6]]\nnormal = \"particle\"\n",
+        "kind = \"pressure\"\nvalue = 2.0e6\nnormal = \"face\"\n",
+    ];
+    for g in good {
+        let cfg = example_plus(&format!("{PULL}{g}")).expect("parses");
+        cfg.validate().unwrap_or_else(|e| panic!("{g}: {e}"));
+        let back = SolidConfig::from_toml_str(&cfg.to_toml_string().expect("ser")).expect("de");
+        assert_eq!(back, cfg);
+    }
+    let cfg = example_plus(&format!("{PULL}{}", good[4])).expect("parses");
+    assert_eq!(cfg.boundary[2].kind, BoundaryKind::Pressure);
+    assert_eq!(cfg.boundary[2].normal, Some(LoadNormal::Particle));
+    let bad: [(&str, &str, &str); 14] = [
+        (
+            "kind = \"traction\"\n",
+            "boundary[2].vector",
+            "a traction needs `vector`",
+        ),
+        (
+            "kind = \"traction\"\nvector = [1.0e6]\n",
+            "boundary[2].vector",
+            "needs 2 finite",
+        ),
+        (
+            "kind = \"traction\"\nvector = [nan, 0.0]\n",
+            "boundary[2].vector",
+            "finite",
+        ),
+        (
+            "kind = \"traction\"\nvector = [1.0, 0.0]\ncomponent = \"x\"\n",
+            "boundary[2].vector",
+            "either",
+        ),
+        (
+            "kind = \"traction\"\nvector = [1.0, 0.0]\nvalue = 1.0\n",
+            "boundary[2].vector",
+            "either",
+        ),
+        (
+            "kind = \"traction\"\nvalue = 1.0e6\n",
+            "boundary[2].component",
+            "required",
+        ),
+        (
+            "kind = \"traction\"\ncomponent = \"z\"\nvalue = 1.0e6\n",
+            "boundary[2].component",
+            "3D only",
+        ),
+        (
+            "kind = \"traction\"\ncomponent = \"x\"\nvalue = inf\n",
+            "boundary[2].value",
+            "finite",
+        ),
+        (
+            "kind = \"traction\"\ncomponent = \"x\"\ntable = [[1.0, 0.0], [0.5, 1.0]]\n",
+            "boundary[2].table",
+            "increasing t",
+        ),
+        (
+            "kind = \"traction\"\ncomponent = \"x\"\nrate = 1.0\n",
+            "boundary[2].rate",
+            "not allowed",
+        ),
+        (
+            "kind = \"traction\"\nvector = [1.0, 0.0]\nnormal = \"face\"\n",
+            "boundary[2].normal",
+            "not allowed",
+        ),
+        (
+            "kind = \"pressure\"\n",
+            "boundary[2].value",
+            "a pressure needs `value`",
+        ),
+        (
+            "kind = \"pressure\"\nvalue = nan\n",
+            "boundary[2].value",
+            "finite",
+        ),
+        (
+            "kind = \"pressure\"\nvalue = 1.0\ntable = [[0.0, 1.0]]\n",
+            "boundary[2].table",
+            "either",
+        ),
+    ];
+    for (b, key, reason) in bad {
+        let cfg = example_plus(&format!("{PULL}{b}")).expect("parses");
+        let e = cfg.validate().expect_err(b);
+        assert_eq!(e.key, key, "{b}: {e}");
+        assert!(e.reason.contains(reason), "{b}: {e}");
+    }
+    for b in [
+        "kind = \"pressure\"\nvalue = 1.0\ncomponent = \"x\"\n",
+        "kind = \"pressure\"\nvalue = 1.0\nvector = [1.0, 0.0]\n",
+    ] {
+        let e = example_plus(&format!("{PULL}{b}"))
+            .expect("parses")
+            .validate()
+            .expect_err(b);
+        assert!(
+            e.reason.contains("not allowed with kind = \"pressure\""),
+            "{e}"
+        );
+    }
+    let e = example_plus(&format!(
+        "{PULL}kind = \"pressure\"\nvalue = 1.0\nnormal = \"radial\"\n"
+    ))
+    .expect_err("unknown normal");
+    assert!(e.to_string().contains("radial"), "{e}");
+}
+
+#[test]
+fn reaction_and_strain_keys_are_checked() {
+    let r =
+        "[[qoi]]\nkind = \"reaction\"\nname = \"r\"\nboundary = \"left_grip\"\ncomponent = \"x\"\n";
+    let s = "[[qoi]]\nkind = \"strain\"\nname = \"e\"\ncomponent = \"x\"\n\
+             region_a = { x = [0.02, 0.03], y = [0.0, 0.05] }\n\
+             region_b = { x = [0.07, 0.08], y = [0.0, 0.05] }\n";
+    let cfg = example_plus(&format!("{r}{s}")).expect("parses");
+    cfg.validate().expect("valid");
+    assert_eq!(cfg.qoi[0].kind, QoiKind::Reaction);
+    assert_eq!(cfg.qoi[1].names(), ["e"]);
+    let back = SolidConfig::from_toml_str(&cfg.to_toml_string().expect("ser")).expect("de");
+    assert_eq!(back, cfg);
+    let bad: [(String, &str, &str); 11] = [
+        (
+            r.replace("left_grip", "left"),
+            "qoi[0].boundary",
+            "no [[boundary]] is named `left`",
+        ),
+        (
+            r.replace("boundary = \"left_grip\"\n", ""),
+            "qoi[0].boundary",
+            "needs `boundary`",
+        ),
+        (
+            r.replace("component = \"x\"\n", ""),
+            "qoi[0].component",
+            "required",
+        ),
+        (r.replace("\"x\"", "\"z\""), "qoi[0].component", "3D only"),
+        (
+            r.replace("name = \"r\"\n", ""),
+            "qoi[0].name",
+            "needs a non-empty `name`",
+        ),
+        (
+            r.replace("name = \"r\"", "name = \"strain_energy\""),
+            "qoi[0].name",
+            "reserved",
+        ),
+        (
+            format!("{r}field = \"damage\"\n"),
+            "qoi[0].field",
+            "not used by kind = \"reaction\"",
+        ),
+        (
+            s.replace("region_b = { x = [0.07, 0.08], y = [0.0, 0.05] }\n", ""),
+            "qoi[0].region_b",
+            "two gauge boxes",
+        ),
+        (
+            s.replace("[0.07, 0.08]", "[0.08, 0.07]"),
+            "qoi[0].region_b",
+            "min < max",
+        ),
+        (
+            format!("{s}boundary = \"left_grip\"\n"),
+            "qoi[0].boundary",
+            "not used by kind = \"strain\"",
+        ),
+        (
+            format!("{r}{}", s.replace("\"e\"", "\"r\"")),
+            "qoi[1].name",
+            "already used by qoi[0]",
+        ),
+    ];
+    for (q, key, reason) in bad {
+        let e = example_plus(&q).expect("parses").validate().expect_err(&q);
+        assert_eq!(e.key, key, "{q}: {e}");
+        assert!(e.reason.contains(reason), "{q}: {e}");
+    }
+}

@@ -313,6 +313,8 @@ impl SolidConfig {
                 BoundaryKind::Displacement => &["component", "value", "rate", "table"],
                 BoundaryKind::Velocity => &["component", "rate", "table"],
                 BoundaryKind::BodyForce | BoundaryKind::InitialVelocity => &["vector"],
+                BoundaryKind::Traction => &["component", "value", "table", "vector"],
+                BoundaryKind::Pressure => &["value", "table", "normal"],
             };
             for (k, present) in [
                 ("component", b.component.is_some()),
@@ -320,6 +322,7 @@ impl SolidConfig {
                 ("rate", b.rate.is_some()),
                 ("table", b.table.is_some()),
                 ("vector", b.vector.is_some()),
+                ("normal", b.normal.is_some()),
             ] {
                 if present && !allowed.contains(&k) {
                     return Err(ConfigError::new(
@@ -380,17 +383,22 @@ impl SolidConfig {
                     }
                 }
             }
+            if matches!(b.kind, BoundaryKind::Traction | BoundaryKind::Pressure) {
+                load_magnitude(i, b, dim)?;
+            }
         }
 
         for (i, q) in self.qoi.iter().enumerate() {
             let key = |k: &str| format!("qoi[{i}].{k}");
-            let probe = matches!(q.kind, QoiKind::Point | QoiKind::Region);
+            let probe = q.kind.named();
             // Keys a kind does not read are refused rather than ignored.
             let allowed: &[&str] = match q.kind {
                 QoiKind::CrackLength => &["from", "threshold"],
                 QoiKind::Fragments => &[],
                 QoiKind::Point => &["field", "point"],
                 QoiKind::Region => &["field", "stat", "region"],
+                QoiKind::Reaction => &["boundary", "component"],
+                QoiKind::Strain => &["component", "region_a", "region_b"],
             };
             for (k, present) in [
                 ("from", q.from.is_some()),
@@ -399,11 +407,15 @@ impl SolidConfig {
                 ("point", q.point.is_some()),
                 ("stat", q.stat.is_some()),
                 ("region", q.region.is_some()),
+                ("boundary", q.boundary.is_some()),
+                ("component", q.component.is_some()),
+                ("region_a", q.region_a.is_some()),
+                ("region_b", q.region_b.is_some()),
             ] {
                 if present && !allowed.contains(&k) {
                     return Err(ConfigError::new(
                         key(k),
-                        format!("not used by kind = \"{}\"", kind_name(q.kind)),
+                        format!("not used by kind = \"{}\"", q.kind.name()),
                     ));
                 }
             }
@@ -448,6 +460,38 @@ impl SolidConfig {
                         region(&key("region"), r, dim.max(2))?;
                     }
                 }
+                QoiKind::Reaction => {
+                    match q.boundary.as_deref() {
+                        Some(b) if self.boundary.iter().any(|c| c.name == b) => {}
+                        Some(b) => {
+                            return Err(ConfigError::new(
+                                key("boundary"),
+                                format!("no [[boundary]] is named `{b}`"),
+                            ))
+                        }
+                        None => {
+                            return Err(ConfigError::new(
+                                key("boundary"),
+                                "a reaction needs `boundary`, the name of a [[boundary]]",
+                            ))
+                        }
+                    }
+                    qoi_component(i, q.component, dim)?;
+                }
+                QoiKind::Strain => {
+                    qoi_component(i, q.component, dim)?;
+                    for (k, r) in [("region_a", &q.region_a), ("region_b", &q.region_b)] {
+                        match r {
+                            Some(r) => region(&key(k), r, dim.max(2))?,
+                            None => {
+                                return Err(ConfigError::new(
+                                    key(k),
+                                    "a strain needs the two gauge boxes `region_a` and `region_b`",
+                                ))
+                            }
+                        }
+                    }
+                }
             }
             if let Some(t) = q.threshold {
                 if !(0.0..=1.0).contains(&t) {
@@ -460,7 +504,10 @@ impl SolidConfig {
                     _ => {
                         return Err(ConfigError::new(
                             key("name"),
-                            "a probe needs a non-empty `name` (its column in the QoI output)",
+                            format!(
+                                "kind = \"{}\" needs a non-empty `name` (its QoI column)",
+                                q.kind.name()
+                            ),
                         ))
                     }
                 };
@@ -475,7 +522,7 @@ impl SolidConfig {
             // they always allowed among themselves).
             let names = q.names();
             let earlier = self.qoi[..i].iter().enumerate().find_map(|(j, o)| {
-                if !probe && !matches!(o.kind, QoiKind::Point | QoiKind::Region) {
+                if !probe && !o.kind.named() {
                     return None;
                 }
                 let on = o.names();
@@ -495,12 +542,64 @@ impl SolidConfig {
     }
 }
 
-fn kind_name(kind: QoiKind) -> &'static str {
-    match kind {
-        QoiKind::CrackLength => "crack_length",
-        QoiKind::Fragments => "fragments",
-        QoiKind::Point => "point",
-        QoiKind::Region => "region",
+/// `qoi[i].component` of a reaction or strain: given, and `z` only in 3D (`dim` 0: not
+/// known yet).
+fn qoi_component(i: usize, c: Option<Component>, dim: usize) -> Result<usize, ConfigError> {
+    let key = format!("qoi[{i}].component");
+    match c {
+        None => Err(ConfigError::new(key, "required (\"x\", \"y\" or \"z\")")),
+        Some(Component::Z) if dim != 0 && dim < 3 => Err(ConfigError::new(key, "`z` is 3D only")),
+        Some(c) => Ok(c.index()),
+    }
+}
+
+/// The magnitude keys of a `traction` / `pressure` boundary i (their finiteness, the
+/// table's order and the keys other kinds use are checked before): a traction takes
+/// `vector` (Pa, `dim` finite values) or `component` with `value` or `table`; a pressure
+/// takes `value` or `table`. `dim` 0 (a gmsh mesh, not loaded yet) takes 2 or 3 values
+/// (the model checks them against the mesh).
+fn load_magnitude(i: usize, b: &BoundaryConfig, dim: usize) -> Result<(), ConfigError> {
+    let key = |k: &str| format!("boundary[{i}].{k}");
+    let scalar = b.value.is_some() || b.table.is_some();
+    let len_ok = |n: usize| if dim == 0 { n == 2 || n == 3 } else { n == dim };
+    let dims = if dim == 0 {
+        "`dim`".to_string()
+    } else {
+        dim.to_string()
+    };
+    match b.kind {
+        BoundaryKind::Traction => match &b.vector {
+            Some(_) if scalar || b.component.is_some() => Err(ConfigError::new(
+                key("vector"),
+                "give either `vector` or `component` with `value` or `table`",
+            )),
+            Some(v) if !len_ok(v.len()) || v.iter().any(|x| !x.is_finite()) => Err(
+                ConfigError::new(key("vector"), format!("needs {dims} finite values (Pa)")),
+            ),
+            Some(_) => Ok(()),
+            None if !scalar => Err(ConfigError::new(
+                key("vector"),
+                format!(
+                    "a traction needs `vector` (Pa, {dims} values), or `component` with `value` \
+                     (Pa) or `table` [[t, Pa], ...]"
+                ),
+            )),
+            None => match b.component {
+                None => Err(ConfigError::new(
+                    key("component"),
+                    "required with `value` or `table` (\"x\", \"y\" or \"z\")",
+                )),
+                Some(c) if dim != 0 && c.index() >= dim => {
+                    Err(ConfigError::new(key("component"), "`z` is 3D only"))
+                }
+                Some(_) => Ok(()),
+            },
+        },
+        _ if !scalar => Err(ConfigError::new(
+            key("value"),
+            "a pressure needs `value` (Pa) or `table` [[t, Pa], ...]",
+        )),
+        _ => Ok(()),
     }
 }
 

@@ -23,174 +23,37 @@
 //! division, [`avx512`] (chosen at run time when the CPU has AVX-512) with contiguous
 //! neighbour loads for regular slots and Newton-refined `rsqrt`/`rcp` estimates. The two
 //! agree to a few ulp (tested); a given machine always takes the same path.
+//!
+//! With the position-aware correction ([`Ctx::correction`], `correction =
+//! "position_aware"`, the default) every entry point runs the `corrected` loops instead: per-bond
+//! weights (ω̂ r0, 2μσ) from frozen per-particle multipliers, p_i with the −2μS/d and m^σ
+//! terms, `coef = [p_i, θ_i/d]`. Those loops are plain Rust in lane-array form
+//! (`corrected_lanes`), compiled a second time with AVX2 where the CPU has it (same
+//! bits); the AVX-512 loops serve plain LPS only (`correction = "none"`, the LAMMPS parity
+//! path) and are never reached with the correction.
 
 use crate::bond_list::{BondList, LANES};
-use crate::config::Influence;
+pub(crate) use corrected::{basis, basis_len, bond_weights};
+pub use corrected::{ParticleWeights, WeightTable};
 use portable::ForceInputs;
 use rayon::prelude::*;
+pub use soa::Soa;
+pub use weight::WeightFn;
+pub(crate) use weight::{with_weight, Beta, Gauss, Infl, Inv, Lammps, NoBeta, One, W};
 
 #[cfg(target_arch = "x86_64")]
 mod avx512;
+mod corrected;
+mod corrected_lanes;
 mod portable;
+mod soa;
+mod weight;
 
 /// Particles per parallel task (fixed: the schedule never affects results anyway).
 pub(crate) const CHUNK: usize = 256;
 
 /// Blocks per parallel task of the read-only block passes.
 const BLOCKS_PER_TASK: usize = 32;
-
-/// ω(r0)·r0·β(r0) settings.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct WeightFn {
-    /// Influence function.
-    pub influence: Influence,
-    /// Horizon δ, m.
-    pub horizon: f64,
-    /// Lattice spacing a for the LAMMPS partial volume, or `None` (β = 1).
-    pub beta_spacing: Option<f64>,
-}
-
-impl WeightFn {
-    /// β(r0): 1 if r0 < δ − a/2, (δ + a/2 − r0)/a within a/2 of the horizon (LAMMPS).
-    pub fn beta(&self, r0: f64) -> f64 {
-        match self.beta_spacing {
-            None => 1.0,
-            Some(a) => Lammps::new(self.horizon, a).beta(r0),
-        }
-    }
-
-    /// ω(r0)·r0·β(r0) (no volume).
-    pub fn wr0(&self, r0: f64) -> f64 {
-        self.influence.eval(r0, self.horizon) * r0 * self.beta(r0)
-    }
-}
-
-pub(crate) trait Infl: Copy + Send + Sync {
-    fn omega_r0(&self, r0: f64) -> f64;
-    /// How the vector loops evaluate it.
-    #[cfg(target_arch = "x86_64")]
-    fn vector_form(&self) -> avx512::InflForm {
-        avx512::InflForm::Lanes
-    }
-}
-pub(crate) trait Beta: Copy + Send + Sync {
-    fn beta(&self, r0: f64) -> f64;
-    /// `Some((c0, 1/a))` for β = min(c0 − r0/a, 1), `None` for β = 1.
-    fn vector_form(&self) -> Option<(f64, f64)>;
-}
-#[derive(Clone, Copy)]
-pub(crate) struct One;
-impl Infl for One {
-    #[inline(always)]
-    fn omega_r0(&self, r0: f64) -> f64 {
-        r0
-    }
-    #[cfg(target_arch = "x86_64")]
-    fn vector_form(&self) -> avx512::InflForm {
-        avx512::InflForm::R0
-    }
-}
-#[derive(Clone, Copy)]
-pub(crate) struct Inv;
-impl Infl for Inv {
-    #[inline(always)]
-    fn omega_r0(&self, _r0: f64) -> f64 {
-        1.0
-    }
-    #[cfg(target_arch = "x86_64")]
-    fn vector_form(&self) -> avx512::InflForm {
-        avx512::InflForm::One
-    }
-}
-#[derive(Clone, Copy)]
-pub(crate) struct Gauss {
-    inv_d2: f64,
-}
-impl Infl for Gauss {
-    #[inline(always)]
-    fn omega_r0(&self, r0: f64) -> f64 {
-        r0 * (-(r0 * r0) * self.inv_d2).exp()
-    }
-}
-#[derive(Clone, Copy)]
-pub(crate) struct NoBeta;
-impl Beta for NoBeta {
-    #[inline(always)]
-    fn beta(&self, _r0: f64) -> f64 {
-        1.0
-    }
-    fn vector_form(&self) -> Option<(f64, f64)> {
-        None
-    }
-}
-#[derive(Clone, Copy)]
-pub(crate) struct Lammps {
-    c0: f64,
-    inv_a: f64,
-}
-impl Lammps {
-    fn new(horizon: f64, a: f64) -> Self {
-        Lammps {
-            c0: (horizon + 0.5 * a) / a,
-            inv_a: 1.0 / a,
-        }
-    }
-}
-impl Beta for Lammps {
-    #[inline(always)]
-    fn beta(&self, r0: f64) -> f64 {
-        (self.c0 - r0 * self.inv_a).min(1.0)
-    }
-    fn vector_form(&self) -> Option<(f64, f64)> {
-        Some((self.c0, self.inv_a))
-    }
-}
-#[derive(Clone, Copy)]
-pub(crate) struct W<I, B> {
-    i: I,
-    b: B,
-}
-impl<I: Infl, B: Beta> W<I, B> {
-    #[inline(always)]
-    fn wr0(&self, r0: f64) -> f64 {
-        self.i.omega_r0(r0) * self.b.beta(r0)
-    }
-}
-
-/// Expands `$body` with `$w` bound to the concrete weight type of `$wf` (3 influence
-/// functions × with or without the partial volume).
-macro_rules! with_weight {
-    ($wf:expr, $w:ident => $body:expr) => {{
-        let wf: WeightFn = $wf;
-        macro_rules! with_beta {
-            ($infl:expr) => {
-                match wf.beta_spacing {
-                    None => {
-                        let $w = W {
-                            i: $infl,
-                            b: NoBeta,
-                        };
-                        $body
-                    }
-                    Some(a) => {
-                        let $w = W {
-                            i: $infl,
-                            b: Lammps::new(wf.horizon, a),
-                        };
-                        $body
-                    }
-                }
-            };
-        }
-        match wf.influence {
-            Influence::One => with_beta!(One),
-            Influence::InverseDistance => with_beta!(Inv),
-            Influence::Gaussian => with_beta!(Gauss {
-                inv_d2: 1.0 / (wf.horizon * wf.horizon),
-            }),
-        }
-    }};
-}
 
 /// True when this CPU runs the [`avx512`] family loops (AVX-512 F and VL, FMA). The
 /// choice depends on the CPU only, never on the thread count.
@@ -272,6 +135,10 @@ pub struct Ctx<'a> {
     pub materials: &'a [BlockMaterial],
     /// Weighted volume m per particle.
     pub m: &'a [f64],
+    /// Frozen weights of the position-aware correction, one per particle, or `None` for
+    /// plain LPS. With them every pass runs the [`corrected`] loops (portable code, never
+    /// the AVX-512 ones) and the coefficients are `[p_i, θ_i/d]` instead of `[A_i, B_i]`.
+    pub correction: Option<&'a WeightTable>,
 }
 
 impl Ctx<'_> {
@@ -289,76 +156,6 @@ impl Ctx<'_> {
             expect_len(who, "weighted volumes", self.m.len(), 1, n);
         }
         n
-    }
-}
-
-/// A per-particle vector field by component (component c of particle i at `c·n + i`), the
-/// layout the block kernels read: a slot's eight neighbours are then one contiguous load
-/// per component.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct Soa {
-    dim: usize,
-    n: usize,
-    data: Vec<f64>,
-}
-
-impl Soa {
-    /// The field `aos` (`dim` values per particle) by component.
-    pub fn from_aos(dim: usize, aos: &[f64]) -> Soa {
-        let mut s = Soa::default();
-        s.assign(dim, aos);
-        s
-    }
-
-    /// Overwrites with `aos` (`dim` values per particle), reusing the allocation.
-    pub fn assign(&mut self, dim: usize, aos: &[f64]) {
-        let n = aos.len() / dim;
-        self.dim = dim;
-        self.n = n;
-        self.data.resize(dim * n, 0.0);
-        if n == 0 {
-            return;
-        }
-        self.data
-            .par_chunks_mut(n)
-            .enumerate()
-            .for_each(|(c, comp)| {
-                comp.par_iter_mut()
-                    .with_min_len(4096)
-                    .enumerate()
-                    .for_each(|(i, v)| *v = aos[i * dim + c]);
-            });
-    }
-
-    /// Number of particles.
-    pub fn num_particles(&self) -> usize {
-        self.n
-    }
-
-    /// Components per particle.
-    pub fn dim(&self) -> usize {
-        self.dim
-    }
-
-    /// Panics (naming `who` and `what`) unless this is a field of `n` particles × `dim`.
-    #[track_caller]
-    fn check(&self, who: &str, what: &str, dim: usize, n: usize) {
-        assert!(
-            self.dim == dim && self.n == n,
-            "{who}: {what} holds {} particles × {} components for {n} particles × {dim}",
-            self.n,
-            self.dim
-        );
-    }
-
-    /// Component `c` of every particle.
-    pub fn comp(&self, c: usize) -> &[f64] {
-        &self.data[c * self.n..(c + 1) * self.n]
-    }
-
-    fn comps<const D: usize>(&self) -> [&[f64]; D] {
-        assert_eq!(self.dim, D, "field dimension");
-        std::array::from_fn(|c| self.comp(c))
     }
 }
 
@@ -398,7 +195,8 @@ pub fn weighted_volume(c: &Ctx, bonds: &BondList, m_out: &mut [f64]) {
         });
 }
 
-/// Pass 1: dilatation θ and force coefficients `coef[i] = [A_i, B_i]` for every particle.
+/// Pass 1: dilatation θ and force coefficients `coef[i] = [A_i, B_i]` for every particle
+/// (`[p_i, θ_i/d]` with [`Ctx::correction`]).
 ///
 /// Panics unless every slice (those of `c` included) holds the values of `bonds`'
 /// particles (`u`: `dim` components each), naming the first that does not.
@@ -421,6 +219,11 @@ pub fn dilatation_and_coefficients(
     }
     expect_len(WHO, "dilatation output", theta.len(), 1, n);
     expect_len(WHO, "coefficient output", coef.len(), 1, n);
+    if let Some(pw) = c.correction {
+        return corrected::dilatation_and_coefficients(
+            c, pw, bonds, u, pressure, dtemp, theta, coef,
+        );
+    }
     with_weight!(c.weight, w => match c.dim {
         2 => dil_d::<2, _, _>(c, bonds, u, pressure, dtemp, theta, coef, w),
         3 => dil_d::<3, _, _>(c, bonds, u, pressure, dtemp, theta, coef, w),
@@ -525,6 +328,26 @@ pub fn force_and_break(
             }
         };
     }
+    if let Some(pw) = c.correction {
+        use corrected::force_d as fc;
+        expect_len(
+            WHO,
+            "correction weights",
+            pw.len(),
+            1,
+            bonds.num_particles(),
+        );
+        if bonds.num_particles() == 0 {
+            return 0;
+        }
+        return with_weight!(c.weight, w => match (c.dim, rule) {
+            (2, StretchRule::Min) => fc::<2, false, _, _>(&inputs!(2), pw, bonds, body, f_out, w),
+            (3, StretchRule::Min) => fc::<3, false, _, _>(&inputs!(3), pw, bonds, body, f_out, w),
+            (2, StretchRule::MaxAcross) => fc::<2, true, _, _>(&inputs!(2), pw, bonds, body, f_out, w),
+            (3, StretchRule::MaxAcross) => fc::<3, true, _, _>(&inputs!(3), pw, bonds, body, f_out, w),
+            (d, _) => panic!("unsupported dimension {d}"),
+        });
+    }
     with_weight!(c.weight, w => match (c.dim, rule) {
         (2, StretchRule::Min) => force_d::<2, false, _, _>(&inputs!(2), bonds, body, f_out, w),
         (3, StretchRule::Min) => force_d::<3, false, _, _>(&inputs!(3), bonds, body, f_out, w),
@@ -577,6 +400,21 @@ pub fn force_only(
                 sc: &[],
             }
         };
+    }
+    if let Some(pw) = c.correction {
+        use corrected::force_only_d as fc;
+        expect_len(
+            "force_only",
+            "correction weights",
+            pw.len(),
+            1,
+            bonds.num_particles(),
+        );
+        return with_weight!(c.weight, w => match c.dim {
+            2 => fc::<2, _, _>(&inputs!(2), pw, bonds, body, f_out, w),
+            3 => fc::<3, _, _>(&inputs!(3), pw, bonds, body, f_out, w),
+            d => panic!("unsupported dimension {d}"),
+        });
     }
     with_weight!(c.weight, w => match c.dim {
         2 => force_only_d::<2, _, _>(&inputs!(2), bonds, body, f_out, w),
@@ -735,6 +573,8 @@ pub fn damage(bonds: &BondList, volumes: &[f64], out: &mut [f64]) {
 
 /// Strain-energy density W_i = κθ_i²/2 + (c_d μ/(2 m_i)) Σ_intact V_j β ω e_d², e_d = e −
 /// θ_i r0/d (θ from pass 1 of the same `u`), J/m^3; pore-pressure and thermal work excluded.
+/// With [`Ctx::correction`]: W_i = κθ_i²/2 + μ Σ_intact V_j β σ_ij e_d² (the potential of
+/// the corrected force state, [`corrected`]).
 ///
 /// Panics unless `u` (`dim` per particle), `theta`, `out` and the slices of `c` hold the
 /// values of `bonds`' particles.
@@ -744,6 +584,9 @@ pub fn strain_energy_density(c: &Ctx, bonds: &BondList, u: &[f64], theta: &[f64]
     expect_len(WHO, "displacement", u.len(), c.dim, n);
     expect_len(WHO, "dilatation", theta.len(), 1, n);
     expect_len(WHO, "output", out.len(), 1, n);
+    if let Some(pw) = c.correction {
+        return corrected::strain_energy_density(c, pw, bonds, u, theta, out);
+    }
     let d = c.dim;
     let cd = if d == 2 { 8.0 } else { 15.0 };
     let wf = c.weight;
@@ -781,3 +624,5 @@ pub fn strain_energy_density(c: &Ctx, bonds: &BondList, u: &[f64], theta: &[f64]
 
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod tests_corrected;

@@ -3,6 +3,7 @@
 
 use super::*;
 use crate::bond_list::build_bond_list;
+use crate::config::Influence;
 
 /// A lattice with a jittered corner (irregular slots) and a random displacement.
 fn body(dim: usize) -> (Vec<f64>, Vec<f64>, BondList) {
@@ -179,6 +180,7 @@ impl Fixture {
             },
             materials: &self.mats,
             m: &self.m,
+            correction: None,
         }
     }
 }

@@ -5,7 +5,7 @@
 use super::{Caches, Params, SolidModel, SolidState};
 use crate::bond_list::build_bond_list;
 use crate::boundary::build_constraints;
-use crate::config::{Interface, MaterialConfig, PartialVolume, Plane, SolidConfig};
+use crate::config::{Correction, Interface, MaterialConfig, PartialVolume, Plane, SolidConfig};
 use crate::damage::apply_notch_list;
 use crate::error::SolidError;
 use crate::integrator::{micromodulus_2d, micromodulus_3d, stable_time_step};
@@ -213,19 +213,40 @@ impl SolidModel {
                 weight,
                 materials: &materials,
                 m: &[],
+                correction: None,
             };
             kernel::weighted_volume(&ctx, &bonds, &mut m);
         }
+        // Position-aware weights from the families as they are now (pre-notches cut).
+        let correction = match cfg.model.correction {
+            Correction::None => None,
+            Correction::PositionAware => Some(crate::correction::build(&crate::correction::Site {
+                dim,
+                positions: &particles.positions,
+                volumes: &particles.volumes,
+                bonds: &bonds,
+                weight,
+                block: &block_ids,
+                materials: &materials,
+            })),
+        };
 
         // Critical stretch per particle.
         let mut sc = vec![0f32; n];
+        let mut derived = Vec::new();
         for (k, mat) in mats.iter().enumerate() {
             let key = if k == 0 {
                 "material".to_string()
             } else {
                 format!("block[{}].material", k - 1)
             };
-            let values = crate::wiring::critical_stretch(
+            // One block reports `critical_stretch`; several, `critical_stretch.<block>`.
+            let suffix = if mats.len() > 1 {
+                format!(".{}", block_names[k])
+            } else {
+                String::new()
+            };
+            let (values, report) = crate::wiring::critical_stretch(
                 &key,
                 dim,
                 cfg.model.plane,
@@ -234,13 +255,15 @@ impl SolidModel {
                 &particles.positions,
                 &block_ids,
                 k as u32,
+                &suffix,
             )?;
+            derived.extend(report);
             for (i, s) in values {
                 sc[i] = s as f32;
             }
         }
 
-        let setup = build_constraints(
+        let mut setup = build_constraints(
             dim,
             &particles.positions,
             &block_ids,
@@ -248,6 +271,19 @@ impl SolidModel {
             &cfg.boundary,
             tol,
         )?;
+        let load_site = crate::traction::LoadSite {
+            dim,
+            positions: &particles.positions,
+            volumes: &particles.volumes,
+            bonds: &bonds,
+            block_ids: &block_ids,
+            block_names: &block_names,
+            spacing: cfg.spacing(),
+            horizon: cfg.model.horizon,
+            tol,
+        };
+        let loads =
+            crate::traction::Loads::build(&load_site, &cfg.boundary, &mut setup.body_force)?;
 
         let mut u = vec![0.0; n * dim];
         if let Some(ini) = &cfg.initial {
@@ -267,6 +303,9 @@ impl SolidModel {
         }
 
         let it = &cfg.integrator;
+        // With the correction, each particle's term is scaled by the stiffness ratio of
+        // its corrected weights (`correction::stable`).
+        let stiffness_ratio = correction.as_ref().map(|c| &c.stiffness_ratio);
         let dt_estimate = stable_time_step(&bonds, &particles.volumes, &|i| {
             let mat = &materials[block_ids[i] as usize];
             let c = if dim == 3 {
@@ -274,7 +313,7 @@ impl SolidModel {
             } else {
                 micromodulus_2d(mat.kappa, cfg.model.horizon)
             };
-            (mat.density, c)
+            (mat.density, c * stiffness_ratio.map_or(1.0, |r| r[i]))
         });
         let dt_stable = match it.time_step {
             Some(dt) => {
@@ -297,6 +336,11 @@ impl SolidModel {
             &particles.volumes,
             cfg.model.horizon,
             tol,
+            &crate::wiring::BoundarySets {
+                boundaries: &cfg.boundary,
+                block_ids: &block_ids,
+                block_names: &block_names,
+            },
         )?;
 
         let params = Params {
@@ -317,6 +361,7 @@ impl SolidModel {
             },
             sc,
             body: setup.body_force,
+            loads,
             constraints: setup.constraints,
             damping: it.damping,
             kind: it.kind,
@@ -325,6 +370,8 @@ impl SolidModel {
             qoi,
             dt_estimate,
             dt_stable,
+            correction,
+            derived,
         };
         let state = SolidState {
             displacement: u,
@@ -339,6 +386,7 @@ impl SolidModel {
             captured: vec![0.0; params.constraints.list.len()],
             pore_pressure: vec![0.0; n],
             temperature_change: None,
+            load_time: 0.0,
         };
         let mut model = SolidModel {
             params,

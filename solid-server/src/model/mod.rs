@@ -41,7 +41,8 @@ pub struct SolidStepStats {
     pub iterations: u64,
 }
 
-/// State-based peridynamic solid (LPS, 2D or 3D) with critical-stretch fracture,
+/// State-based peridynamic solid (LPS, 2D or 3D; by default with the position-aware
+/// lattice and surface correction, [`crate::correction`]) with critical-stretch fracture,
 /// pore-pressure and thermal loading, explicit or quasi-static time integration.
 ///
 /// Its data fall in three parts: [`Params`] (built once from the config), the
@@ -80,8 +81,13 @@ pub(crate) struct Params {
     pub rule: StretchRule,
     pub sc: Vec<f32>,
     pub body: Option<Vec<f64>>,
+    /// Traction / pressure loads; their values at the state's `load_time` are in `body`.
+    pub loads: crate::traction::Loads,
     /// Rules and dofs; the captured u0 and t0 are state (mirrored in [`SolidState`]).
     pub constraints: Constraints,
+    /// What the model derived from its table (critical stretch from a fracture energy,
+    /// the KL field's eigenvalues), for the run's summary.
+    pub derived: Vec<proto::DerivedValue>,
     pub damping: f64,
     pub kind: IntegratorKind,
     pub adr_max_iterations: u32,
@@ -92,6 +98,9 @@ pub(crate) struct Params {
     pub dt_estimate: f64,
     /// Sub-step bound actually used, s.
     pub dt_stable: f64,
+    /// The frozen position-aware weights (`correction = "position_aware"`), or `None`
+    /// for plain LPS.
+    pub correction: Option<crate::correction::PositionAware>,
 }
 
 /// Scratch of the force passes, rebuilt from the state on demand.
@@ -133,6 +142,7 @@ macro_rules! model_ctx {
             weight: $m.params.weight,
             materials: &$m.params.materials,
             m: &$m.params.m,
+            correction: $m.params.correction.as_ref().map(|c| &c.weights),
         }
     };
 }
@@ -167,6 +177,14 @@ impl SolidModel {
     /// Spatial dimension (2 or 3).
     pub fn dim(&self) -> usize {
         self.params.dim
+    }
+
+    /// Parameters derived from the table at construction: `critical_stretch` from a
+    /// fracture energy; for a random critical stretch the KL eigenvalues (`kl_eigenvalues`,
+    /// m^dim), `kl_terms`, `kl_captured_variance` and the sampled `critical_stretch_min`,
+    /// `_mean`, `_max` (suffixed `.<block>` when the model has several blocks).
+    pub fn derived(&self) -> &[proto::DerivedValue] {
+        &self.params.derived
     }
 
     /// Number of particles.
@@ -209,7 +227,8 @@ impl SolidModel {
         self.bonds.intact_flags()
     }
 
-    /// Weighted volume m per particle (initial family, with β when configured).
+    /// Weighted volume m per particle (initial family, with β when configured): the m of
+    /// plain LPS (the correction keeps its own normalisation in its weights).
     pub fn weighted_volume(&self) -> &[f64] {
         &self.params.m
     }
@@ -269,12 +288,16 @@ impl SolidModel {
         self.params.dt_stable
     }
 
-    /// Silling–Askari stable-step estimate without the safety factor, s.
+    /// Silling–Askari stable-step estimate without the safety factor, s; with the
+    /// correction each particle's term is scaled by its stiffness ratio
+    /// ([`crate::correction::PositionAware::stiffness_ratio`]).
     pub fn stable_time_step_estimate(&self) -> f64 {
         self.params.dt_estimate
     }
 
-    /// Force coefficients [A_i, B_i] of the last force pass (t_ij = β ω (A_i r0 + B_i e)).
+    /// Force coefficients of the last force pass: [A_i, B_i] for plain LPS (t_ij = β ω
+    /// (A_i r0 + B_i e)), [p_i, θ_i/d] with the position-aware correction (t_ij = p_i ω̂ r0
+    /// + 2μσ (e − θ_i r0/d), [`crate::kernel::ParticleWeights`]).
     pub fn coefficients(&self) -> &[[f64; 2]] {
         &self.cache.coef
     }
@@ -288,6 +311,29 @@ impl SolidModel {
     /// breaking, no time advance).
     pub fn evaluate_forces(&mut self) {
         self.compute_forces();
+    }
+
+    /// Internal (peridynamic) force density of the current displacement, bonds and inputs
+    /// (pore pressure, temperature), without body force, traction or pressure, `dim` per
+    /// particle, N/m^3: the force passes of [`SolidModel::evaluate_forces`] run afresh
+    /// (no breaking; the model is not changed). Allocates.
+    pub fn internal_force_density(&self) -> Vec<f64> {
+        let (n, dim) = (self.num_particles(), self.params.dim);
+        let u = Soa::from_aos(dim, &self.state.displacement);
+        let (mut theta, mut coef) = (vec![0.0; n], vec![[0.0; 2]; n]);
+        let c = self.ctx();
+        dilatation_and_coefficients(
+            &c,
+            &self.bonds,
+            &u,
+            &self.state.pore_pressure,
+            self.state.temperature_change.as_deref(),
+            &mut theta,
+            &mut coef,
+        );
+        let mut f = vec![0.0; n * dim];
+        kernel::force_only(&c, &self.bonds, &u, &coef, None, &mut f);
+        f
     }
 
     /// Per-particle damage, 1 − Σ_intact V_j / Σ_all V_j (LAMMPS `damage/atom`).
@@ -449,11 +495,13 @@ impl SolidModel {
         let n = required as u32;
         let dt = window / n as f64;
 
+        let loads_changed = self.set_load_time(t_start);
         if self.params.constraints.apply(
             t_start,
             &mut self.state.displacement,
             &mut self.state.velocity,
         ) || !self.state.force_current
+            || loads_changed
         {
             self.compute_forces();
         }
@@ -481,6 +529,7 @@ impl SolidModel {
                 &mut self.state.velocity,
             );
             self.ensure_finite(false, t, dt)?;
+            self.set_load_time(t);
             directed_broken += self.step_forces();
             kick(
                 dt,
@@ -519,10 +568,29 @@ impl SolidModel {
 
     /// [`SolidModel::strain_energy`] with θ of the current displacement given.
     fn strain_energy_with(&self, theta: &[f64]) -> f64 {
+        let w = self.strain_energy_density_with(theta);
+        w.iter().zip(&self.params.volumes).map(|(w, v)| w * v).sum()
+    }
+
+    /// Stored elastic energy density W_i of the current displacement per particle, J/m^3
+    /// (J/m^3 per unit thickness in 2D): plain LPS κθ²/2 + (c_d μ/(2m)) Σ V β ω e_d², or
+    /// with the position-aware correction κθ²/2 + μ Σ V β σ e_d² (plus, for a particle
+    /// that lost bonds, the frozen-m^σ term that keeps the forces its exact gradient,
+    /// [`crate::correction`]); pore-pressure and thermal work not included. Allocates.
+    pub fn strain_energy_density(&self) -> Vec<f64> {
+        self.strain_energy_density_with(&self.current_dilatation())
+    }
+
+    fn strain_energy_density_with(&self, theta: &[f64]) -> Vec<f64> {
         let c = self.ctx();
         let mut w = vec![0.0; self.num_particles()];
         kernel::strain_energy_density(&c, &self.bonds, &self.state.displacement, theta, &mut w);
-        w.iter().zip(&self.params.volumes).map(|(w, v)| w * v).sum()
+        w
+    }
+
+    /// The position-aware correction of the model (`None` with `correction = "none"`).
+    pub fn correction(&self) -> Option<&crate::correction::PositionAware> {
+        self.params.correction.as_ref()
     }
 
     /// Kinetic energy Σ_i ρ_i|v_i|²V_i/2, J (J/m in 2D).
@@ -585,9 +653,7 @@ impl SolidModel {
             q("strain_energy", eu, self.strain_energy_with(&theta)),
             q("kinetic_energy", eu, self.kinetic_energy()),
         ];
-        for qc in &self.params.qoi {
-            out.extend(crate::wiring::planned_qoi(self, qc, &theta));
-        }
+        out.extend(crate::wiring::planned_qois(self, &self.params.qoi, &theta));
         out
     }
 
@@ -613,6 +679,12 @@ impl SolidModel {
             constraints: &mut self.params.constraints,
             max_iterations: self.params.adr_max_iterations,
             tolerance: self.params.adr_tolerance,
+            correction: self.params.correction.as_ref().map(|c| &c.weights),
+            stiffness_ratio: self
+                .params
+                .correction
+                .as_ref()
+                .map(|c| c.stiffness_ratio.as_slice()),
         }
     }
 
@@ -648,4 +720,9 @@ pub(crate) struct ModelParts<'a> {
     pub constraints: &'a mut Constraints,
     pub max_iterations: u32,
     pub tolerance: f64,
+    /// The kernels' [`Ctx::correction`].
+    pub correction: Option<&'a crate::kernel::WeightTable>,
+    /// Per-particle stiffness ratio of the correction (scales the ADR density), or
+    /// `None` for plain LPS.
+    pub stiffness_ratio: Option<&'a [f64]>,
 }

@@ -114,6 +114,7 @@ critical_stretch = inf
 horizon = 3.015e-3
 influence = "inverse_distance"
 partial_volume = "{pv}"
+correction = "none"
 "#
         ))
         .expect("config");

@@ -39,6 +39,9 @@ pub struct SolidState {
     pub pore_pressure: Vec<f64>,
     /// Temperature change input, K, per particle (`None`: never set).
     pub temperature_change: Option<Vec<f64>>,
+    /// Time at which the traction / pressure loads in the body force (and so in `force`)
+    /// were evaluated, s (0 at construction; [`crate::traction`]).
+    pub load_time: f64,
 }
 
 impl SolidModel {
@@ -78,8 +81,17 @@ impl SolidModel {
             k.u0 = *u0;
         }
         self.state = state;
+        let t = self.state.load_time;
+        self.params.loads.set_time(t, &mut self.params.body);
         self.cache.invalidate();
         Ok(())
+    }
+
+    /// Evaluates the traction / pressure loads at time `t` (s) into the body force and
+    /// keeps `t` in the state; true if the body force changed.
+    pub(crate) fn set_load_time(&mut self, t: f64) -> bool {
+        self.state.load_time = t;
+        self.params.loads.set_time(t, &mut self.params.body)
     }
 
     /// Every length of `s` against this model, and its masks within the present ones.

@@ -18,6 +18,10 @@ fn point(name: &str, field: &str, p: &[f64]) -> QoiConfig {
         point: Some(p.to_vec()),
         stat: None,
         region: None,
+        boundary: None,
+        component: None,
+        region_a: None,
+        region_b: None,
     }
 }
 
@@ -31,6 +35,10 @@ fn region(name: &str, field: &str, stat: &str, r: Option<RegionConfig>) -> QoiCo
         point: None,
         stat: Some(stat.into()),
         region: r,
+        boundary: None,
+        component: None,
+        region_a: None,
+        region_b: None,
     }
 }
 
