@@ -320,15 +320,17 @@ fn bars_under_an_end_traction_stretch_by_sigma_l_over_e() {
     // correction bars come within a few % of E (measured: 2D plane stress 40 × 6:
     // u_end 1.0046, ε 1.0050; 3D 24 × 4 × 4: 1.0170, 1.0188); plain LPS (`correction =
     // "none"`, ω = 1, δ = 3.015a) is 18–21 % stiffer (0.831 / 0.814 and 0.820 / 0.795), so
-    // the bounds are 2 % (2D) and 4 % (3D). Equilibrium is exact whatever the model: the
-    // roller's reaction is −σA to the ADR tolerance (measured < 1e-8 relative).
+    // the bounds are 1 % (2D) and 2.5 % (3D) with the correction, and plain LPS must come
+    // out at least 10 % stiff (else this bar would not show what the correction does).
+    // Equilibrium is exact whatever the model: the roller's reaction is −σA to the ADR
+    // tolerance (measured < 1e-8 relative).
     let sigma = 1.0e6;
     let cases = [
-        (2, 40, 6, "position_aware", 0.02),
-        (3, 24, 4, "position_aware", 0.04),
-        (2, 40, 6, "none", f64::INFINITY),
+        (2, 40, 6, "position_aware", 0.99..1.01),
+        (3, 24, 4, "position_aware", 0.975..1.025),
+        (2, 40, 6, "none", 0.75..0.90),
     ];
-    for (dim, n, w, corr, tol) in cases {
+    for (dim, n, w, corr, range) in cases {
         let t = if dim == 3 { ", 0.0, 0.0" } else { ", 0.0" };
         let load = format!("kind = \"traction\"\nvector = [{sigma:e}{t}]\n");
         let (m, len, area) = bar(dim, n, w, &load, corr);
@@ -341,8 +343,8 @@ fn bars_under_an_end_traction_stretch_by_sigma_l_over_e() {
             "  u_end/(σ(L−a)/E) = {u_end:.4}, ε/(σ/E) = {eps:.4}, r/(−σA) − 1 = {r:.2e}, \
              applied/(σA) − 1 = {f:.2e}"
         );
-        assert!((u_end - 1.0).abs() < tol, "{dim}D {corr}: u_end {u_end}");
-        assert!((eps - 1.0).abs() < tol, "{dim}D {corr}: ε {eps}");
+        assert!(range.contains(&u_end), "{dim}D {corr}: u_end {u_end}");
+        assert!(range.contains(&eps), "{dim}D {corr}: ε {eps}");
         assert!(r.abs() < 1e-7, "{dim}D {corr}: reaction {r}");
         assert!(f.abs() < 1e-12, "{dim}D {corr}: applied {f}");
         assert_eq!(
