@@ -407,6 +407,12 @@ fn avx2() -> bool {
     std::is_x86_feature_detected!("avx2")
 }
 
+/// [`dil_impl`] compiled with AVX2 enabled.
+///
+/// # Safety
+///
+/// The CPU must support AVX2 (`is_x86_feature_detected!("avx2")`). The body is safe
+/// code: slices are indexed with bounds checks.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[allow(clippy::too_many_arguments)]
@@ -425,6 +431,12 @@ unsafe fn dil_avx2<const D: usize, I: Infl, B: Beta>(
     dil_impl::<D, I, B>(x, u, vol, pw, bs, reg_intact, irr_intact, i0, lanes, w)
 }
 
+/// [`force_impl`] compiled with AVX2 enabled.
+///
+/// # Safety
+///
+/// The CPU must support AVX2 (`is_x86_feature_detected!("avx2")`). The body is safe
+/// code: slices are indexed with bounds checks.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[allow(clippy::too_many_arguments)]
