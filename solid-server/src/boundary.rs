@@ -123,6 +123,12 @@ pub fn select(
     tol: f64,
 ) -> Result<Vec<usize>, ConfigError> {
     let n = positions.len() / dim;
+    if dim == 2 && b.region.as_ref().is_some_and(|r| r.z.is_some()) {
+        return Err(ConfigError::new(
+            format!("boundary[{bi}].region"),
+            "`z` is only allowed in 3D (this model is 2D)",
+        ));
+    }
     let block = b
         .block
         .as_ref()
@@ -185,6 +191,17 @@ pub fn build_constraints(
             }
         };
         let all: Vec<usize> = (0..dim).collect();
+        // The config check cannot know a Gmsh mesh's dimension; the model can.
+        let vector = || -> Result<Vec<f64>, ConfigError> {
+            let v = b.vector.clone().unwrap_or_default();
+            if v.len() != dim {
+                return Err(ConfigError::new(
+                    format!("boundary[{bi}].vector"),
+                    format!("needs {dim} values for this {dim}D model, got {}", v.len()),
+                ));
+            }
+            Ok(v)
+        };
         match b.kind {
             BoundaryKind::Fixed => set(
                 Rule::Linear {
@@ -219,16 +236,14 @@ pub fn build_constraints(
                 set(Rule::VelocityTable(tab), &[comp()?])
             }
             BoundaryKind::BodyForce => {
-                let v = b.vector.clone().unwrap_or_default();
+                let v = vector()?;
                 let bf = body.get_or_insert_with(|| vec![0.0; n * dim]);
                 for &i in &selected {
-                    for c in 0..dim {
-                        bf[i * dim + c] = v.get(c).copied().unwrap_or(0.0);
-                    }
+                    bf[i * dim..(i + 1) * dim].copy_from_slice(&v);
                 }
             }
             BoundaryKind::InitialVelocity => {
-                let v = b.vector.clone().unwrap_or_default();
+                let v = vector()?;
                 for &i in &selected {
                     init_v.push((i, v.clone()));
                 }

@@ -85,3 +85,67 @@ fn horizon_longer_than_the_body_is_refused() {
     crate::test_support::model(&mesh(11.5e-3)).expect("a horizon inside the body");
     assert_eq!(refused_key(&mesh(12.5e-3)), "model.horizon");
 }
+
+#[test]
+fn a_gmsh_body_force_is_checked_against_the_loaded_mesh() {
+    // With a Gmsh file the config check cannot know the dimension: it takes 2 or 3
+    // values and refuses others; the model, given the loaded mesh, refuses a vector of
+    // the other dimension naming the key (it used to refuse every 3D vector, and a 2D
+    // vector on a 3D mesh was padded with zeros).
+    let gmsh = |vector: &str| {
+        parse(&format!(
+            "[mesh]\ngenerator = \"gmsh\"\nfile = \"plate.msh\"\n[material]\n{MATERIAL}\
+             [model]\nhorizon = 3.015e-3\ninfluence = \"one\"\n\
+             [[boundary]]\nname = \"g\"\nkind = \"body_force\"\nvector = {vector}\n\
+             region = {{ x = [-1.0, 1.0], y = [-1.0, 1.0], z = [-1.0, 1.0] }}\n"
+        ))
+    };
+    for v in ["[0.0, -9.8e3]", "[0.0, 0.0, -9.8e3]"] {
+        gmsh(v).validate().expect("2 or 3 values");
+    }
+    let e = gmsh("[0.0, 0.0, 0.0, 1.0]").validate().unwrap_err();
+    assert_eq!(e.key, "boundary[0].vector");
+    assert!(e.reason.contains("2 or 3"), "{}", e.reason);
+
+    // A 3D box of tet4 cells stands for the loaded file.
+    let tets = parse(&format!(
+        "[mesh]\ngenerator = \"box\"\ncell = \"tet4\"\nx = [0.0, 4.0e-3]\ny = [0.0, 3.0e-3]\n\
+         z = [0.0, 5.0e-3]\nnx = 4\nny = 3\nnz = 5\n[material]\n{MATERIAL}\
+         [model]\nhorizon = 3.015e-3\ninfluence = \"one\"\n"
+    ));
+    let mesh = || tets.mesh.as_ref().unwrap().generate().expect("box mesh");
+    let m = crate::SolidModel::new(&gmsh("[0.0, 0.0, -9.8e3]"), Some(mesh())).expect("3D");
+    assert_eq!(m.dim(), 3);
+    match crate::SolidModel::new(&gmsh("[0.0, -9.8e3]"), Some(mesh())) {
+        Err(SolidError::Config(e)) => {
+            assert_eq!(e.key, "boundary[0].vector");
+            assert!(e.reason.contains("needs 3 values"), "{}", e.reason);
+        }
+        Err(e) => panic!("expected a config error, got {e:?}"),
+        Ok(_) => panic!("a 2-vector on a 3D mesh built"),
+    }
+}
+
+#[test]
+fn a_gmsh_region_with_z_is_checked_against_the_loaded_mesh() {
+    // `z` passes the config check of a Gmsh config (3D or 2D unknown) and is refused by
+    // a 2D model, naming the key.
+    let cfg = parse(&format!(
+        "[mesh]\ngenerator = \"gmsh\"\nfile = \"plate.msh\"\n[material]\n{MATERIAL}\
+         [model]\nplane = \"strain\"\nhorizon = 3.015e-3\ninfluence = \"one\"\n\
+         [[boundary]]\nname = \"g\"\nkind = \"fixed\"\n\
+         region = {{ x = [-1.0, 1.0], y = [-1.0, 1.0], z = [-1.0, 1.0] }}\n"
+    ));
+    cfg.validate().expect("z may be 3D");
+    let quads = parse(&format!(
+        "[mesh]\ngenerator = \"rectangle\"\ncell = \"quad4\"\nx = [0.0, 12.0e-3]\n\
+         y = [0.0, 5.0e-3]\nnx = 12\nny = 5\n[material]\n{MATERIAL}\
+         [model]\nplane = \"strain\"\nhorizon = 3.015e-3\ninfluence = \"one\"\n"
+    ));
+    let mesh = quads.mesh.as_ref().unwrap().generate().expect("rectangle");
+    match crate::SolidModel::new(&cfg, Some(mesh)) {
+        Err(SolidError::Config(e)) => assert_eq!(e.key, "boundary[0].region"),
+        Err(e) => panic!("expected a config error, got {e:?}"),
+        Ok(_) => panic!("z on a 2D mesh built"),
+    }
+}

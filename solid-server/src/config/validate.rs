@@ -9,7 +9,9 @@ fn region(key: &str, r: &RegionConfig, dim: usize) -> Result<(), ConfigError> {
     interval(key, r.x, true)?;
     interval(key, r.y, true)?;
     if let Some(z) = r.z {
-        if dim < 3 {
+        // dim 0: a Gmsh mesh, not loaded yet. A 2D model refuses `z` in a boundary
+        // region; in block, notch and QoI regions a 2D model ignores it.
+        if dim == 2 {
             return Err(ConfigError::new(key, "`z` is only allowed in 3D"));
         }
         interval(key, z, true)?;
@@ -180,7 +182,7 @@ impl SolidConfig {
                 ));
             }
             match (&b.region, &b.mesh_region) {
-                (Some(r), None) => region(&key("region"), r, dim.max(2))?,
+                (Some(r), None) => region(&key("region"), r, dim)?,
                 (None, Some(_)) if self.mesh.is_some() => {}
                 (None, Some(_)) => {
                     return Err(ConfigError::new(key("mesh_region"), "only with `mesh`"))
@@ -287,7 +289,7 @@ impl SolidConfig {
                 ));
             }
             match (&b.region, &b.block) {
-                (Some(r), None) => region(&key("region"), r, dim.max(2))?,
+                (Some(r), None) => region(&key("region"), r, dim)?,
                 (None, Some(name)) => {
                     if !names.contains(name.as_str()) {
                         return Err(ConfigError::new(
@@ -373,13 +375,20 @@ impl SolidConfig {
                 b.kind,
                 BoundaryKind::BodyForce | BoundaryKind::InitialVelocity
             ) {
+                // dim 0: a Gmsh mesh, not loaded yet; the model checks the length.
+                let len_ok = |n: usize| if dim == 0 { n == 2 || n == 3 } else { n == dim };
                 match &b.vector {
-                    Some(v) if v.len() == dim.max(2) && v.iter().all(|x| x.is_finite()) => {}
+                    Some(v) if len_ok(v.len()) && v.iter().all(|x| x.is_finite()) => {}
                     _ => {
+                        let dims = if dim == 0 {
+                            "2 or 3".to_string()
+                        } else {
+                            dim.to_string()
+                        };
                         return Err(ConfigError::new(
                             key("vector"),
-                            format!("needs {} finite values", dim.max(2)),
-                        ))
+                            format!("needs {dims} finite values"),
+                        ));
                     }
                 }
             }
@@ -457,7 +466,7 @@ impl SolidConfig {
                     probe_field(i, q.field.as_deref(), dim)?;
                     probe_stat(i, q.stat.as_deref())?;
                     if let Some(r) = &q.region {
-                        region(&key("region"), r, dim.max(2))?;
+                        region(&key("region"), r, dim)?;
                     }
                 }
                 QoiKind::Reaction => {
@@ -482,7 +491,7 @@ impl SolidConfig {
                     qoi_component(i, q.component, dim)?;
                     for (k, r) in [("region_a", &q.region_a), ("region_b", &q.region_b)] {
                         match r {
-                            Some(r) => region(&key(k), r, dim.max(2))?,
+                            Some(r) => region(&key(k), r, dim)?,
                             None => {
                                 return Err(ConfigError::new(
                                     key(k),
