@@ -314,38 +314,11 @@ pub(super) fn force_only_d<const D: usize, I: Infl, B: Beta>(
     f_out: &mut [f64],
     w: W<I, B>,
 ) {
-    f_out
-        .par_chunks_mut(LANES * D)
-        .with_min_len(BLOCKS_PER_TASK)
-        .enumerate()
-        .for_each_init(
-            || (Vec::new(), Vec::new()),
-            |(ri, ii): &mut (Vec<u8>, Vec<u8>), (blk, out)| {
-                let s = bonds.block(blk);
-                let (r0, r1) = (
-                    bonds.reg_start[blk] as usize,
-                    bonds.reg_start[blk + 1] as usize,
-                );
-                let (i0, i1) = (
-                    bonds.irr_start[blk] as usize,
-                    bonds.irr_start[blk + 1] as usize,
-                );
-                ri.clear();
-                ri.extend_from_slice(&bonds.reg_intact[r0..r1]);
-                ii.clear();
-                ii.extend_from_slice(&bonds.irr_intact[i0..i1]);
-                let first = blk * LANES;
-                let lanes = out.len() / D;
-                corrected_lanes::force_block::<D, false, false, I, B>(
-                    p, pw, &s, ri, ii, first, lanes, w, out,
-                );
-                if let Some(bf) = body {
-                    for (k, o) in out.iter_mut().enumerate() {
-                        *o += bf[first * D + k];
-                    }
-                }
-            },
+    super::force_only_blocks::<D>(bonds, body, f_out, |s, ri, ii, first, lanes, out| {
+        corrected_lanes::force_block::<D, false, false, I, B>(
+            p, pw, s, ri, ii, first, lanes, w, out,
         );
+    });
 }
 
 /// W_i = κθ_i²/2 + ½ Σ_intact Vβ s_ij (e − θ_i r0/d)² + ½ θ_i² (k2_i − Σ_intact Vβ s_ij

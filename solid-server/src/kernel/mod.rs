@@ -430,6 +430,24 @@ fn force_only_d<const D: usize, I: Infl, B: Beta>(
     f_out: &mut [f64],
     w: W<I, B>,
 ) {
+    force_only_blocks::<D>(bonds, body, f_out, |s, ri, ii, first, lanes, out| {
+        vector_or_portable!(
+            avx512::force_block::<D, false, false, I, B>(p, s, ri, ii, first, lanes, w, out),
+            portable::force_block::<D, false, false, I, B>(p, s, ri, ii, first, lanes, w, out)
+        );
+    });
+}
+
+/// The block loop of a force pass without breaking, shared by plain and corrected LPS:
+/// each block's forces from `block(slots, regular masks, irregular masks, first particle,
+/// lanes, out)` on working copies of the masks (never changed without breaking), plus
+/// the body force.
+pub(super) fn force_only_blocks<const D: usize>(
+    bonds: &BondList,
+    body: Option<&[f64]>,
+    f_out: &mut [f64],
+    block: impl Fn(&crate::bond_list::BlockSlots, &mut [u8], &mut [u8], usize, usize, &mut [f64]) + Sync,
+) {
     f_out
         .par_chunks_mut(LANES * D)
         .with_min_len(BLOCKS_PER_TASK)
@@ -446,21 +464,13 @@ fn force_only_d<const D: usize, I: Infl, B: Beta>(
                     bonds.irr_start[blk] as usize,
                     bonds.irr_start[blk + 1] as usize,
                 );
-                // Working copies of the masks (never changed without breaking).
                 ri.clear();
                 ri.extend_from_slice(&bonds.reg_intact[r0..r1]);
                 ii.clear();
                 ii.extend_from_slice(&bonds.irr_intact[i0..i1]);
                 let first = blk * LANES;
                 let lanes = out.len() / D;
-                vector_or_portable!(
-                    avx512::force_block::<D, false, false, I, B>(
-                        p, &s, ri, ii, first, lanes, w, out
-                    ),
-                    portable::force_block::<D, false, false, I, B>(
-                        p, &s, ri, ii, first, lanes, w, out
-                    )
-                );
+                block(&s, ri, ii, first, lanes, out);
                 if let Some(bf) = body {
                     for (k, o) in out.iter_mut().enumerate() {
                         *o += bf[first * D + k];
