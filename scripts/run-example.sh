@@ -6,7 +6,7 @@ cd "$(dirname "$0")/.."
 config=${1:-configs/caprock_tension.toml}
 out=${2:-out/$(basename "$config" .toml)}
 bash scripts/install-system-deps.sh
-cargo build --release --workspace --locked
+cargo build --release --locked
 ./target/release/orchestrator check "$config"
 ./target/release/orchestrator run "$config" --out "$out"
 echo "output: $out/qoi.csv and $out/summary.json"

@@ -26,7 +26,7 @@ fn bin(name: &str) -> PathBuf {
     let path = dir.join(name);
     assert!(
         path.exists(),
-        "{} is not built: run `cargo build --workspace` first",
+        "{} is not built: run `cargo build --release` first",
         path.display()
     );
     path

@@ -1,6 +1,6 @@
 //! Cross-process tests: they start the real `orchestrator`, which starts the
 //! real `flow-server` and `solid-server`. Build the binaries first
-//! (`cargo build --workspace`, done by `scripts/test.sh`). Every test uses its
+//! (`cargo build --release`, done by `scripts/test.sh`). Every test uses its
 //! own run id, so the tests run in parallel without sharing a service.
 
 mod common;

@@ -20,7 +20,7 @@ pub fn orchestrator() -> Command {
     let path = bin_dir().join("orchestrator");
     assert!(
         path.exists() && bin_dir().join("flow-server").exists() && bin_dir().join("solid-server").exists(),
-        "the binaries are not built in {}: run `cargo build --workspace` first (scripts/test.sh does)",
+        "the binaries are not built in {}: run `cargo build --release` first (scripts/test.sh does)",
         bin_dir().display()
     );
     let mut cmd = Command::new(path);
