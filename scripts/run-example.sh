@@ -8,5 +8,6 @@ out=${2:-out/$(basename "$config" .toml)}
 bash scripts/install-system-deps.sh
 cargo build --release --locked
 ./target/release/orchestrator check "$config"
-./target/release/orchestrator run "$config" --out "$out"
+# --force: the example's own directory, so running the script again replaces it.
+./target/release/orchestrator run "$config" --out "$out" --force
 echo "output: $out/qoi.csv and $out/summary.json"

@@ -16,4 +16,5 @@ pub mod mapping;
 pub mod output;
 pub mod plan;
 pub mod plot;
+pub mod progress;
 pub mod summary;

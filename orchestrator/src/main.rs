@@ -9,7 +9,7 @@ use clap::{Parser, Subcommand};
 
 use orchestrator::config::{self, ValidatedConfig};
 use orchestrator::coupling::{self, RunOptions};
-use orchestrator::summary::Summary;
+use orchestrator::summary::{self, BuildInfo, Summary};
 
 #[derive(Parser)]
 #[command(
@@ -20,6 +20,12 @@ use orchestrator::summary::Summary;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// More log output (-v: debug, -vv: trace); `RUST_LOG` overrides.
+    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
+    verbose: u8,
+    /// Only warnings and errors (and no progress lines); `RUST_LOG` overrides.
+    #[arg(short, long, global = true, conflicts_with = "verbose")]
+    quiet: bool,
 }
 
 #[derive(Subcommand)]
@@ -39,9 +45,13 @@ enum Command {
         /// Run id prefixing every shared-memory service; default: name, pid and time.
         #[arg(long)]
         run_id: Option<String>,
-        /// Hide the progress bar.
+        /// Hide the progress (the bar on a terminal, the line every few seconds otherwise).
         #[arg(long)]
         no_progress: bool,
+        /// Write into an output directory that holds an earlier run (its outputs are
+        /// removed first).
+        #[arg(long)]
+        force: bool,
         /// Resume from the last checkpoint in DIR/fields.h5 (or in the given .h5 file).
         #[arg(long, value_name = "DIR_OR_FILE")]
         restart: Option<PathBuf>,
@@ -81,15 +91,58 @@ fn default_run_id(cfg: &ValidatedConfig) -> String {
     format!("{name}-{}-{:x}", std::process::id(), nanos & 0xffff_ffff)
 }
 
+/// What a run writes at the top of its output directory (the recorder's files may sit in
+/// a subdirectory, which it replaces itself).
+const RUN_OUTPUTS: [&str; 5] = [
+    "summary.json",
+    "qoi.csv",
+    "config.toml",
+    "fields.h5",
+    "fields.xdmf",
+];
+
+/// Refuses an output directory that holds an earlier run, unless `force` (then that run's
+/// outputs and plots are removed) or a restart was asked (it resumes into `out`).
+fn claim_out_dir(out: &Path, force: bool, restart: bool) -> Result<()> {
+    let earlier: Vec<&str> = RUN_OUTPUTS
+        .iter()
+        .copied()
+        .filter(|f| out.join(f).exists())
+        .collect();
+    if earlier.is_empty() || restart {
+        return Ok(());
+    }
+    if !force {
+        anyhow::bail!(
+            "--out {}: holds an earlier run ({}); give another directory, or add --force to replace it",
+            out.display(),
+            earlier.join(", ")
+        );
+    }
+    let plots = std::fs::read_dir(out)
+        .with_context(|| format!("cannot list {}", out.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "png"));
+    for path in earlier.iter().map(|f| out.join(f)).chain(plots) {
+        std::fs::remove_file(&path)
+            .with_context(|| format!("--force: cannot remove {}", path.display()))?;
+    }
+    tracing::info!(out = %out.display(), "--force: removed the earlier run's outputs");
+    Ok(())
+}
+
 fn run(
     config_path: &Path,
     out: &Path,
     run_id: Option<String>,
     progress: bool,
+    force: bool,
     restart: Option<PathBuf>,
 ) -> Result<()> {
     let started = Instant::now();
+    let started_at = std::time::SystemTime::now();
     let cfg = load(config_path)?;
+    claim_out_dir(out, force, restart.is_some())?;
     let restart = restart
         .map(|from| {
             let file = orchestrator::plot::fields_file(&from);
@@ -108,9 +161,22 @@ fn run(
         .transpose()?;
     let run_id = run_id.unwrap_or_else(|| default_run_id(&cfg));
     proto::names::validate_run_id(&run_id).context("--run-id")?;
+    let config_bytes = std::fs::read(config_path)
+        .with_context(|| format!("cannot read {}", config_path.display()))?;
+    let (threads_per_server, threads_source) = summary::threads_per_server();
+    let me = std::env::current_exe().unwrap_or_default();
     let mut summary = Summary {
         run_id: run_id.clone(),
         config: config_path.display().to_string(),
+        config_sha256: summary::sha256_hex(&config_bytes),
+        started_at: summary::utc(started_at),
+        orchestrator: BuildInfo {
+            build_id: coupling::build_id(),
+            sha256: summary::file_sha256(&me),
+            executable: me.display().to_string(),
+        },
+        threads_per_server,
+        threads_source,
         windows_planned: cfg.config.coupling.windows,
         ..Default::default()
     };
@@ -148,6 +214,11 @@ fn run(
             }
             Err(e) => tracing::warn!("no plots: {e:#}"),
         }
+        let copy = out.join("config.toml");
+        if !same_file(config_path, &copy) {
+            std::fs::write(&copy, &config_bytes)
+                .with_context(|| format!("cannot write {}", copy.display()))?;
+        }
         summary
             .write(out)
             .with_context(|| format!("cannot write {}", out.join("summary.json").display()))?;
@@ -163,8 +234,20 @@ fn run(
 }
 
 fn main() -> ExitCode {
-    proto::server::init_logs();
     let cli = Cli::parse();
+    let quiet = cli.quiet;
+    let level = match (cli.quiet, cli.verbose) {
+        (true, _) => "warn",
+        (false, 0) => "info",
+        (false, 1) => "debug",
+        (false, _) => "trace",
+    };
+    // The servers and the recorder this run starts inherit the level through RUST_LOG
+    // (set here, before any thread exists, unless the user set it).
+    if std::env::var_os("RUST_LOG").is_none() {
+        std::env::set_var("RUST_LOG", level);
+    }
+    proto::server::init_logs_at(level);
     let result = match cli.command {
         Command::Check { config } => load(&config).map(|cfg| {
             let judged: Vec<String> = cfg
@@ -220,8 +303,16 @@ fn main() -> ExitCode {
             out,
             run_id,
             no_progress,
+            force,
             restart,
-        } => run(&config, &out, run_id, !no_progress, restart),
+        } => run(
+            &config,
+            &out,
+            run_id,
+            !no_progress && !quiet,
+            force,
+            restart,
+        ),
         Command::Plot { dir } => orchestrator::plot::plot_run(&dir, Some(&dir)).map(|plots| {
             for p in plots {
                 println!("{}", dir.join(p).display());

@@ -9,6 +9,20 @@ use serde::Serialize;
 pub struct Summary {
     pub run_id: String,
     pub config: String,
+    /// SHA-256 of the config file's bytes; a copy of the file is `config.toml` beside
+    /// this summary.
+    pub config_sha256: String,
+    /// UTC, RFC 3339, when the run started and when this summary was written.
+    pub started_at: String,
+    pub ended_at: String,
+    /// The orchestrator that ran: build id (crate version + git revision), executable and
+    /// the SHA-256 of its bytes (a copied or rebuilt binary differs here, not in the id).
+    pub orchestrator: BuildInfo,
+    /// Worker threads per server: `RAYON_NUM_THREADS` (which the servers inherit) or,
+    /// unset, the CPUs available to this process.
+    pub threads_per_server: usize,
+    /// Where `threads_per_server` came from: `RAYON_NUM_THREADS` or `available CPUs`.
+    pub threads_source: String,
     /// `completed` or `failed`.
     pub status: String,
     /// The error that stopped a failed run.
@@ -68,11 +82,22 @@ pub struct RecordingSummary {
     pub waiting_seconds: f64,
 }
 
+/// A binary's identity.
+#[derive(Debug, Default, Serialize)]
+pub struct BuildInfo {
+    pub build_id: String,
+    pub executable: String,
+    /// SHA-256 of the executable's bytes (empty if it could not be read).
+    pub sha256: String,
+}
+
 #[derive(Debug, Default, Serialize)]
 pub struct ServerInfo {
     pub role: String,
     pub executable: String,
     pub build_id: String,
+    /// SHA-256 of the executable's bytes (empty if it could not be read).
+    pub sha256: String,
     pub protocol_version: u32,
     pub pid: u32,
 }
@@ -98,11 +123,70 @@ pub struct Timing {
     pub solid_round_trip_seconds: f64,
 }
 
+/// Hex SHA-256 of `bytes`.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::Digest;
+    sha2::Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+/// Hex SHA-256 of the file at `path`, or empty when it cannot be read (the summary says
+/// what it can; the run does not stop for it).
+pub fn file_sha256(path: &Path) -> String {
+    match std::fs::read(path) {
+        Ok(bytes) => sha256_hex(&bytes),
+        Err(e) => {
+            tracing::warn!("cannot hash {}: {e}", path.display());
+            String::new()
+        }
+    }
+}
+
+/// UTC RFC 3339 with seconds, e.g. `2026-12-17T12:30:46Z`.
+pub fn utc(t: std::time::SystemTime) -> String {
+    humantime::format_rfc3339_seconds(t).to_string()
+}
+
+/// Worker threads per server and where the number came from (summary.json).
+pub fn threads_per_server() -> (usize, String) {
+    let from_env = std::env::var("RAYON_NUM_THREADS")
+        .ok()
+        .and_then(|v| v.trim().parse::<usize>().ok())
+        .filter(|&n| n > 0);
+    match from_env {
+        Some(n) => (n, "RAYON_NUM_THREADS".into()),
+        None => (
+            std::thread::available_parallelism().map_or(1, |n| n.get()),
+            "available CPUs".into(),
+        ),
+    }
+}
+
 impl Summary {
-    pub fn write(&self, dir: &Path) -> std::io::Result<()> {
+    pub fn write(&mut self, dir: &Path) -> std::io::Result<()> {
+        self.ended_at = utc(std::time::SystemTime::now());
         let text = serde_json::to_string_pretty(self).map_err(std::io::Error::other)?;
         let tmp = dir.join("summary.json.tmp");
         std::fs::write(&tmp, text + "\n")?;
         std::fs::rename(tmp, dir.join("summary.json"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hashes_and_times_have_their_standard_forms() {
+        // FIPS 180-2 test vector.
+        assert_eq!(
+            sha256_hex(b"abc"),
+            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
+        );
+        let t = std::time::UNIX_EPOCH + std::time::Duration::from_secs(1_797_510_646);
+        assert_eq!(utc(t), "2026-12-17T12:30:46Z");
+        assert_eq!(file_sha256(Path::new("/nonexistent/continua")), "");
     }
 }

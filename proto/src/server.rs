@@ -590,15 +590,28 @@ fn check<S: Solver>(
 /// colours only on a terminal (a log file or a pipe gets plain text); iceoryx2's own
 /// logs below `Error` silenced.
 pub fn init_logs() {
-    use std::io::IsTerminal;
+    init_logs_at("info");
+}
+
+/// Logs to stderr at `default` (a `tracing` filter such as `info` or `warn`) unless
+/// `RUST_LOG` says otherwise; colour only when stderr is a terminal and `NO_COLOR` is not
+/// set (<https://no-color.org>), so a log piped to a file holds no escape codes.
+pub fn init_logs_at(default: &str) {
     tracing_subscriber::fmt()
         .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| default.into()),
         )
-        .with_ansi(std::io::stderr().is_terminal())
+        .with_ansi(colour_logs())
         .with_writer(std::io::stderr)
         .init();
     channel::quiet_iceoryx_logs();
+}
+
+/// Whether logs may use colour: stderr is a terminal and `NO_COLOR` is unset or empty.
+pub fn colour_logs() -> bool {
+    use std::io::IsTerminal;
+    std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none_or(|v| v.is_empty())
 }
 
 /// The whole `main` of a server process: parse the command line, log to stderr, then

@@ -246,6 +246,24 @@ fn check_rejects_a_bad_config_naming_the_file_and_key() {
             example_config().replace("step_timeout = 120.0", "step_timeout = 1.0e20"),
             "coupling.step_timeout",
         ),
+        // refused only once the discretization is built (the servers' check builds it):
+        // a QoI point outside the mesh, a grip that selects no particle, a horizon
+        // longer than the body
+        (
+            example_config().replace("point = [0.05, 0.025]", "point = [0.5, 0.025]"),
+            "flow.qoi[1].point",
+        ),
+        (
+            example_config().replace(
+                "region = { x = [0.0, 0.003], y = [0.0, 0.05] }",
+                "region = { x = [0.2, 0.3], y = [0.0, 0.05] }",
+            ),
+            "solid.boundary[0].region",
+        ),
+        (
+            example_config().replace("horizon = 3.015e-3 ", "horizon = 0.3 "),
+            "solid.model.horizon",
+        ),
         // a missing executable
         (
             format!(
@@ -318,8 +336,11 @@ fn a_killed_solid_server_stops_the_run_naming_it() {
     );
 
     // The killed run's shared memory does not block the next run, even under the same run id.
+    // (--force: the output directory holds the killed run.)
     let again = case.write_config(&variant(2, ""));
-    let out = case.run(&again);
+    let mut cmd = case.run_command(&again);
+    cmd.arg("--force");
+    let out = output_within(cmd, Duration::from_secs(300));
     assert!(
         out.status.success(),
         "a rerun after the kill failed:\n{}",

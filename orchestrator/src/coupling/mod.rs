@@ -27,6 +27,7 @@ use crate::launch::Servers;
 use crate::mapping::{CellsFromParticles, NodalToParticles};
 use crate::output::QoiCsv;
 use crate::plan::{CouplingPlan, Mapper, MappingKind};
+use crate::progress::Progress;
 use crate::summary::{RecordingSummary, ServerInfo, Summary, Timing};
 
 mod recording;
@@ -418,6 +419,7 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
             role: role.process_name().to_string(),
             executable: cfg.executable(role).display().to_string(),
             build_id: hello.build_id.clone(),
+            sha256: crate::summary::file_sha256(cfg.executable(role)),
             protocol_version: hello.protocol_version,
             pid: hello.pid,
         });
@@ -525,13 +527,18 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
     summary.discretization.nodes = disc.nodes();
     summary.discretization.cells = disc.cells();
     summary.discretization.particles = disc.num_particles();
-    let mut csv = QoiCsv::create(&opts.out_dir)?;
+    let mut csv = QoiCsv::create(&opts.out_dir, tick)?;
     let mut state = OrchestratorState::default();
     if let Some(checkpoint) = &opts.restart {
         state = restart(&mut s, checkpoint, &info)?;
         for row in &state.qoi_rows {
-            csv.write_values(row.window, row.time, &state.qoi_columns, &row.values)
-                .with_context(|| format!("cannot write {}", csv.path().display()))?;
+            csv.write_values(
+                row.window,
+                row.window * cfg.ticks_per_window,
+                &state.qoi_columns,
+                &row.values,
+            )
+            .with_context(|| format!("cannot write {}", csv.path().display()))?;
         }
         summary.restarted_from = Some(state.window);
         summary.windows_completed = state.window;
@@ -552,11 +559,10 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
 
     let coupling = &cfg.config.coupling;
     let step_timeout = Duration::from_secs_f64(coupling.step_timeout);
-    let bar = progress_bar(coupling.windows, opts.progress);
+    let mut progress = Progress::new(coupling.windows, state.window, opts.progress);
     let mut timing = Timing::default();
     let loop_start = Instant::now();
     let index = |role: Role| role.wire() as usize;
-    bar.inc(state.window);
     for window in state.window + 1..=coupling.windows {
         let start_tick = (window - 1) * cfg.ticks_per_window;
         let end_tick = window * cfg.ticks_per_window;
@@ -607,7 +613,7 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
             .map(|(k, r)| (*k, r.qois.as_slice()))
             .collect();
         let (columns, values) = crate::output::flatten_qois(&qois);
-        csv.write_values(window, time, &columns, &values)
+        csv.write_values(window, end_tick, &columns, &values)
             .with_context(|| format!("cannot write {}", csv.path().display()))?;
         state.window = window;
         state.qoi_columns = columns;
@@ -637,7 +643,7 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
             false,
             window == coupling.windows,
         )?;
-        bar.inc(1);
+        progress.window_done(window, &crate::output::tick_time(end_tick, tick));
     }
     recording.finish(&mut s)?;
     if !recording.recorded(state.window) {
@@ -661,7 +667,7 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
         values: recording.values,
         waiting_seconds: recording.waiting_seconds,
     });
-    bar.finish_and_clear();
+    progress.finish();
     timing.coupling_seconds = loop_start.elapsed().as_secs_f64();
     timing.setup_seconds = summary.timing.setup_seconds;
     timing.exchange_seconds =
@@ -808,17 +814,4 @@ pub fn build_id() -> String {
 fn prefixed<'a>(qois: &'a [QoiValue], prefix: &'a str) -> impl Iterator<Item = (String, f64)> + 'a {
     qois.iter()
         .map(move |q| (format!("{prefix}.{}", q.name), q.value))
-}
-
-fn progress_bar(windows: u64, enabled: bool) -> indicatif::ProgressBar {
-    if !enabled {
-        return indicatif::ProgressBar::hidden();
-    }
-    let bar = indicatif::ProgressBar::new(windows);
-    if let Ok(style) = indicatif::ProgressStyle::with_template(
-        "{elapsed_precise} [{bar:40}] window {pos}/{len} (eta {eta})",
-    ) {
-        bar.set_style(style.progress_chars("=> "));
-    }
-    bar
 }
