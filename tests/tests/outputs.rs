@@ -203,29 +203,22 @@ fn a_modified_copy_of_a_server_keeps_its_build_id_and_gets_another_hash() {
         variant(1, ""),
         copy.display()
     );
-    let config = case.write_config(&text);
+    let copied = solid_server_of_a_run(&case, &text);
+    let original = solid_server_of_a_run(&Case::new("out-copied-ref"), &variant(1, ""));
+    assert_eq!(copied["build_id"], original["build_id"]);
+    assert_ne!(copied["sha256"], original["sha256"]);
+}
+
+/// Runs `text` in `case` and returns the solid-server's entry of its summary.json.
+fn solid_server_of_a_run(case: &Case, text: &str) -> serde_json::Value {
+    let config = case.write_config(text);
     let out = case.run(&config);
     assert!(out.status.success(), "{}", stderr(&out));
-    let s = summary(&case);
-    let solid = s["servers"]
+    summary(case)["servers"]
         .as_array()
         .unwrap()
         .iter()
         .find(|v| v["role"] == "solid-server")
-        .unwrap()
-        .clone();
-    let reference = Case::new("out-copied-ref");
-    let config = reference.write_config(&variant(1, ""));
-    let out = reference.run(&config);
-    assert!(out.status.success(), "{}", stderr(&out));
-    let r = summary(&reference);
-    let orig = r["servers"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|v| v["role"] == "solid-server")
-        .unwrap()
-        .clone();
-    assert_eq!(solid["build_id"], orig["build_id"]);
-    assert_ne!(solid["sha256"], orig["sha256"]);
+        .expect("a solid-server entry")
+        .clone()
 }
