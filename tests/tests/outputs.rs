@@ -15,6 +15,24 @@ fn summary(case: &Case) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap()
 }
 
+/// `orchestrator FLAGS run CONFIG --out OUT --run-id ID`: `Case::run_command` without its
+/// `--no-progress`.
+fn run_with_progress(
+    flags: &[&str],
+    case: &Case,
+    config: &std::path::Path,
+) -> std::process::Command {
+    let mut cmd = orchestrator();
+    cmd.args(flags)
+        .arg("run")
+        .arg(config)
+        .arg("--out")
+        .arg(case.out())
+        .arg("--run-id")
+        .arg(&case.run_id);
+    cmd
+}
+
 #[test]
 fn a_used_output_directory_is_refused_unless_forced() {
     let case = Case::new("out-used");
@@ -56,15 +74,8 @@ fn a_used_output_directory_is_refused_unless_forced() {
 fn a_piped_log_has_no_escape_codes_and_shows_progress() {
     let case = Case::new("out-piped");
     let config = case.write_config(&variant(3, ""));
-    let mut cmd = orchestrator();
-    cmd.arg("run")
-        .arg(&config)
-        .arg("--out")
-        .arg(case.out())
-        .arg("--run-id")
-        .arg(&case.run_id)
-        .env("RUST_LOG", "info")
-        .env_remove("NO_COLOR");
+    let mut cmd = run_with_progress(&[], &case, &config);
+    cmd.env("RUST_LOG", "info").env_remove("NO_COLOR");
     // stdout and stderr are pipes here, as in a batch job writing to a log file.
     let out = output_within(cmd, Duration::from_secs(300));
     let err = stderr(&out);
@@ -83,15 +94,8 @@ fn a_piped_log_has_no_escape_codes_and_shows_progress() {
     // -q: warnings and errors only, no progress.
     let quiet_case = Case::new("out-quiet");
     let config = quiet_case.write_config(&variant(1, ""));
-    let mut cmd = orchestrator();
-    cmd.arg("-q")
-        .arg("run")
-        .arg(&config)
-        .arg("--out")
-        .arg(quiet_case.out())
-        .arg("--run-id")
-        .arg(&quiet_case.run_id)
-        .env_remove("RUST_LOG");
+    let mut cmd = run_with_progress(&["-q"], &quiet_case, &config);
+    cmd.env_remove("RUST_LOG");
     let out = output_within(cmd, Duration::from_secs(300));
     let err = stderr(&out);
     assert!(out.status.success(), "{err}");
