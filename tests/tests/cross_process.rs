@@ -75,7 +75,9 @@ fn assert_matches_gold(out_dir: &Path, gold: &str) {
 
 #[test]
 fn the_example_on_a_gmsh_mesh_runs_and_the_top_flux_rises() {
-    let out = assert_flux_rises_once_damage_appears("gmsh-example", &gmsh_example_config());
+    // The flow mesh from Gmsh is what this tests: the solid lattice at the coarse spacing.
+    let out =
+        assert_flux_rises_once_damage_appears("gmsh-example", &coarse(&gmsh_example_config()));
     std::fs::remove_dir_all(out.parent().unwrap()).unwrap();
 }
 
@@ -352,7 +354,7 @@ fn a_killed_solid_server_stops_the_run_naming_it() {
 fn a_server_that_misses_its_step_deadline_stops_the_run() {
     // A stopped (SIGSTOP) solid-server is a hang the step deadline must catch.
     let case = Case::new("deadline");
-    let text = variant(100_000, "").replace("step_timeout = 120.0", "step_timeout = 10.0");
+    let text = variant(100_000, "").replace("step_timeout = 120.0", "step_timeout = 3.0");
     let run = start_long_run(&case, &text, 2);
     let solid = children(run.id())
         .into_iter()
@@ -365,7 +367,7 @@ fn a_server_that_misses_its_step_deadline_stops_the_run() {
     let err = stderr(&out);
     assert!(!out.status.success(), "{err}");
     assert!(
-        err.contains("solid-server did not answer within 10.0 s"),
+        err.contains("solid-server did not answer within 3.0 s"),
         "{err}"
     );
     assert!(err.contains("coupling.step_timeout"), "{err}");
@@ -402,9 +404,10 @@ fn a_late_subscriber_receives_both_geometries() {
     }
     match &got[1] {
         Some(proto::Geometry::Particles(p)) => {
-            assert_eq!(p.volumes.len(), 5000);
-            assert_eq!(p.positions.len(), 2 * 5000);
-            assert_eq!(p.block_ids.len(), 5000);
+            // the variant's 50 x 25 particles
+            assert_eq!(p.volumes.len(), 1250);
+            assert_eq!(p.positions.len(), 2 * 1250);
+            assert_eq!(p.block_ids.len(), 1250);
         }
         other => panic!("the solid geometry is {other:?}"),
     }

@@ -54,7 +54,11 @@ pub fn gmsh_example_config() -> String {
 pub const RECORDER_SECTION: &str =
     "\n# ------------------------------------------------------------------ recorder";
 
-/// The example without its recorder, with `windows` windows and extra TOML appended.
+/// The example without its recorder, at twice its particle spacing (and horizon), with
+/// `windows` windows and extra TOML appended: the same plate, notch, grips and crack with a
+/// quarter of the particles and half the steps, so the tests of the plumbing (recording,
+/// restarts, faults, outputs) run 8 times faster than on the example itself. The tests of
+/// the example's numbers (gold qoi.csv, Gmsh mesh) use [`example_config`] unchanged.
 pub fn variant(windows: u64, extra: &str) -> String {
     // Without the example's recorder: a test that wants one says so in `extra`.
     let text = example_config();
@@ -66,10 +70,18 @@ pub fn variant(windows: u64, extra: &str) -> String {
         text.contains("\nwindows = 24\n"),
         "the example's window count moved"
     );
-    format!(
-        "{}\n{extra}\n",
-        text.replace("\nwindows = 24\n", &format!("\nwindows = {windows}\n"))
-    )
+    let text = coarse(&text).replace("\nwindows = 24\n", &format!("\nwindows = {windows}\n"));
+    format!("{text}\n{extra}\n")
+}
+
+/// `text` (the example or its Gmsh variant) with the solid lattice at twice the spacing
+/// and horizon (m = 3.015 kept).
+pub fn coarse(text: &str) -> String {
+    for line in ["\nspacing = 1.0e-3 ", "\nhorizon = 3.015e-3 "] {
+        assert!(text.contains(line), "the example's {line:?} moved");
+    }
+    text.replace("\nspacing = 1.0e-3 ", "\nspacing = 2.0e-3 ")
+        .replace("\nhorizon = 3.015e-3 ", "\nhorizon = 6.03e-3 ")
 }
 
 /// `text` without the tables of one server (`"flow"` or `"solid"`): every `[key...]` and
