@@ -17,7 +17,8 @@
 //! order, so results are bit-identical for any rayon thread count.
 //!
 //! Modules: [`config`] (the `[solid]` table), [`lattice`] (lattice / mesh particles,
-//! locality order for mesh particles), [`neighbors`] (cell-list search, CSR families),
+//! locality order for mesh particles); from the `solid-kernels` crate, re-exported here
+//! under the same names: [`neighbors`] (cell-list search, CSR families),
 //! [`bond_list`] (the model's bond store), [`kernel`] (the model's two-pass 2D/3D LPS
 //! kernels: dilatation + per-particle coefficients, then force + breaking; portable loops
 //! and AVX-512 loops chosen at run time, agreeing to a few ulp; the corrected loops of the
@@ -37,7 +38,6 @@
 
 pub mod adr;
 pub mod anchor;
-pub mod bond_list;
 pub mod boundary;
 pub mod config;
 pub mod correction;
@@ -46,14 +46,16 @@ pub mod error;
 pub mod fracture;
 pub mod fragments;
 pub mod integrator;
-pub mod kernel;
 pub mod lattice;
 pub mod lps;
 pub mod model;
-pub mod neighbors;
 pub mod random_field;
 pub mod traction;
 mod wiring;
+
+// The hot loops live in `solid-kernels` (compiled once, not again for the unit tests);
+// they keep their paths here.
+pub use solid_kernels::{bond_list, kernel, neighbors};
 
 pub use bond_list::BondList;
 pub use config::{ConfigError, SolidConfig};

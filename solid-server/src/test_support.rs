@@ -2,15 +2,7 @@
 
 /// A deterministic uniform generator on [0, 1) (Knuth's 64-bit LCG, top 53 bits): the
 /// same numbers on every platform, no dependency.
-pub(crate) fn lcg(seed: u64) -> impl FnMut() -> f64 {
-    let mut s = seed;
-    move || {
-        s = s
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (s >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
+pub(crate) use solid_kernels::testing::lcg;
 
 /// `f` run on a fresh rayon pool of `threads` threads.
 pub(crate) fn on_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {

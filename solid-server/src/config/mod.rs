@@ -251,28 +251,8 @@ pub enum Plane {
     Stress,
 }
 
-/// Influence function ω(|ξ|).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, rename_all = "snake_case")]
-pub enum Influence {
-    /// ω = 1.
-    One,
-    /// ω = 1/|ξ| (LAMMPS peri/lps), 1/m.
-    InverseDistance,
-    /// ω = exp(−|ξ|²/δ²).
-    Gaussian,
-}
-
-impl Influence {
-    /// ω for a bond of reference length `r0` (m) and horizon `horizon` (m).
-    pub fn eval(self, r0: f64, horizon: f64) -> f64 {
-        match self {
-            Influence::One => 1.0,
-            Influence::InverseDistance => 1.0 / r0,
-            Influence::Gaussian => (-(r0 * r0) / (horizon * horizon)).exp(),
-        }
-    }
-}
+/// Influence function ω(|ξ|) (`model.influence`), defined beside the kernels that use it.
+pub use solid_kernels::kernel::Influence;
 
 /// Partial-volume correction of the neighbour volume.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]

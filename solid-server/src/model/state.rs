@@ -71,10 +71,8 @@ impl SolidModel {
             )));
         }
         self.check_state(&state)?;
-        self.bonds.reg_intact.copy_from_slice(&state.regular_intact);
         self.bonds
-            .irr_intact
-            .copy_from_slice(&state.irregular_intact);
+            .set_intact_masks(&state.regular_intact, &state.irregular_intact);
         let c = &mut self.params.constraints;
         c.t0 = state.capture_time;
         for (k, u0) in c.list.iter_mut().zip(&state.captured) {
@@ -97,19 +95,15 @@ impl SolidModel {
     /// Every length of `s` against this model, and its masks within the present ones.
     fn check_state(&self, s: &SolidState) -> Result<(), SolidError> {
         let (n, nd) = (self.num_particles(), self.num_particles() * self.params.dim);
-        let b = &self.bonds;
+        let (reg_present, irr_present) = self.bonds.present_masks();
         let mut lengths = vec![
             ("displacement", nd, s.displacement.len()),
             ("velocity", nd, s.velocity.len()),
             ("force", nd, s.force.len()),
-            (
-                "regular_intact",
-                b.reg_present.len(),
-                s.regular_intact.len(),
-            ),
+            ("regular_intact", reg_present.len(), s.regular_intact.len()),
             (
                 "irregular_intact",
-                b.irr_present.len(),
+                irr_present.len(),
                 s.irregular_intact.len(),
             ),
             ("damage", n, s.damage.len()),
@@ -133,8 +127,8 @@ impl SolidModel {
             }
         }
         for (field, intact, present) in [
-            ("regular_intact", &s.regular_intact, &b.reg_present),
-            ("irregular_intact", &s.irregular_intact, &b.irr_present),
+            ("regular_intact", &s.regular_intact, reg_present),
+            ("irregular_intact", &s.irregular_intact, irr_present),
         ] {
             if let Some(slot) = intact.iter().zip(present).position(|(k, p)| k & !p != 0) {
                 return Err(SolidError::SnapshotBondMask { field, slot });
@@ -146,12 +140,9 @@ impl SolidModel {
     /// Copies what the kernels change in the stores (bond masks, constraint captures) into
     /// the state.
     pub(super) fn sync_state_from_stores(&mut self) {
-        self.state
-            .regular_intact
-            .copy_from_slice(&self.bonds.reg_intact);
-        self.state
-            .irregular_intact
-            .copy_from_slice(&self.bonds.irr_intact);
+        let (regular, irregular) = self.bonds.intact_masks();
+        self.state.regular_intact.copy_from_slice(regular);
+        self.state.irregular_intact.copy_from_slice(irregular);
         let c = &self.params.constraints;
         self.state.capture_time = c.t0;
         self.state.captured.clear();

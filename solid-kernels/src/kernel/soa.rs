@@ -52,7 +52,7 @@ impl Soa {
 
     /// Panics (naming `who` and `what`) unless this is a field of `n` particles × `dim`.
     #[track_caller]
-    pub(super) fn check(&self, who: &str, what: &str, dim: usize, n: usize) {
+    pub fn check(&self, who: &str, what: &str, dim: usize, n: usize) {
         assert!(
             self.dim == dim && self.n == n,
             "{who}: {what} holds {} particles × {} components for {n} particles × {dim}",
@@ -66,7 +66,7 @@ impl Soa {
         &self.data[c * self.n..(c + 1) * self.n]
     }
 
-    pub(super) fn comps<const D: usize>(&self) -> [&[f64]; D] {
+    pub fn comps<const D: usize>(&self) -> [&[f64]; D] {
         assert_eq!(self.dim, D, "field dimension");
         std::array::from_fn(|c| self.comp(c))
     }

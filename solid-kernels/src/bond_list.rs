@@ -49,28 +49,28 @@ pub struct BondList {
     n: usize,
     directed: usize,
     /// Regular slots of block b: `reg_start[b]..reg_start[b + 1]`.
-    pub(crate) reg_start: Vec<u32>,
+    pub reg_start: Vec<u32>,
     /// Neighbour of lane 0 (j = base + lane; may be negative for absent low lanes).
-    pub(crate) reg_base: Vec<i32>,
+    pub reg_base: Vec<i32>,
     /// Shared reference length, m.
-    pub(crate) reg_r0: Vec<f32>,
+    pub reg_r0: Vec<f32>,
     /// Lanes holding a bond.
-    pub(crate) reg_present: Vec<u8>,
+    pub reg_present: Vec<u8>,
     /// Lanes whose bond is intact (⊆ present).
-    pub(crate) reg_intact: Vec<u8>,
+    pub reg_intact: Vec<u8>,
     /// Irregular slots of block b: `irr_start[b]..irr_start[b + 1]`.
-    pub(crate) irr_start: Vec<u32>,
+    pub irr_start: Vec<u32>,
     /// Neighbour per lane (0 in empty lanes).
-    pub(crate) irr_neighbor: Vec<[u32; LANES]>,
+    pub irr_neighbor: Vec<[u32; LANES]>,
     /// Reference length per lane, m (0 in empty lanes).
-    pub(crate) irr_r0: Vec<[f32; LANES]>,
-    pub(crate) irr_present: Vec<u8>,
-    pub(crate) irr_intact: Vec<u8>,
+    pub irr_r0: Vec<[f32; LANES]>,
+    pub irr_present: Vec<u8>,
+    pub irr_intact: Vec<u8>,
 }
 
 /// The slots of one block (read-only part).
 #[derive(Clone, Copy)]
-pub(crate) struct BlockSlots<'a> {
+pub struct BlockSlots<'a> {
     pub reg_base: &'a [i32],
     pub reg_r0: &'a [f32],
     pub irr_neighbor: &'a [[u32; LANES]],
@@ -78,6 +78,37 @@ pub(crate) struct BlockSlots<'a> {
 }
 
 impl BondList {
+    /// The intact masks of the regular and the irregular slots (one byte per slot, bit l
+    /// for lane l): all that breaking changes, so what a snapshot saves.
+    pub fn intact_masks(&self) -> (&[u8], &[u8]) {
+        (&self.reg_intact, &self.irr_intact)
+    }
+
+    /// The present masks (lanes that hold a bond), in the layout of [`Self::intact_masks`].
+    pub fn present_masks(&self) -> (&[u8], &[u8]) {
+        (&self.reg_present, &self.irr_present)
+    }
+
+    /// Installs intact masks saved from [`Self::intact_masks`] of this same store.
+    ///
+    /// # Panics
+    /// If a length differs from this store's, or a mask has a lane that holds no bond
+    /// (callers check saved masks against [`Self::present_masks`] first).
+    pub fn set_intact_masks(&mut self, regular: &[u8], irregular: &[u8]) {
+        for (what, new, present) in [
+            ("regular", regular, &self.reg_present),
+            ("irregular", irregular, &self.irr_present),
+        ] {
+            assert_eq!(new.len(), present.len(), "{what} intact mask length");
+            assert!(
+                new.iter().zip(present).all(|(k, p)| k & !p == 0),
+                "{what} intact mask has lanes without a bond"
+            );
+        }
+        self.reg_intact.copy_from_slice(regular);
+        self.irr_intact.copy_from_slice(irregular);
+    }
+
     /// Number of particles.
     pub fn num_particles(&self) -> usize {
         self.n
@@ -117,7 +148,7 @@ impl BondList {
         (self.reg_start.len() + self.irr_start.len()) * 4 + r * 10 + i * (2 * 4 * LANES + 2)
     }
 
-    pub(crate) fn block(&self, b: usize) -> BlockSlots<'_> {
+    pub fn block(&self, b: usize) -> BlockSlots<'_> {
         let (r0, r1) = (self.reg_start[b] as usize, self.reg_start[b + 1] as usize);
         let (i0, i1) = (self.irr_start[b] as usize, self.irr_start[b + 1] as usize);
         BlockSlots {
@@ -213,7 +244,7 @@ impl BondList {
     /// Runs `f(block, slots, reg_intact, irr_intact, out)` on every block in parallel with
     /// that block's mutable intact masks and its `LANES·stride` values of `out` (the last
     /// block's slice is shorter when N is not a multiple of LANES); returns Σ f.
-    pub(crate) fn par_blocks<F>(&mut self, out: &mut [f64], stride: usize, f: &F) -> u64
+    pub fn par_blocks<F>(&mut self, out: &mut [f64], stride: usize, f: &F) -> u64
     where
         F: Fn(usize, BlockSlots<'_>, &mut [u8], &mut [u8], &mut [f64]) -> u64 + Sync,
     {
@@ -402,120 +433,4 @@ pub fn build_bond_list(
     bl.reg_intact = bl.reg_present.clone();
     bl.irr_intact = bl.irr_present.clone();
     bl
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::neighbors::{build_bonds, Bonds};
-
-    /// Every family of `bl` equals the reference CSR family as a set (lengths in f32).
-    fn assert_same_families(bl: &BondList, reference: &Bonds) {
-        assert_eq!(bl.num_directed(), reference.num_directed());
-        for i in 0..bl.num_particles() {
-            let mut got: Vec<(usize, f32)> =
-                bl.family(i).iter().map(|b| (b.j, b.r0 as f32)).collect();
-            got.sort_by_key(|p| p.0);
-            let want: Vec<(usize, f32)> = reference
-                .range(i)
-                .map(|b| (reference.neighbor[b] as usize, reference.length[b] as f32))
-                .collect();
-            assert_eq!(got, want, "family of {i}");
-        }
-    }
-
-    /// A 2D lattice with a hole and a jitter region: every family equals the reference
-    /// CSR family as a set, regular slots really are j = base + lane, and ids round-trip.
-    #[test]
-    fn families_match_the_reference_search() {
-        let (nx, ny, h) = (23usize, 17usize, 1.0);
-        let mut pos = Vec::new();
-        for iy in 0..ny {
-            for ix in 0..nx {
-                if (8..11).contains(&ix) && (5..9).contains(&iy) {
-                    continue; // hole
-                }
-                let jit = if ix > 17 {
-                    0.013 * ((ix * 7 + iy * 3) % 5) as f64
-                } else {
-                    0.0
-                };
-                pos.extend_from_slice(&[ix as f64 * h + jit, iy as f64 * h - jit]);
-            }
-        }
-        let delta = 3.015 * h;
-        let bl = build_bond_list(2, &pos, delta, &|_, _| true);
-        let reference = build_bonds(2, &pos, delta);
-        let (nreg, nirr) = bl.slot_counts();
-        assert!(
-            nreg > 0 && nirr > 0,
-            "both slot kinds exercised: {nreg}, {nirr}"
-        );
-        assert_same_families(&bl, &reference);
-        let mut seen = vec![false; bl.id_bound()];
-        for i in 0..bl.num_particles() {
-            for b in bl.family(i) {
-                assert!(!seen[b.id], "id {} handed out twice", b.id);
-                seen[b.id] = true;
-                assert!(bl.intact(b.id));
-            }
-        }
-        let mut bl2 = bl.clone();
-        let id = bl2.family(100)[3].id;
-        bl2.break_bond(id);
-        assert!(!bl2.intact(id));
-        assert_eq!(bl2.count_broken(), 1);
-        assert_eq!(
-            bl2.intact_flags().iter().filter(|&&x| x).count(),
-            bl.num_directed() - 1
-        );
-    }
-
-    /// A clean 3D lattice in raster order: almost every bond sits in a regular slot.
-    #[test]
-    fn lattice_bonds_are_regular() {
-        let (nx, ny, nz) = (16usize, 9usize, 7usize);
-        let mut pos = Vec::new();
-        for iz in 0..nz {
-            for iy in 0..ny {
-                for ix in 0..nx {
-                    pos.extend_from_slice(&[ix as f64 * 0.5, iy as f64 * 0.5, iz as f64 * 0.5]);
-                }
-            }
-        }
-        let bl = build_bond_list(3, &pos, 3.015 * 0.5, &|_, _| true);
-        let in_regular = bl.bonds_in_regular_slots();
-        assert!(
-            in_regular as f64 > 0.95 * bl.num_directed() as f64,
-            "{in_regular} of {} bonds in regular slots",
-            bl.num_directed()
-        );
-    }
-
-    /// Random points (no lattice structure): the same families as the brute-force search.
-    #[test]
-    fn random_points_match_the_brute_force_search() {
-        let mut rnd = crate::test_support::lcg(99);
-        for dim in [2usize, 3] {
-            let x: Vec<f64> = (0..400 * dim).map(|_| rnd()).collect();
-            let a = crate::neighbors::build_bonds_brute_force(dim, &x, 0.21);
-            let b = build_bond_list(dim, &x, 0.21, &|_, _| true);
-            assert_same_families(&b, &a);
-        }
-    }
-
-    #[test]
-    fn par_blocks_visits_every_block_once() {
-        let pos: Vec<f64> = (0..1000).flat_map(|i| [i as f64, 0.0]).collect();
-        let mut bl = build_bond_list(2, &pos, 2.5, &|_, _| true);
-        let mut out = vec![0.0; 1000];
-        let total = bl.par_blocks(&mut out, 1, &|b, _, _, _, o| {
-            for (k, v) in o.iter_mut().enumerate() {
-                *v = (b * LANES + k) as f64;
-            }
-            1
-        });
-        assert_eq!(total as usize, 1000usize.div_ceil(LANES));
-        assert!(out.iter().enumerate().all(|(i, v)| *v == i as f64));
-    }
 }

@@ -1,14 +1,16 @@
 //! Kernel tests: the vector loops against the portable ones, and the length checks of
 //! every safe entry point.
 
-use super::*;
-use crate::bond_list::build_bond_list;
-use crate::config::Influence;
+use solid_kernels::bond_list::{build_bond_list, BondList, LANES};
+use solid_kernels::kernel::*;
+#[cfg(target_arch = "x86_64")]
+use solid_kernels::kernel::{avx512, portable};
+use solid_kernels::testing::lcg;
 
 /// A lattice with a jittered corner (irregular slots) and a random displacement.
 fn body(dim: usize) -> (Vec<f64>, Vec<f64>, BondList) {
     let (nx, ny, nz) = (13usize, 9usize, if dim == 3 { 6 } else { 1 });
-    let mut uniform = crate::test_support::lcg(7);
+    let mut uniform = lcg(7);
     let mut rnd = move || uniform() - 0.5;
     let mut x = Vec::new();
     let mut u = Vec::new();

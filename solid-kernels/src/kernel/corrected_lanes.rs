@@ -456,7 +456,7 @@ unsafe fn force_avx2<const D: usize, const MAXA: bool, const BREAK: bool, I: Inf
 
 /// (Σ Vβ a e, Σ Vβ s r0 e) per lane of one block (AVX2 build when the CPU has it).
 #[allow(clippy::too_many_arguments)]
-pub(super) fn dil_block<const D: usize, I: Infl, B: Beta>(
+pub fn dil_block<const D: usize, I: Infl, B: Beta>(
     x: &[&[f64]; D],
     u: &[&[f64]; D],
     vol: &[f64],
@@ -481,7 +481,7 @@ pub(super) fn dil_block<const D: usize, I: Infl, B: Beta>(
 
 /// Force (and breaking) per lane of one block (AVX2 build when the CPU has it).
 #[allow(clippy::too_many_arguments)]
-pub(super) fn force_block<const D: usize, const MAXA: bool, const BREAK: bool, I: Infl, B: Beta>(
+pub fn force_block<const D: usize, const MAXA: bool, const BREAK: bool, I: Infl, B: Beta>(
     p: &ForceInputs<D>,
     pw: &WeightTable,
     bs: &BlockSlots,
@@ -504,12 +504,12 @@ pub(super) fn force_block<const D: usize, const MAXA: bool, const BREAK: bool, I
 }
 
 /// The portable build whatever the CPU (for the tests comparing the builds).
-#[cfg(test)]
-pub(super) mod base {
+#[doc(hidden)]
+pub mod base {
     use super::*;
 
     #[allow(clippy::too_many_arguments)]
-    pub(in crate::kernel) fn dil_block<const D: usize, I: Infl, B: Beta>(
+    pub fn dil_block<const D: usize, I: Infl, B: Beta>(
         x: &[&[f64]; D],
         u: &[&[f64]; D],
         vol: &[f64],
@@ -525,13 +525,7 @@ pub(super) mod base {
     }
 
     #[allow(clippy::too_many_arguments)]
-    pub(in crate::kernel) fn force_block<
-        const D: usize,
-        const MAXA: bool,
-        const BREAK: bool,
-        I: Infl,
-        B: Beta,
-    >(
+    pub fn force_block<const D: usize, const MAXA: bool, const BREAK: bool, I: Infl, B: Beta>(
         p: &ForceInputs<D>,
         pw: &WeightTable,
         bs: &BlockSlots,

@@ -1,7 +1,30 @@
 //! Influence function ω and partial volume β of the kernels, as concrete types the
 //! block loops are generic over ([`with_weight`] picks them from a [`WeightFn`]).
 
-use crate::config::Influence;
+use serde::{Deserialize, Serialize};
+
+/// Influence function ω(|ξ|).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum Influence {
+    /// ω = 1.
+    One,
+    /// ω = 1/|ξ| (LAMMPS peri/lps), 1/m.
+    InverseDistance,
+    /// ω = exp(−|ξ|²/δ²).
+    Gaussian,
+}
+
+impl Influence {
+    /// ω for a bond of reference length `r0` (m) and horizon `horizon` (m).
+    pub fn eval(self, r0: f64, horizon: f64) -> f64 {
+        match self {
+            Influence::One => 1.0,
+            Influence::InverseDistance => 1.0 / r0,
+            Influence::Gaussian => (-(r0 * r0) / (horizon * horizon)).exp(),
+        }
+    }
+}
 
 /// ω(r0)·r0·β(r0) settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -41,7 +64,7 @@ impl WeightFn {
     }
 }
 
-pub(crate) trait Infl: Copy + Send + Sync {
+pub trait Infl: Copy + Send + Sync {
     fn omega_r0(&self, r0: f64) -> f64;
     /// How the vector loops evaluate it.
     #[cfg(target_arch = "x86_64")]
@@ -49,13 +72,13 @@ pub(crate) trait Infl: Copy + Send + Sync {
         super::avx512::InflForm::Lanes
     }
 }
-pub(crate) trait Beta: Copy + Send + Sync {
+pub trait Beta: Copy + Send + Sync {
     fn beta(&self, r0: f64) -> f64;
     /// `Some((c0, 1/a))` for β = min(c0 − r0/a, 1), `None` for β = 1.
     fn vector_form(&self) -> Option<(f64, f64)>;
 }
 #[derive(Clone, Copy)]
-pub(crate) struct One;
+pub struct One;
 impl Infl for One {
     #[inline(always)]
     fn omega_r0(&self, r0: f64) -> f64 {
@@ -67,7 +90,7 @@ impl Infl for One {
     }
 }
 #[derive(Clone, Copy)]
-pub(crate) struct Inv;
+pub struct Inv;
 impl Infl for Inv {
     #[inline(always)]
     fn omega_r0(&self, _r0: f64) -> f64 {
@@ -79,8 +102,8 @@ impl Infl for Inv {
     }
 }
 #[derive(Clone, Copy)]
-pub(crate) struct Gauss {
-    pub(crate) inv_d2: f64,
+pub struct Gauss {
+    pub inv_d2: f64,
 }
 impl Infl for Gauss {
     #[inline(always)]
@@ -89,7 +112,7 @@ impl Infl for Gauss {
     }
 }
 #[derive(Clone, Copy)]
-pub(crate) struct NoBeta;
+pub struct NoBeta;
 impl Beta for NoBeta {
     #[inline(always)]
     fn beta(&self, _r0: f64) -> f64 {
@@ -100,12 +123,12 @@ impl Beta for NoBeta {
     }
 }
 #[derive(Clone, Copy)]
-pub(crate) struct Lammps {
+pub struct Lammps {
     c0: f64,
     inv_a: f64,
 }
 impl Lammps {
-    pub(crate) fn new(horizon: f64, a: f64) -> Self {
+    pub fn new(horizon: f64, a: f64) -> Self {
         Lammps {
             c0: (horizon + 0.5 * a) / a,
             inv_a: 1.0 / a,
@@ -122,13 +145,13 @@ impl Beta for Lammps {
     }
 }
 #[derive(Clone, Copy)]
-pub(crate) struct W<I, B> {
-    pub(crate) i: I,
-    pub(crate) b: B,
+pub struct W<I, B> {
+    pub i: I,
+    pub b: B,
 }
 impl<I: Infl, B: Beta> W<I, B> {
     #[inline(always)]
-    pub(crate) fn wr0(&self, r0: f64) -> f64 {
+    pub fn wr0(&self, r0: f64) -> f64 {
         self.i.omega_r0(r0) * self.b.beta(r0)
     }
 }
@@ -159,9 +182,9 @@ macro_rules! with_weight {
             };
         }
         match wf.influence {
-            $crate::config::Influence::One => with_beta!($crate::kernel::One),
-            $crate::config::Influence::InverseDistance => with_beta!($crate::kernel::Inv),
-            $crate::config::Influence::Gaussian => with_beta!($crate::kernel::Gauss {
+            $crate::kernel::Influence::One => with_beta!($crate::kernel::One),
+            $crate::kernel::Influence::InverseDistance => with_beta!($crate::kernel::Inv),
+            $crate::kernel::Influence::Gaussian => with_beta!($crate::kernel::Gauss {
                 inv_d2: 1.0 / (wf.horizon * wf.horizon),
             }),
         }

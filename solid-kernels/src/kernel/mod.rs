@@ -33,24 +33,33 @@
 //! path) and are never reached with the correction.
 
 use crate::bond_list::{BondList, LANES};
-pub(crate) use corrected::{basis, basis_len, bond_weights};
+pub use corrected::{basis, basis_len, bond_weights};
 pub use corrected::{ParticleWeights, WeightTable};
-use portable::ForceInputs;
+pub use portable::ForceInputs;
 use rayon::prelude::*;
 pub use soa::Soa;
+pub(crate) use weight::with_weight;
+pub use weight::Influence;
 pub use weight::WeightFn;
-pub(crate) use weight::{with_weight, Beta, Gauss, Infl, Inv, Lammps, NoBeta, One, W};
+pub use weight::{Beta, Gauss, Infl, Inv, Lammps, NoBeta, One, W};
 
+// The loop modules are public for the tests in tests/, which compare the implementations
+// block by block (this crate has no unit-test harness: lib.rs says why); every other
+// caller uses the safe entry points below.
 #[cfg(target_arch = "x86_64")]
-mod avx512;
-mod corrected;
-mod corrected_lanes;
-mod portable;
+#[doc(hidden)]
+pub mod avx512;
+#[doc(hidden)]
+pub mod corrected;
+#[doc(hidden)]
+pub mod corrected_lanes;
+#[doc(hidden)]
+pub mod portable;
 mod soa;
 mod weight;
 
 /// Particles per parallel task (fixed: the schedule never affects results anyway).
-pub(crate) const CHUNK: usize = 256;
+pub const CHUNK: usize = 256;
 
 /// Blocks per parallel task of the read-only block passes.
 const BLOCKS_PER_TASK: usize = 32;
@@ -59,7 +68,7 @@ const BLOCKS_PER_TASK: usize = 32;
 /// choice depends on the CPU only, never on the thread count.
 #[cfg(target_arch = "x86_64")]
 #[inline]
-fn simd() -> bool {
+pub fn simd() -> bool {
     std::is_x86_feature_detected!("avx512f")
         && std::is_x86_feature_detected!("avx512vl")
         && std::is_x86_feature_detected!("fma")
@@ -442,7 +451,7 @@ fn force_only_d<const D: usize, I: Infl, B: Beta>(
 /// each block's forces from `block(slots, regular masks, irregular masks, first particle,
 /// lanes, out)` on working copies of the masks (never changed without breaking), plus
 /// the body force.
-pub(super) fn force_only_blocks<const D: usize>(
+pub fn force_only_blocks<const D: usize>(
     bonds: &BondList,
     body: Option<&[f64]>,
     f_out: &mut [f64],
@@ -631,8 +640,3 @@ pub fn strain_energy_density(c: &Ctx, bonds: &BondList, u: &[f64], theta: &[f64]
             *wi = 0.5 * mat.kappa * th * th + 0.5 * cd * mat.mu * s / mi;
         });
 }
-
-#[cfg(test)]
-mod tests;
-#[cfg(test)]
-mod tests_corrected;

@@ -1,16 +1,17 @@
 //! The corrected lane-array loops (both builds: portable and, where the CPU has it, AVX2)
 //! against the scalar reference loops: the same bits, and the same bonds broken.
 
-use super::corrected::reference;
-use super::corrected_lanes::{self, base};
-use super::*;
-use crate::bond_list::build_bond_list;
+use solid_kernels::bond_list::{build_bond_list, BondList, LANES};
+use solid_kernels::kernel::corrected::reference;
+use solid_kernels::kernel::corrected_lanes::{self, base};
+use solid_kernels::kernel::*;
+use solid_kernels::testing::lcg;
 
 /// A lattice with a jittered corner (irregular slots), a random displacement, random
 /// weights and coefficients.
 fn inputs(dim: usize) -> (Vec<f64>, Vec<f64>, BondList, WeightTable, Vec<[f64; 2]>) {
     let (nx, ny, nz) = (13usize, 9usize, if dim == 3 { 6 } else { 1 });
-    let mut uniform = crate::test_support::lcg(3);
+    let mut uniform = lcg(3);
     let mut rnd = move || uniform() - 0.5;
     let (mut x, mut u) = (Vec::new(), Vec::new());
     for iz in 0..nz {

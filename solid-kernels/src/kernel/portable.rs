@@ -11,7 +11,7 @@ use crate::bond_list::{BlockSlots, LANES};
 /// One slot as lanes: intact mask, neighbour per lane (valid where the mask is set) and
 /// length per lane.
 #[inline(always)]
-pub(super) fn for_each_slot(
+pub fn for_each_slot(
     s: &BlockSlots,
     reg_intact: &[u8],
     irr_intact: &[u8],
@@ -47,7 +47,7 @@ pub(super) fn for_each_slot(
 
 /// Which slot array a slot came from, with its index in the block.
 #[derive(Clone, Copy)]
-pub(super) enum SlotKind {
+pub enum SlotKind {
     Regular(usize),
     Irregular(usize),
 }
@@ -87,7 +87,7 @@ fn own<const D: usize>(a: &[&[f64]; D], i0: usize, lanes: usize) -> [[f64; D]; L
 
 /// Σ_intact V_j β ωr0 e per lane of one block (particles `i0..i0 + lanes`).
 #[allow(clippy::too_many_arguments)]
-pub(super) fn dil_block<const D: usize, I: Infl, B: Beta>(
+pub fn dil_block<const D: usize, I: Infl, B: Beta>(
     x: &[&[f64]; D],
     u: &[&[f64]; D],
     vol: &[f64],
@@ -113,7 +113,7 @@ pub(super) fn dil_block<const D: usize, I: Infl, B: Beta>(
 }
 
 /// Per-lane inputs of the force pass for one block.
-pub(super) struct ForceInputs<'a, const D: usize> {
+pub struct ForceInputs<'a, const D: usize> {
     pub x: [&'a [f64]; D],
     pub u: [&'a [f64]; D],
     pub vol: &'a [f64],
@@ -125,7 +125,7 @@ pub(super) struct ForceInputs<'a, const D: usize> {
 /// Force per lane of one block, and (with `BREAK`) the breaking of over-stretched bonds
 /// after their force is taken; returns the directed bonds broken.
 #[allow(clippy::too_many_arguments)]
-pub(super) fn force_block<const D: usize, const MAXA: bool, const BREAK: bool, I: Infl, B: Beta>(
+pub fn force_block<const D: usize, const MAXA: bool, const BREAK: bool, I: Infl, B: Beta>(
     p: &ForceInputs<D>,
     s: &BlockSlots,
     reg_intact: &mut [u8],

@@ -61,7 +61,7 @@ unsafe fn weight<I: Infl, B: Beta>(w: W<I, B>, r0: __m512d) -> __m512d {
 }
 
 /// How an influence function is evaluated on a vector of lengths.
-pub(crate) enum InflForm {
+pub enum InflForm {
     /// ω r0 = r0 (ω = 1).
     R0,
     /// ω r0 = 1 (ω = 1/r).
@@ -344,7 +344,7 @@ unsafe fn irregular<const D: usize, I: Infl, B: Beta>(
 /// `lanes <= LANES` and `i0 + lanes <= N`.
 #[target_feature(enable = "avx512f,avx512vl,fma")]
 #[allow(clippy::too_many_arguments)]
-pub(super) unsafe fn dil_block<const D: usize, I: Infl, B: Beta>(
+pub unsafe fn dil_block<const D: usize, I: Infl, B: Beta>(
     x: &[&[f64]; D],
     u: &[&[f64]; D],
     vol: &[f64],
@@ -402,13 +402,7 @@ pub(super) unsafe fn dil_block<const D: usize, I: Infl, B: Beta>(
 /// values; `out` holds at least `lanes · D` values.
 #[target_feature(enable = "avx512f,avx512vl,fma")]
 #[allow(clippy::too_many_arguments)]
-pub(super) unsafe fn force_block<
-    const D: usize,
-    const MAXA: bool,
-    const BREAK: bool,
-    I: Infl,
-    B: Beta,
->(
+pub unsafe fn force_block<const D: usize, const MAXA: bool, const BREAK: bool, I: Infl, B: Beta>(
     p: &ForceInputs<D>,
     s: &BlockSlots,
     reg_intact: &mut [u8],

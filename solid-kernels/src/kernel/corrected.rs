@@ -1,10 +1,10 @@
-//! The position-aware (PALS-type) LPS passes ([`crate::config::Correction::PositionAware`]):
+//! The position-aware (PALS-type) LPS passes (`correction = "position_aware"` of the `[solid.model]` table):
 //! the entry points, the weights and their bases; the block loops are in
 //! [`super::corrected_lanes`] (portable Rust in lane-array form, with an AVX2 build of the
 //! same source), with the scalar `reference` loops they are tested against. The AVX-512
 //! loops serve plain LPS (`correction = "none"`) and are never reached from here.
 //!
-//! Each particle i carries frozen [`ParticleWeights`] (set up by [`crate::correction`]),
+//! Each particle i carries frozen [`ParticleWeights`] (set up by `solid_server::correction`),
 //! from which every bond's two weights follow, with φ and n the kernel bases of
 //! [`basis`] (ξ exact, r0 the stored f32 length):
 //!
@@ -58,11 +58,11 @@ pub struct ParticleWeights {
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct WeightTable {
     dim: usize,
-    pub(super) u: Vec<f64>,
-    pub(super) b: Vec<f64>,
-    pub(super) k2: Vec<f64>,
-    pub(super) lambda: [Vec<f64>; 6],
-    pub(super) t: [Vec<f64>; 6],
+    pub u: Vec<f64>,
+    pub b: Vec<f64>,
+    pub k2: Vec<f64>,
+    pub lambda: [Vec<f64>; 6],
+    pub t: [Vec<f64>; 6],
 }
 
 impl WeightTable {
@@ -131,7 +131,7 @@ impl WeightTable {
 
 /// Basis functions per bond: 6 in 3D, 3 in 2D.
 #[inline(always)]
-pub(crate) const fn basis_len(dim: usize) -> usize {
+pub const fn basis_len(dim: usize) -> usize {
     if dim == 3 {
         6
     } else {
@@ -143,7 +143,7 @@ pub(crate) const fn basis_len(dim: usize) -> usize {
 /// n = ((x² − r0²/d)², (y² − r0²/d)², (z² − r0²/d)², (xy)², (xz)², (yz)²); in 2D
 /// φ = (x², y², xy) and n = ((x² − r0²/2)², (y² − r0²/2)², (xy)²), the rest 0.
 #[inline(always)]
-pub(crate) fn basis<const D: usize>(xi: &[f64; D], r0: f64) -> ([f64; 6], [f64; 6]) {
+pub fn basis<const D: usize>(xi: &[f64; D], r0: f64) -> ([f64; 6], [f64; 6]) {
     let q = r0 * r0 / D as f64;
     let mut phi = [0.0; 6];
     let mut n = [0.0; 6];
@@ -176,7 +176,7 @@ fn dot<const D: usize>(a: &[f64; 6], b: &[f64; 6]) -> f64 {
 /// (a, s) of one bond of a particle with weights `w`: a = r0 ω̂ = u ωr0 + r0 λ·φ and
 /// s = 2μσ = (b ωr0 r0 + t·n)/r0², from ωr0 = ω(r0) r0 and 1/r0².
 #[inline(always)]
-pub(crate) fn bond_weights<const D: usize>(
+pub fn bond_weights<const D: usize>(
     w: &ParticleWeights,
     omega_r0: f64,
     r0: f64,
@@ -192,7 +192,7 @@ pub(crate) fn bond_weights<const D: usize>(
 /// Pass 1 of the corrected model (the caller checked the lengths): θ and
 /// `coef[i] = [p_i, θ_i/d]`.
 #[allow(clippy::too_many_arguments)]
-pub(super) fn dilatation_and_coefficients(
+pub fn dilatation_and_coefficients(
     c: &Ctx,
     pw: &WeightTable,
     bonds: &BondList,
@@ -281,7 +281,7 @@ fn dil_d<const D: usize, I: Infl, B: Beta>(
 
 /// Pass 2 of the corrected model with breaking (the caller checked the lengths and
 /// built the inputs).
-pub(super) fn force_d<const D: usize, const MAXA: bool, I: Infl, B: Beta>(
+pub fn force_d<const D: usize, const MAXA: bool, I: Infl, B: Beta>(
     p: &ForceInputs<D>,
     pw: &WeightTable,
     bonds: &mut BondList,
@@ -306,7 +306,7 @@ pub(super) fn force_d<const D: usize, const MAXA: bool, I: Infl, B: Beta>(
 
 /// Pass 2 of the corrected model without breaking (the caller checked the lengths and
 /// built the inputs).
-pub(super) fn force_only_d<const D: usize, I: Infl, B: Beta>(
+pub fn force_only_d<const D: usize, I: Infl, B: Beta>(
     p: &ForceInputs<D>,
     pw: &WeightTable,
     bonds: &BondList,
@@ -325,7 +325,7 @@ pub(super) fn force_only_d<const D: usize, I: Infl, B: Beta>(
 /// r0²/d²), J/m^3 (the caller checked the lengths; θ from pass 1 of the same `u`). The
 /// last term is 0 for the setup family (k2 = 2μ m^σ/d²) and makes W the exact potential
 /// of pass 2 also after bonds broke (m^σ stays frozen).
-pub(super) fn strain_energy_density(
+pub fn strain_energy_density(
     c: &Ctx,
     pw: &WeightTable,
     bonds: &BondList,
@@ -401,8 +401,8 @@ fn energy_d<const D: usize, I: Infl, B: Beta>(
 
 /// The scalar loops, one lane at a time: the reference the lane-array loops
 /// ([`super::corrected_lanes`]) are tested against.
-#[cfg(test)]
-pub(super) mod reference {
+#[doc(hidden)]
+pub mod reference {
     use super::*;
     use crate::bond_list::BlockSlots;
     use crate::kernel::exceeds;
@@ -462,7 +462,7 @@ pub(super) mod reference {
 
     /// (Σ Vβ a e, Σ Vβ s r0 e) per lane of one block.
     #[allow(clippy::too_many_arguments)]
-    pub(in crate::kernel) fn dil_block<const D: usize, I: Infl, B: Beta>(
+    pub fn dil_block<const D: usize, I: Infl, B: Beta>(
         x: &[&[f64]; D],
         u: &[&[f64]; D],
         vol: &[f64],
@@ -503,13 +503,7 @@ pub(super) mod reference {
     /// Force per lane of one block (and, with `BREAK`, the breaking of over-stretched bonds
     /// after their force is taken, as in the plain loops); returns the directed bonds broken.
     #[allow(clippy::too_many_arguments)]
-    pub(in crate::kernel) fn force_block<
-        const D: usize,
-        const MAXA: bool,
-        const BREAK: bool,
-        I: Infl,
-        B: Beta,
-    >(
+    pub fn force_block<const D: usize, const MAXA: bool, const BREAK: bool, I: Infl, B: Beta>(
         p: &ForceInputs<D>,
         pw: &WeightTable,
         s: &BlockSlots,

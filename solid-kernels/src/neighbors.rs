@@ -172,7 +172,7 @@ pub fn build_bonds(dim: usize, positions: &[f64], horizon: f64) -> Bonds {
 }
 
 /// Cell list over particle positions (cells of side ≥ the cut-off), for O(N) searches.
-pub(crate) struct CellGrid<'a> {
+pub struct CellGrid<'a> {
     dim: usize,
     positions: &'a [f64],
     lo: [f64; 3],
@@ -184,7 +184,7 @@ pub(crate) struct CellGrid<'a> {
 }
 
 impl<'a> CellGrid<'a> {
-    pub(crate) fn new(dim: usize, positions: &'a [f64], horizon: f64) -> Self {
+    pub fn new(dim: usize, positions: &'a [f64], horizon: f64) -> Self {
         let cut = horizon * (1.0 + HORIZON_REL_TOL);
         let mut lo = [0.0; 3];
         let mut hi = [0.0; 3];
@@ -254,7 +254,7 @@ impl<'a> CellGrid<'a> {
     }
 
     /// Calls `f(j, |X_j − X_i|²)` for every j ≠ i within the horizon (cell order).
-    pub(crate) fn for_each_neighbor(&self, i: usize, mut f: impl FnMut(usize, f64)) {
+    pub fn for_each_neighbor(&self, i: usize, mut f: impl FnMut(usize, f64)) {
         let d = self.dim;
         let p = &self.positions[i * d..(i + 1) * d];
         let h = self.home(p);
@@ -349,67 +349,4 @@ pub fn reverse_index(bonds: &Bonds) -> Vec<usize> {
             })
         })
         .collect()
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn lattice(nx: usize, ny: usize, h: f64) -> Vec<f64> {
-        let mut x = Vec::new();
-        for iy in 0..ny {
-            for ix in 0..nx {
-                x.push((ix as f64 + 0.5) * h);
-                x.push((iy as f64 + 0.5) * h);
-            }
-        }
-        x
-    }
-
-    #[test]
-    fn cell_list_matches_brute_force_on_lattice() {
-        let h = 1.0e-3;
-        let x = lattice(13, 9, h);
-        for delta in [1.0 * h, 1.5 * h, 2.0 * h, 3.0 * h, 3.015 * h, 4.2 * h] {
-            let a = build_bonds(2, &x, delta);
-            let b = build_bonds_brute_force(2, &x, delta);
-            assert_eq!(a, b, "delta = {delta}");
-        }
-        // Interior family sizes for the usual horizons of a square lattice.
-        let a = build_bonds(2, &x, 3.015 * h);
-        let centre = 4 * 13 + 6;
-        assert_eq!(a.range(centre).len(), 28);
-        let a = build_bonds(2, &x, 1.0 * h);
-        assert_eq!(
-            a.range(centre).len(),
-            4,
-            "sites exactly on the horizon are included"
-        );
-    }
-
-    #[test]
-    fn cell_list_matches_brute_force_on_scattered_points() {
-        // Deterministic pseudo-random points (LCG), 2D and 3D.
-        let mut rnd = crate::test_support::lcg(12345);
-        for dim in [2usize, 3] {
-            let x: Vec<f64> = (0..300 * dim).map(|_| rnd()).collect();
-            for delta in [0.05, 0.17, 0.6] {
-                let a = build_bonds(dim, &x, delta);
-                let b = build_bonds_brute_force(dim, &x, delta);
-                assert_eq!(a, b, "dim {dim} delta {delta}");
-            }
-        }
-    }
-
-    #[test]
-    fn twins_exist_and_lengths_match_bitwise() {
-        let x = lattice(10, 7, 1.0e-3);
-        let b = build_bonds(2, &x, 3.015e-3);
-        let rev = reverse_index(&b);
-        for (k, &r) in rev.iter().enumerate() {
-            assert_ne!(r, usize::MAX);
-            assert_eq!(rev[r], k);
-            assert_eq!(b.length[k].to_bits(), b.length[r].to_bits());
-        }
-    }
 }
