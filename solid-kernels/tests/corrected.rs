@@ -5,27 +5,17 @@ use solid_kernels::bond_list::{build_bond_list, BondList, LANES};
 use solid_kernels::kernel::corrected::reference;
 use solid_kernels::kernel::corrected_lanes::{self, base};
 use solid_kernels::kernel::*;
+mod common;
+
+use common::jittered_lattice;
 use solid_kernels::testing::lcg;
 
 /// A lattice with a jittered corner (irregular slots), a random displacement, random
 /// weights and coefficients.
 fn inputs(dim: usize) -> (Vec<f64>, Vec<f64>, BondList, WeightTable, Vec<[f64; 2]>) {
-    let (nx, ny, nz) = (13usize, 9usize, if dim == 3 { 6 } else { 1 });
     let mut uniform = lcg(3);
     let mut rnd = move || uniform() - 0.5;
-    let (mut x, mut u) = (Vec::new(), Vec::new());
-    for iz in 0..nz {
-        for iy in 0..ny {
-            for ix in 0..nx {
-                let jit = if ix > 9 { 0.02 } else { 0.0 };
-                let p = [ix as f64 + jit * rnd(), iy as f64 + jit * rnd(), iz as f64];
-                x.extend_from_slice(&p[..dim]);
-                for _ in 0..dim {
-                    u.push(2e-3 * rnd());
-                }
-            }
-        }
-    }
+    let (x, u) = jittered_lattice(dim, &mut rnd);
     let bonds = build_bond_list(dim, &x, 3.015, &|_, _| true);
     let n = bonds.num_particles();
     let w: Vec<ParticleWeights> = (0..n)

@@ -5,27 +5,16 @@ use solid_kernels::bond_list::{build_bond_list, BondList, LANES};
 use solid_kernels::kernel::*;
 #[cfg(target_arch = "x86_64")]
 use solid_kernels::kernel::{avx512, portable};
+mod common;
+
+use common::jittered_lattice;
 use solid_kernels::testing::lcg;
 
 /// A lattice with a jittered corner (irregular slots) and a random displacement.
 fn body(dim: usize) -> (Vec<f64>, Vec<f64>, BondList) {
-    let (nx, ny, nz) = (13usize, 9usize, if dim == 3 { 6 } else { 1 });
     let mut uniform = lcg(7);
     let mut rnd = move || uniform() - 0.5;
-    let mut x = Vec::new();
-    let mut u = Vec::new();
-    for iz in 0..nz {
-        for iy in 0..ny {
-            for ix in 0..nx {
-                let jit = if ix > 9 { 0.02 } else { 0.0 };
-                let p = [ix as f64 + jit * rnd(), iy as f64 + jit * rnd(), iz as f64];
-                x.extend_from_slice(&p[..dim]);
-                for _ in 0..dim {
-                    u.push(2e-3 * rnd());
-                }
-            }
-        }
-    }
+    let (x, u) = jittered_lattice(dim, &mut rnd);
     let bonds = build_bond_list(dim, &x, 3.015, &|_, _| true);
     (x, u, bonds)
 }
