@@ -49,32 +49,32 @@ pub struct BondList {
     n: usize,
     directed: usize,
     /// Regular slots of block b: `reg_start[b]..reg_start[b + 1]`.
-    pub reg_start: Vec<u32>,
+    pub(crate) reg_start: Vec<u32>,
     /// Neighbour of lane 0 (j = base + lane; may be negative for absent low lanes).
-    pub reg_base: Vec<i32>,
+    pub(crate) reg_base: Vec<i32>,
     /// Shared reference length, m.
-    pub reg_r0: Vec<f32>,
+    pub(crate) reg_r0: Vec<f32>,
     /// Lanes holding a bond.
-    pub reg_present: Vec<u8>,
+    pub(crate) reg_present: Vec<u8>,
     /// Lanes whose bond is intact (⊆ present).
-    pub reg_intact: Vec<u8>,
+    pub(crate) reg_intact: Vec<u8>,
     /// Irregular slots of block b: `irr_start[b]..irr_start[b + 1]`.
-    pub irr_start: Vec<u32>,
+    pub(crate) irr_start: Vec<u32>,
     /// Neighbour per lane (0 in empty lanes).
-    pub irr_neighbor: Vec<[u32; LANES]>,
+    pub(crate) irr_neighbor: Vec<[u32; LANES]>,
     /// Reference length per lane, m (0 in empty lanes).
-    pub irr_r0: Vec<[f32; LANES]>,
-    pub irr_present: Vec<u8>,
-    pub irr_intact: Vec<u8>,
+    pub(crate) irr_r0: Vec<[f32; LANES]>,
+    pub(crate) irr_present: Vec<u8>,
+    pub(crate) irr_intact: Vec<u8>,
 }
 
 /// The slots of one block (read-only part).
 #[derive(Clone, Copy)]
 pub struct BlockSlots<'a> {
-    pub reg_base: &'a [i32],
-    pub reg_r0: &'a [f32],
-    pub irr_neighbor: &'a [[u32; LANES]],
-    pub irr_r0: &'a [[f32; LANES]],
+    pub(crate) reg_base: &'a [i32],
+    pub(crate) reg_r0: &'a [f32],
+    pub(crate) irr_neighbor: &'a [[u32; LANES]],
+    pub(crate) irr_r0: &'a [[f32; LANES]],
 }
 
 impl BondList {
@@ -82,6 +82,14 @@ impl BondList {
     /// for lane l): all that breaking changes, so what a snapshot saves.
     pub fn intact_masks(&self) -> (&[u8], &[u8]) {
         (&self.reg_intact, &self.irr_intact)
+    }
+
+    /// The intact masks of block `b`'s regular and irregular slots (a part of
+    /// [`Self::intact_masks`]), in the order the block loops walk them.
+    pub fn block_intact_masks(&self, b: usize) -> (&[u8], &[u8]) {
+        let (r0, r1) = (self.reg_start[b] as usize, self.reg_start[b + 1] as usize);
+        let (i0, i1) = (self.irr_start[b] as usize, self.irr_start[b + 1] as usize);
+        (&self.reg_intact[r0..r1], &self.irr_intact[i0..i1])
     }
 
     /// The present masks (lanes that hold a bond), in the layout of [`Self::intact_masks`].

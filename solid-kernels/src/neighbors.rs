@@ -172,7 +172,7 @@ pub fn build_bonds(dim: usize, positions: &[f64], horizon: f64) -> Bonds {
 }
 
 /// Cell list over particle positions (cells of side ≥ the cut-off), for O(N) searches.
-pub struct CellGrid<'a> {
+pub(crate) struct CellGrid<'a> {
     dim: usize,
     positions: &'a [f64],
     lo: [f64; 3],
@@ -184,7 +184,7 @@ pub struct CellGrid<'a> {
 }
 
 impl<'a> CellGrid<'a> {
-    pub fn new(dim: usize, positions: &'a [f64], horizon: f64) -> Self {
+    pub(crate) fn new(dim: usize, positions: &'a [f64], horizon: f64) -> Self {
         let cut = horizon * (1.0 + HORIZON_REL_TOL);
         let mut lo = [0.0; 3];
         let mut hi = [0.0; 3];
@@ -254,7 +254,7 @@ impl<'a> CellGrid<'a> {
     }
 
     /// Calls `f(j, |X_j − X_i|²)` for every j ≠ i within the horizon (cell order).
-    pub fn for_each_neighbor(&self, i: usize, mut f: impl FnMut(usize, f64)) {
+    pub(crate) fn for_each_neighbor(&self, i: usize, mut f: impl FnMut(usize, f64)) {
         let d = self.dim;
         let p = &self.positions[i * d..(i + 1) * d];
         let h = self.home(p);

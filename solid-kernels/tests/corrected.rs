@@ -60,9 +60,7 @@ fn lane_loops_give_the_bits_of_the_scalar_loops() {
         let mut broke = 0;
         for b in 0..bonds.num_blocks() {
             let s = bonds.block(b);
-            let (r0, r1) = (bonds.reg_start[b] as usize, bonds.reg_start[b + 1] as usize);
-            let (i0, i1) = (bonds.irr_start[b] as usize, bonds.irr_start[b + 1] as usize);
-            let (ri, ii) = (&bonds.reg_intact[r0..r1], &bonds.irr_intact[i0..i1]);
+            let (ri, ii) = bonds.block_intact_masks(b);
             let lanes = (n - b * LANES).min(LANES);
             let first = b * LANES;
             let want =

@@ -197,7 +197,7 @@ fn restore_refuses_other_models_and_garbage() {
     // A mask marking an absent bond intact is refused (the kernels would read it).
     let mut s = m.state().clone();
     let b = m.bonds();
-    if let Some(k) = b.reg_present.iter().position(|p| *p != 0xff) {
+    if let Some(k) = b.present_masks().0.iter().position(|p| *p != 0xff) {
         s.regular_intact[k] = 0xff;
         let bytes = bincode::serde::encode_to_vec(&s, bincode::config::standard()).expect("enc");
         assert!(matches!(

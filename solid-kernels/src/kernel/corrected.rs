@@ -58,11 +58,11 @@ pub struct ParticleWeights {
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct WeightTable {
     dim: usize,
-    pub u: Vec<f64>,
-    pub b: Vec<f64>,
-    pub k2: Vec<f64>,
-    pub lambda: [Vec<f64>; 6],
-    pub t: [Vec<f64>; 6],
+    pub(crate) u: Vec<f64>,
+    pub(crate) b: Vec<f64>,
+    pub(crate) k2: Vec<f64>,
+    pub(crate) lambda: [Vec<f64>; 6],
+    pub(crate) t: [Vec<f64>; 6],
 }
 
 impl WeightTable {
