@@ -5,6 +5,7 @@ use solid_kernels::bond_list::{build_bond_list, BondList, LANES};
 use solid_kernels::kernel::corrected::reference;
 use solid_kernels::kernel::corrected_lanes::{self, base};
 use solid_kernels::kernel::*;
+#[macro_use]
 mod common;
 
 use common::jittered_lattice;
@@ -108,18 +109,5 @@ fn lane_loops_give_the_bits_of_the_scalar_loops() {
             "{broke}"
         );
     }
-    let (beta, gauss) = (
-        Lammps::new(3.015, 1.0),
-        Gauss {
-            inv_d2: 1.0 / (3.015f64 * 3.015),
-        },
-    );
-    check::<2, false, _, _>(W { i: Inv, b: beta });
-    check::<3, false, _, _>(W { i: Inv, b: beta });
-    check::<3, true, _, _>(W { i: One, b: NoBeta });
-    check::<2, true, _, _>(W { i: gauss, b: beta });
-    check::<3, false, _, _>(W {
-        i: gauss,
-        b: NoBeta,
-    });
+    each_weight_case!(check);
 }

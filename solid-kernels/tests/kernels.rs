@@ -5,6 +5,7 @@ use solid_kernels::bond_list::{build_bond_list, BondList, LANES};
 use solid_kernels::kernel::*;
 #[cfg(target_arch = "x86_64")]
 use solid_kernels::kernel::{avx512, portable};
+#[macro_use]
 mod common;
 
 use common::jittered_lattice;
@@ -96,20 +97,7 @@ fn vector_loops_match_portable_loops() {
         );
         assert!(broke > 0 && (broke as usize) < bonds.num_directed() / 2);
     }
-    let (beta, gauss) = (
-        Lammps::new(3.015, 1.0),
-        Gauss {
-            inv_d2: 1.0 / (3.015f64 * 3.015),
-        },
-    );
-    check::<2, false, _, _>(W { i: Inv, b: beta });
-    check::<3, false, _, _>(W { i: Inv, b: beta });
-    check::<3, true, _, _>(W { i: One, b: NoBeta });
-    check::<2, true, _, _>(W { i: gauss, b: beta });
-    check::<3, false, _, _>(W {
-        i: gauss,
-        b: NoBeta,
-    });
+    each_weight_case!(check);
 }
 
 /// Owned inputs of every safe kernel entry for the [`body`] lattice (2D: 117 particles).

@@ -1,7 +1,7 @@
 //! Helpers shared by the unit tests.
 
-/// A deterministic uniform generator on [0, 1) (Knuth's 64-bit LCG, top 53 bits): the
-/// same numbers on every platform, no dependency.
+/// The kernels crate's deterministic uniform generator on [0, 1): the same numbers on
+/// every platform.
 pub(crate) use solid_kernels::testing::lcg;
 
 /// `f` run on a fresh rayon pool of `threads` threads.

@@ -21,3 +21,26 @@ pub fn jittered_lattice(dim: usize, rnd: &mut impl FnMut() -> f64) -> (Vec<f64>,
     }
     (x, u)
 }
+
+/// Calls `$check::<D, MAXA, _, _>(w)` for the weight cases both kernel comparisons cover:
+/// 2D and 3D, each influence function, with and without the LAMMPS partial volume, both
+/// stretch rules (`MAXA`), on the unit lattice (δ = 3.015).
+#[allow(unused_macros)] // a test crate that compares no weight cases on this target
+macro_rules! each_weight_case {
+    ($check:ident) => {{
+        let (beta, gauss) = (
+            Lammps::new(3.015, 1.0),
+            Gauss {
+                inv_d2: 1.0 / (3.015f64 * 3.015),
+            },
+        );
+        $check::<2, false, _, _>(W { i: Inv, b: beta });
+        $check::<3, false, _, _>(W { i: Inv, b: beta });
+        $check::<3, true, _, _>(W { i: One, b: NoBeta });
+        $check::<2, true, _, _>(W { i: gauss, b: beta });
+        $check::<3, false, _, _>(W {
+            i: gauss,
+            b: NoBeta,
+        });
+    }};
+}
