@@ -104,6 +104,70 @@ fn weights<const D: usize>(
     (a, s)
 }
 
+/// Index pairs (a, b) of the mixed basis entries after the D diagonal ones, in the order
+/// of [`super::corrected::basis`] (2D uses the first).
+const PAIRS: [(usize, usize); 3] = [(0, 1), (0, 2), (1, 2)];
+
+/// Basis entry k of [`basis`] lane by lane, (φ_k, n_k), with q = r0²/D per lane.
+#[inline(always)]
+fn basis_entry<const D: usize>(xi: &[L; D], q: &L, k: usize) -> (L, L) {
+    let (mut phi, mut n) = ([0.0; LANES], [0.0; LANES]);
+    for l in 0..LANES {
+        if k < D {
+            phi[l] = xi[k][l] * xi[k][l];
+            let d = phi[l] - q[l];
+            n[l] = d * d;
+        } else {
+            let (a, c) = PAIRS[k - D];
+            let p = xi[a][l] * xi[c][l];
+            phi[l] = p;
+            n[l] = p * p;
+        }
+    }
+    (phi, n)
+}
+
+/// Both ends' (a, s) of a slot whose neighbours are the contiguous `b..b + LANES`: one pass
+/// over the basis entries, each computed once and not stored, the neighbours' weights read
+/// in place (the arithmetic of [`basis`] and [`weights`], so the same bits).
+#[inline(always)]
+fn both_weights_run<const D: usize>(
+    wi: &LaneWeights,
+    pw: &WeightTable,
+    b: usize,
+    xi: &[L; D],
+    wr: &L,
+    r0: &L,
+    inv: &L,
+) -> [L; 4] {
+    let run = |v: &[f64]| -> [f64; LANES] { v[b..b + LANES].try_into().expect("LANES values") };
+    let mut q = [0.0; LANES];
+    for l in 0..LANES {
+        q[l] = r0[l] * r0[l] / D as f64;
+    }
+    let (mut dli, mut dti, mut dlj, mut dtj) =
+        ([0.0; LANES], [0.0; LANES], [0.0; LANES], [0.0; LANES]);
+    for k in 0..basis_len(D) {
+        let (lam, t) = (run(&pw.lambda[k]), run(&pw.t[k]));
+        let (phi, n) = basis_entry::<D>(xi, &q, k);
+        for l in 0..LANES {
+            dli[l] += wi.lam[k][l] * phi[l];
+            dti[l] += wi.t[k][l] * n[l];
+            dlj[l] += lam[l] * phi[l];
+            dtj[l] += t[l] * n[l];
+        }
+    }
+    let (u, bw) = (run(&pw.u), run(&pw.b));
+    let mut o = [[0.0; LANES]; 4];
+    for l in 0..LANES {
+        o[0][l] = wi.u[l] * wr[l] + r0[l] * dli[l];
+        o[1][l] = (wi.b[l] * wr[l] * r0[l] + dti[l]) * inv[l];
+        o[2][l] = u[l] * wr[l] + r0[l] * dlj[l];
+        o[3][l] = (bw[l] * wr[l] * r0[l] + dtj[l]) * inv[l];
+    }
+    o
+}
+
 /// Slot `k` of a block as lanes (regular slots first, then irregular ones, the order of
 /// `portable::for_each_slot`): intact mask, the base of a regular slot, neighbour per
 /// lane (valid where the mask is set) and length per lane. A plain function, not a closure, so that it is compiled
@@ -333,7 +397,6 @@ fn force_impl<const D: usize, const MAXA: bool, const BREAK: bool, I: Infl, B: B
             continue;
         }
         let s = slot::<D, I, B>(&p.x, &p.u, &me, m, base, j, r0, w);
-        let wj = gather::<D>(pw, &s.j, s.run);
         let mut cj = [[0.0; LANES]; 2];
         for l in 0..LANES {
             let [pj, qj] = p.coef[s.j[l]];
@@ -341,9 +404,16 @@ fn force_impl<const D: usize, const MAXA: bool, const BREAK: bool, I: Infl, B: B
             cj[1][l] = qj;
         }
         let vj = lanes_of(p.vol, &s.j, s.run);
-        let (phi, n) = basis::<D>(&s.xi, &s.r0);
-        let (ai, si) = weights::<D>(&wi, &s.wr, &s.r0, &s.inv, &phi, &n);
-        let (aj, sj) = weights::<D>(&wj, &s.wr, &s.r0, &s.inv, &phi, &n);
+        let [ai, si, aj, sj] = match s.run {
+            Some(b) => both_weights_run::<D>(&wi, pw, b, &s.xi, &s.wr, &s.r0, &s.inv),
+            None => {
+                let (phi, n) = basis::<D>(&s.xi, &s.r0);
+                let wj = gather::<D>(pw, &s.j, None);
+                let (ai, si) = weights::<D>(&wi, &s.wr, &s.r0, &s.inv, &phi, &n);
+                let (aj, sj) = weights::<D>(&wj, &s.wr, &s.r0, &s.inv, &phi, &n);
+                [ai, si, aj, sj]
+            }
+        };
         let mut den = [0.0; LANES];
         let mut t = [0.0; LANES];
         for l in 0..LANES {
