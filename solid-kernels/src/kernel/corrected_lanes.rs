@@ -104,6 +104,35 @@ fn weights<const D: usize>(
     (a, s)
 }
 
+/// Asks the cache for the neighbour weights of regular slot `k` (if there is one): a
+/// hint, no effect on results.
+#[inline(always)]
+fn prefetch_slot<const D: usize>(pw: &WeightTable, bs: &BlockSlots, k: usize) {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(&b) = bs.reg_base.get(k) {
+        let b = b.max(0) as usize;
+        let line = |v: &[f64]| {
+            if let Some(x) = v.get(b..b + LANES) {
+                for p in [x.as_ptr(), x[LANES - 1..].as_ptr()] {
+                    // SAFETY: a prefetch never faults and reads nothing into the program;
+                    // `p` points into `v` anyway.
+                    unsafe {
+                        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+                            p as *const i8,
+                        )
+                    };
+                }
+            }
+        };
+        line(&pw.u);
+        line(&pw.b);
+        for k in 0..basis_len(D) {
+            line(&pw.lambda[k]);
+            line(&pw.t[k]);
+        }
+    }
+}
+
 /// Index pairs (a, b) of the mixed basis entries after the D diagonal ones, in the order
 /// of [`super::corrected::basis`] (2D uses the first).
 const PAIRS: [(usize, usize); 3] = [(0, 1), (0, 2), (1, 2)];
@@ -396,6 +425,7 @@ fn force_impl<const D: usize, const MAXA: bool, const BREAK: bool, I: Infl, B: B
         if m == 0 {
             continue;
         }
+        prefetch_slot::<D>(pw, bs, k + 2);
         let s = slot::<D, I, B>(&p.x, &p.u, &me, m, base, j, r0, w);
         let mut cj = [[0.0; LANES]; 2];
         for l in 0..LANES {
