@@ -9,6 +9,9 @@ use proto::{FieldId, Geometry, Role, CAPABILITY_CHECKPOINT};
 #[derive(Default)]
 struct FlowSolver {
     model: Option<FlowModel>,
+    /// The nodal temperature of a model without `[thermal]` (uniform and fixed), published
+    /// as `temperature`.
+    fixed_temperature: Vec<f64>,
 }
 
 impl FlowSolver {
@@ -36,10 +39,14 @@ fn build(table: &ServerTable) -> Result<FlowModel, String> {
 
 impl Solver for FlowSolver {
     fn inputs(&self) -> Vec<FieldId> {
-        vec![FieldId::DamageOnCells]
+        vec![
+            FieldId::DamageOnCells,
+            FieldId::VolumetricStrainOnCells,
+            FieldId::CrackOpeningOnCells,
+        ]
     }
     fn gives(&self) -> Vec<FieldId> {
-        vec![FieldId::Pressure]
+        vec![FieldId::Pressure, FieldId::Temperature]
     }
     fn dimensions(&self) -> Vec<u32> {
         flow_server::DIMENSIONS.iter().map(|&d| d as u32).collect()
@@ -55,7 +62,10 @@ impl Solver for FlowSolver {
         let mesh = model.mesh();
         let built = Built {
             geometry: Geometry::Mesh(mesh::wire::to_geometry(mesh)),
-            outputs: vec![field_spec(FieldId::Pressure, mesh.num_nodes(), 1)],
+            outputs: vec![
+                field_spec(FieldId::Pressure, mesh.num_nodes(), 1),
+                field_spec(FieldId::Temperature, mesh.num_nodes(), 1),
+            ],
             derived: Vec::new(),
         };
         tracing::info!(
@@ -63,6 +73,10 @@ impl Solver for FlowSolver {
             cells = mesh.num_cells(),
             "flow model built"
         );
+        self.fixed_temperature = match model.temperature() {
+            Some(_) => Vec::new(),
+            None => vec![model.fixed_temperature(); mesh.num_nodes()],
+        };
         self.model = Some(model);
         Ok(built)
     }
@@ -73,9 +87,20 @@ impl Solver for FlowSolver {
         inputs: &[Option<&[f64]>],
     ) -> Result<StepReport, String> {
         let model = self.model()?;
-        // Unfed (a flow-only run): the cells keep their initial damage.
+        // Unfed inputs (no exchange feeds them): the cells keep their initial damage,
+        // no strain and no opening.
         if let Some(damage) = inputs[0] {
             model.set_damage(damage).map_err(|e| e.to_string())?;
+        }
+        if let Some(strain) = inputs[1] {
+            model
+                .set_volumetric_strain(strain)
+                .map_err(|e| e.to_string())?;
+        }
+        if let Some(opening) = inputs[2] {
+            model
+                .set_crack_opening(opening)
+                .map_err(|e| e.to_string())?;
         }
         let stats = model.advance(t_start, t_end).map_err(|e| e.to_string())?;
         Ok(StepReport {
@@ -90,6 +115,7 @@ impl Solver for FlowSolver {
     fn output(&self, id: FieldId) -> &[f64] {
         match (id, &self.model) {
             (FieldId::Pressure, Some(m)) => m.pressure(),
+            (FieldId::Temperature, Some(m)) => m.temperature().unwrap_or(&self.fixed_temperature),
             _ => &[],
         }
     }

@@ -585,11 +585,14 @@ fn cubic_law_biot_and_time_tables() {
     cfg.rock.permeability_model = PermeabilityModel::CubicLaw;
     let mut m = model(&cfg).unwrap();
     m.set_crack_opening(&[0.0, 1e-4, -1.0, 1e-9]).unwrap();
+    // k = k0 + w³/(12 h), cells of width h = 0.5 m.
     let k = m.permeability();
     assert_eq!(k[0], 1e-15);
-    assert!((k[1] - 1e-8 / 12.0).abs() < 1e-22);
-    assert_eq!(k[2], 1e-15);
-    assert_eq!(k[3], 1e-15);
+    let k1 = 1e-15 + 1e-12 / 6.0;
+    assert!((k[1] - k1).abs() < 1e-12 * k1, "{}", k[1]);
+    assert_eq!(k[2], 1e-15, "a negative opening counts as closed");
+    let k3 = 1e-15 + 1e-27 / 6.0;
+    assert!((k[3] - k3).abs() < 1e-12 * k3, "{}", k[3]);
     m.set_damage(&[1.0; 4]).unwrap();
     assert_eq!(
         m.permeability()[0],

@@ -172,12 +172,17 @@ pub struct MappingSection {
     /// Pore pressure given to particles outside the flow mesh, Pa.
     #[serde(default)]
     pub outside_pressure: f64,
+    /// Temperature given to particles outside the flow mesh, K (> 0); needed only when a
+    /// `temperature` exchange finds particles outside the mesh.
+    #[serde(default)]
+    pub outside_temperature: Option<f64>,
 }
 
 impl Default for MappingSection {
     fn default() -> Self {
         Self {
             outside_pressure: 0.0,
+            outside_temperature: None,
         }
     }
 }
@@ -369,6 +374,11 @@ fn validate(path: &Path, config: RunConfig, beside: &Path) -> Result<ValidatedCo
     }
     if !config.mapping.outside_pressure.is_finite() {
         return Err("`mapping.outside_pressure`: must be finite".into());
+    }
+    if let Some(t) = config.mapping.outside_temperature {
+        if !(t.is_finite() && t > 0.0) {
+            return Err("`mapping.outside_temperature`: must be a positive temperature, K".into());
+        }
     }
     if let Some(name) = &config.run.name {
         proto::names::validate_run_id(name).map_err(|e| format!("`run.name`: {e}"))?;

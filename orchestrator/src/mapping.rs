@@ -3,12 +3,14 @@
 //! - [`NodalToParticles`]: an FE nodal field (pore pressure) at each particle's
 //!   reference position, by the cell's shape functions (consistent: reproduces
 //!   any field the FE space holds, so linear fields exactly);
-//! - [`CellsFromParticles`]: a particle field (damage) per FE cell, as the
-//!   volume-weighted average of the particles inside the cell; a cell with no
-//!   particle takes its nearest particle's value.
+//! - [`CellsFromParticles`]: a particle field per FE cell from the particles inside
+//!   the cell: their volume-weighted average for an intensive field (damage, strain:
+//!   consistent, a uniform field stays uniform) or their largest value for a crack
+//!   opening; a cell with no particle takes its nearest particle's value.
 
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use mesh::{Mesh, PointLocator};
+use proto::CellReduction;
 
 /// Errors building a mapping.
 #[derive(Debug, thiserror::Error)]
@@ -51,6 +53,13 @@ impl SparseRows {
     }
     fn rows(&self) -> usize {
         self.offsets.len() - 1
+    }
+    fn max_row(&self, row: usize, values: &[f64]) -> Option<f64> {
+        let (a, b) = (self.offsets[row], self.offsets[row + 1]);
+        self.sources[a..b]
+            .iter()
+            .map(|s| values[*s as usize])
+            .reduce(f64::max)
     }
     fn apply_row(&self, row: usize, values: &[f64]) -> Option<f64> {
         let (a, b) = (self.offsets[row], self.offsets[row + 1]);
@@ -118,7 +127,8 @@ impl NodalToParticles {
     }
 }
 
-/// Particle field → FE cells (volume-weighted average, nearest particle for empty cells).
+/// Particle field → FE cells (volume-weighted average or largest value, nearest particle
+/// for empty cells).
 #[derive(Debug, Clone)]
 pub struct CellsFromParticles {
     rows: SparseRows,
@@ -197,10 +207,17 @@ impl CellsFromParticles {
     pub fn covered_volume(&self) -> &[f64] {
         &self.covered_volume
     }
+    /// The volume-weighted mean of cell `c`'s particles.
     pub fn value(&self, particle_values: &[f64], c: usize) -> f64 {
-        self.rows
-            .apply_row(c, particle_values)
-            .expect("every cell has a row with at least one particle")
+        self.reduced(CellReduction::Mean, particle_values, c)
+    }
+    /// Cell `c`'s particles reduced by `how`.
+    pub fn reduced(&self, how: CellReduction, particle_values: &[f64], c: usize) -> f64 {
+        match how {
+            CellReduction::Mean => self.rows.apply_row(c, particle_values),
+            CellReduction::Max => self.rows.max_row(c, particle_values),
+        }
+        .expect("every cell has a row with at least one particle")
     }
     pub fn apply(&self, particle_values: &[f64]) -> Vec<f64> {
         (0..self.targets())
@@ -347,6 +364,13 @@ mod tests {
         // particles only in the first and last cell
         let pos = [0.5, 0.5, 2.5, 0.5, 2.9, 0.5];
         let map = CellsFromParticles::build(&mesh, &locator, &pos, &[1.0, 1.0, 1.0]).unwrap();
+        let max: Vec<f64> = (0..map.targets())
+            .map(|c| map.reduced(CellReduction::Max, &[1.0, 5.0, 3.0], c))
+            .collect();
+        let mean = map.apply(&[1.0, 5.0, 3.0]);
+        for (c, (mx, mn)) in max.iter().zip(&mean).enumerate() {
+            assert!(mx >= mn, "cell {c}: the largest value is at least the mean");
+        }
         assert_eq!(map.empty_cells(), 1);
         let v = map.apply(&[10.0, 20.0, 30.0]);
         assert_eq!(v[0], 10.0);

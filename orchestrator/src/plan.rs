@@ -3,7 +3,7 @@
 //! coupling loop runs it and has no per-field code.
 
 use anyhow::{bail, Result};
-use proto::{CheckReport, FieldId, Hello, Location, Role};
+use proto::{CellReduction, CheckReport, FieldId, Hello, Location, Role};
 
 use crate::mapping::{CellsFromParticles, NodalToParticles};
 
@@ -12,16 +12,19 @@ use crate::mapping::{CellsFromParticles, NodalToParticles};
 pub enum MappingKind {
     /// FE nodal values interpolated with the shape functions at the particles.
     NodesToParticles,
-    /// Volume-weighted average of the particles in each FE cell (nearest particle for a
-    /// cell that holds none).
-    ParticlesToCells,
+    /// The particles in each FE cell reduced to one value (nearest particle for a cell
+    /// that holds none): the volume-weighted mean for an intensive field, the largest
+    /// value for an opening ([`FieldId::cell_reduction`]).
+    ParticlesToCells(CellReduction),
 }
 
 impl MappingKind {
-    fn between(source: Location, target: Location) -> Option<MappingKind> {
-        match (source, target) {
+    fn between(source: FieldId, target: FieldId) -> Option<MappingKind> {
+        match (source.location(), target.location()) {
             (Location::Nodes, Location::Particles) => Some(MappingKind::NodesToParticles),
-            (Location::Particles, Location::Cells) => Some(MappingKind::ParticlesToCells),
+            (Location::Particles, Location::Cells) => {
+                Some(MappingKind::ParticlesToCells(source.cell_reduction()))
+            }
             _ => None,
         }
     }
@@ -107,7 +110,7 @@ impl CouplingPlan {
                     target.key()
                 );
             }
-            let Some(mapping) = MappingKind::between(source.location(), target.location()) else {
+            let Some(mapping) = MappingKind::between(source, target) else {
                 bail!(
                     "`{key}`: no mapping from `{}` ({:?}) to `{}` ({:?})",
                     source.key(),
@@ -133,16 +136,12 @@ impl CouplingPlan {
                 to,
             });
         }
-        // A server alone has no partner: its inputs stay unfed (at their initial values).
-        let coupled = hellos.len() > 1;
-        for (role, hello) in hellos.iter().filter(|_| coupled) {
+        // An input no exchange feeds stays at its initial value (one-way coupling, or a
+        // server alone).
+        for (role, hello) in hellos {
             for t in hello.takes {
                 if !exchanges.iter().any(|e| e.target == *t) {
-                    bail!(
-                        "{role} ({}) reads `{}`, but no `coupling.exchange` feeds it",
-                        hello.build_id,
-                        t.key()
-                    );
+                    tracing::debug!(%role, field = t.key(), "input not fed");
                 }
             }
         }
@@ -158,7 +157,7 @@ impl CouplingPlan {
 /// A built mapping operator.
 pub enum Mapper {
     NodesToParticles(NodalToParticles),
-    ParticlesToCells(CellsFromParticles),
+    ParticlesToCells(CellsFromParticles, CellReduction),
 }
 
 impl Mapper {
@@ -166,7 +165,7 @@ impl Mapper {
     pub fn value(&self, source: &[f64], i: usize) -> f64 {
         match self {
             Mapper::NodesToParticles(m) => m.value(source, i),
-            Mapper::ParticlesToCells(m) => m.value(source, i),
+            Mapper::ParticlesToCells(m, how) => m.reduced(*how, source, i),
         }
     }
 }
@@ -208,13 +207,8 @@ mod tests {
         assert_eq!(into_solid.len(), 1);
         assert_eq!(into_solid[0].from, Role::Flow);
         assert_eq!(into_solid[0].mapping, MappingKind::NodesToParticles);
-        let e = CouplingPlan::build(&pairs[..1], &hellos)
-            .unwrap_err()
-            .to_string();
-        assert!(
-            e.contains("reads `damage_on_cells`, but no `coupling.exchange` feeds it"),
-            "{e}"
-        );
+        let one_way = CouplingPlan::build(&pairs[..1], &hellos).unwrap();
+        assert_eq!(one_way.into_role(Role::Flow).count(), 0, "one-way coupling");
         let e = CouplingPlan::build(&[(FieldId::Displacement, FieldId::DamageOnCells)], &hellos)
             .unwrap_err()
             .to_string();
@@ -236,10 +230,17 @@ mod tests {
         );
         let alone = CouplingPlan::build(&[], &hellos[..1]).unwrap();
         assert!(alone.exchanges.is_empty(), "a server alone is fed nothing");
-        assert_eq!(MappingKind::between(Location::Nodes, Location::Cells), None);
         assert_eq!(
-            MappingKind::between(Location::Particles, Location::Cells),
-            Some(MappingKind::ParticlesToCells)
+            MappingKind::between(FieldId::Pressure, FieldId::DamageOnCells),
+            None
+        );
+        assert_eq!(
+            MappingKind::between(FieldId::Damage, FieldId::DamageOnCells),
+            Some(MappingKind::ParticlesToCells(CellReduction::Mean))
+        );
+        assert_eq!(
+            MappingKind::between(FieldId::CrackOpening, FieldId::CrackOpeningOnCells),
+            Some(MappingKind::ParticlesToCells(CellReduction::Max))
         );
     }
 }

@@ -17,15 +17,37 @@ pub enum FieldId {
     PressureOnParticles = 4,
     /// Damage mapped to the FE cells, 0..1 (orchestrator → flow-server).
     DamageOnCells = 5,
+    /// Temperature at the FE nodes, K (flow-server → orchestrator).
+    Temperature = 6,
+    /// Dilatation θ (volumetric strain) per particle, dimensionless (solid-server →
+    /// orchestrator).
+    Dilatation = 7,
+    /// Crack opening per particle, m: the largest elongation |Y| − |ξ| of the particle's
+    /// broken bonds, 0 without any (solid-server → orchestrator).
+    CrackOpening = 8,
+    /// Temperature mapped to the particles, K (orchestrator → solid-server: thermal strain).
+    TemperatureOnParticles = 9,
+    /// Volumetric strain mapped to the FE cells, dimensionless (orchestrator →
+    /// flow-server: the Biot term).
+    VolumetricStrainOnCells = 10,
+    /// Crack opening mapped to the FE cells, m: the largest of the cell's particles
+    /// (orchestrator → flow-server: the cubic law).
+    CrackOpeningOnCells = 11,
 }
 
 impl FieldId {
-    pub const ALL: [FieldId; 5] = [
+    pub const ALL: [FieldId; 11] = [
         FieldId::Pressure,
         FieldId::Damage,
         FieldId::Displacement,
         FieldId::PressureOnParticles,
         FieldId::DamageOnCells,
+        FieldId::Temperature,
+        FieldId::Dilatation,
+        FieldId::CrackOpening,
+        FieldId::TemperatureOnParticles,
+        FieldId::VolumetricStrainOnCells,
+        FieldId::CrackOpeningOnCells,
     ];
     pub fn key(self) -> &'static str {
         match self {
@@ -34,6 +56,12 @@ impl FieldId {
             FieldId::Displacement => "displacement",
             FieldId::PressureOnParticles => "pressure_on_particles",
             FieldId::DamageOnCells => "damage_on_cells",
+            FieldId::Temperature => "temperature",
+            FieldId::Dilatation => "dilatation",
+            FieldId::CrackOpening => "crack_opening",
+            FieldId::TemperatureOnParticles => "temperature_on_particles",
+            FieldId::VolumetricStrainOnCells => "volumetric_strain_on_cells",
+            FieldId::CrackOpeningOnCells => "crack_opening_on_cells",
         }
     }
     pub fn from_key(key: &str) -> Option<FieldId> {
@@ -49,13 +77,37 @@ impl FieldId {
     /// The entities the field's values belong to.
     pub fn location(self) -> Location {
         match self {
-            FieldId::Pressure => Location::Nodes,
-            FieldId::DamageOnCells => Location::Cells,
-            FieldId::Damage | FieldId::Displacement | FieldId::PressureOnParticles => {
-                Location::Particles
-            }
+            FieldId::Pressure | FieldId::Temperature => Location::Nodes,
+            FieldId::DamageOnCells
+            | FieldId::VolumetricStrainOnCells
+            | FieldId::CrackOpeningOnCells => Location::Cells,
+            FieldId::Damage
+            | FieldId::Displacement
+            | FieldId::PressureOnParticles
+            | FieldId::Dilatation
+            | FieldId::CrackOpening
+            | FieldId::TemperatureOnParticles => Location::Particles,
         }
     }
+    /// How a particle field becomes a cell value: the volume-weighted mean (intensive
+    /// fields: damage, strain) or the largest value in the cell (an opening: a crack that
+    /// crosses the cell has its aperture there, however few of the cell's particles touch
+    /// it).
+    pub fn cell_reduction(self) -> CellReduction {
+        match self {
+            FieldId::CrackOpening => CellReduction::Max,
+            _ => CellReduction::Mean,
+        }
+    }
+}
+
+/// How the particle values of one FE cell are reduced to the cell's value.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+pub enum CellReduction {
+    /// Volume-weighted mean.
+    Mean,
+    /// Largest value.
+    Max,
 }
 
 /// Where a field lives: on the FE nodes, the FE cells, or the particles.

@@ -24,13 +24,13 @@ pub mod server;
 
 pub use cell::{CellKind, FacetKind};
 pub use control::*;
-pub use field::{FieldHeader, FieldId, GeometryHeader, Location, RecordHeader};
+pub use field::{CellReduction, FieldHeader, FieldId, GeometryHeader, Location, RecordHeader};
 pub use names::{Role, ServiceNames};
 pub use record::*;
 
 /// Version of the wire protocol (control messages and field layout). Bump it on
 /// any change to a type in this crate.
-pub const PROTOCOL_VERSION: u32 = 5;
+pub const PROTOCOL_VERSION: u32 = 6;
 
 /// A build id for the handshake: crate name, crate version and git revision.
 pub fn build_id(crate_name: &str, crate_version: &str) -> String {

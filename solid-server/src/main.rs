@@ -9,11 +9,21 @@ use solid_server::{SolidConfig, SolidError, SolidModel};
 #[derive(Default)]
 struct SolidSolver {
     model: Option<SolidModel>,
+    /// θ and the crack opening of the model's current state (refreshed after setup, each
+    /// step and each restore: the outputs a partner may take).
+    dilatation: Vec<f64>,
+    crack_opening: Vec<f64>,
 }
 
 impl SolidSolver {
     fn model(&mut self) -> Result<&mut SolidModel, String> {
         self.model.as_mut().ok_or_else(|| "not set up".to_string())
+    }
+    fn refresh_outputs(&mut self) {
+        if let Some(m) = &self.model {
+            self.dilatation = m.current_dilatation();
+            self.crack_opening = m.crack_opening();
+        }
     }
 }
 
@@ -41,10 +51,18 @@ fn build(table: &ServerTable) -> Result<SolidModel, String> {
 
 impl Solver for SolidSolver {
     fn inputs(&self) -> Vec<FieldId> {
-        vec![FieldId::PressureOnParticles]
+        vec![
+            FieldId::PressureOnParticles,
+            FieldId::TemperatureOnParticles,
+        ]
     }
     fn gives(&self) -> Vec<FieldId> {
-        vec![FieldId::Damage, FieldId::Displacement]
+        vec![
+            FieldId::Damage,
+            FieldId::Displacement,
+            FieldId::Dilatation,
+            FieldId::CrackOpening,
+        ]
     }
     fn dimensions(&self) -> Vec<u32> {
         vec![2, 3]
@@ -69,6 +87,8 @@ impl Solver for SolidSolver {
             outputs: vec![
                 field_spec(FieldId::Damage, n, 1),
                 field_spec(FieldId::Displacement, n, model.dim() as u32),
+                field_spec(FieldId::Dilatation, n, 1),
+                field_spec(FieldId::CrackOpening, n, 1),
             ],
             derived: model.derived().to_vec(),
         };
@@ -78,6 +98,7 @@ impl Solver for SolidSolver {
             "solid model built"
         );
         self.model = Some(model);
+        self.refresh_outputs();
         Ok(built)
     }
     fn step(
@@ -87,26 +108,36 @@ impl Solver for SolidSolver {
         inputs: &[Option<&[f64]>],
     ) -> Result<StepReport, String> {
         let model = self.model()?;
-        // Unfed (a solid-only run): the particles keep their initial pore pressure.
+        // Unfed inputs (no exchange feeds them): the particles keep their initial pore
+        // pressure and their reference temperature.
         if let Some(pressure) = inputs[0] {
             model
                 .set_pore_pressure(pressure)
                 .map_err(|e| e.to_string())?;
         }
+        if let Some(temperature) = inputs[1] {
+            model
+                .set_temperature(temperature)
+                .map_err(|e| e.to_string())?;
+        }
         let stats = model.advance(t_start, t_end).map_err(|e| e.to_string())?;
-        Ok(StepReport {
+        let report = StepReport {
             qois: model.qois(),
             counters: vec![
                 ("substeps".into(), u64::from(stats.substeps)),
                 ("newly_broken_bonds".into(), stats.newly_broken),
                 ("adr_iterations".into(), stats.iterations),
             ],
-        })
+        };
+        self.refresh_outputs();
+        Ok(report)
     }
     fn output(&self, id: FieldId) -> &[f64] {
         match (id, &self.model) {
             (FieldId::Damage, Some(m)) => m.damage(),
             (FieldId::Displacement, Some(m)) => m.displacement(),
+            (FieldId::Dilatation, Some(_)) => &self.dilatation,
+            (FieldId::CrackOpening, Some(_)) => &self.crack_opening,
             _ => &[],
         }
     }
@@ -117,7 +148,9 @@ impl Solver for SolidSolver {
             .ok_or_else(|| "not set up".to_string())
     }
     fn restore(&mut self, state: &[u8]) -> Result<(), String> {
-        self.model()?.restore(state).map_err(|e| e.to_string())
+        self.model()?.restore(state).map_err(|e| e.to_string())?;
+        self.refresh_outputs();
+        Ok(())
     }
     fn record_fields(&self) -> Result<Vec<proto::RecordField>, String> {
         self.model

@@ -46,6 +46,7 @@ pub(crate) fn material() -> MaterialConfig {
         fracture_energy: None,
         random_critical_stretch: None,
         thermal_expansion: 0.0,
+        reference_temperature: None,
     }
 }
 

@@ -235,13 +235,13 @@ fn check_rejects_a_bad_config_naming_the_file_and_key() {
             example_config().replace("bulk_modulus = 1.0e10", "bulk_modulus = \"stiff\""),
             "solid.material.bulk_modulus",
         ),
-        // a coupling plan that leaves a field unfed, judged at check time
+        // a coupling plan that has a server feed itself, judged at check time
         (
             format!(
-                "{}\n[[coupling.exchange]]\nsource = \"pressure\"\ntarget = \"pressure_on_particles\"\n",
+                "{}\n[[coupling.exchange]]\nsource = \"temperature\"\ntarget = \"damage_on_cells\"\n",
                 example_config()
             ),
-            "damage_on_cells",
+            "`coupling.exchange[0]`: flow-server would feed itself",
         ),
         // a timeout that would overflow the clocks
         (

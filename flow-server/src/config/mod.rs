@@ -88,8 +88,10 @@ pub enum PermeabilityModel {
     /// `k = (1 − d) k0 + d kf` with the damage `d` per cell (`FlowModel::set_damage`).
     #[default]
     Damage,
-    /// `k = max(k0, w²/12)` with the crack opening `w` per cell
-    /// (`FlowModel::set_crack_opening`).
+    /// `k = k0 + w³/(12 h)` with the crack opening `w` per cell
+    /// (`FlowModel::set_crack_opening`) and the cell width `h = V^(1/d)`: a crack of
+    /// aperture w carries w³/12 per unit pressure gradient (the cubic law), smeared over
+    /// the cell it crosses.
     CubicLaw,
 }
 

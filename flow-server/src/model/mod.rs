@@ -88,6 +88,11 @@ pub(crate) struct Params {
     /// Per-cell k0, kf, m².
     pub(crate) k0: Vec<f64>,
     pub(crate) kf: Vec<f64>,
+    /// The uniform temperature of a model without `[thermal]`, K (`initial.temperature`,
+    /// 0 without it).
+    pub(crate) fixed_temperature: f64,
+    /// Per-cell width h = V^(1/d), m (the cubic law's smearing width).
+    pub(crate) cell_width: Vec<f64>,
     /// Some cell has a positive specific storage.
     pub(crate) storage_any: bool,
     pub(crate) biot: f64,
@@ -429,6 +434,10 @@ impl FlowModel {
             t_init: if th.is_some() { temp.clone() } else { vec![] },
             k0,
             kf,
+            fixed_temperature: cfg.initial.temperature.unwrap_or(0.0),
+            cell_width: (0..nc)
+                .map(|c| mesh.cell_volume(c).powf(1.0 / mesh.dim as f64))
+                .collect(),
         };
         let state = FlowState {
             time: 0.0,
@@ -533,7 +542,7 @@ impl FlowModel {
             }
             PermeabilityModel::CubicLaw => {
                 let w = self.state.crack_opening[c].max(0.0);
-                self.par.k0[c].max(w * w / 12.0)
+                self.par.k0[c] + w * w * w / (12.0 * self.par.cell_width[c])
             }
         }
     }
@@ -573,7 +582,8 @@ impl FlowModel {
     }
 
     /// Sets the per-cell crack opening `w`, m (negative values count as 0). With the
-    /// `cubic_law` model `k = max(k0, w²/12)`; with `damage` it is stored only.
+    /// `cubic_law` model `k = k0 + w³/(12 h)`, h the cell width; with `damage` it is
+    /// stored only.
     pub fn set_crack_opening(&mut self, opening_per_cell: &[f64]) -> Result<(), FlowError> {
         self.check_cell_field("crack_opening", opening_per_cell)?;
         self.state.crack_opening.copy_from_slice(opening_per_cell);
@@ -598,6 +608,12 @@ impl FlowModel {
     /// Nodal pressure, Pa.
     pub fn pressure(&self) -> &[f64] {
         &self.state.pressure
+    }
+
+    /// The temperature of a model without `[thermal]`, K: uniform and fixed
+    /// (`initial.temperature`, 0 without it).
+    pub fn fixed_temperature(&self) -> f64 {
+        self.par.fixed_temperature
     }
 
     /// Nodal temperature, K (`None` without `[thermal]`).

@@ -247,25 +247,37 @@ impl Discretizations {
         }
     }
 
-    /// The mapping of an exchange (which needs both discretizations).
-    fn mapper(&self, kind: MappingKind, cfg: &ValidatedConfig) -> Result<Mapper> {
+    /// The mapping of exchange `e` (which needs both discretizations).
+    fn mapper(&self, e: &crate::plan::Exchange, cfg: &ValidatedConfig) -> Result<Mapper> {
         let (Some(mesh), Some(p)) = (&self.mesh, &self.particles) else {
             bail!("an exchange needs both servers' discretizations");
         };
         let locator = mesh::PointLocator::new(mesh);
-        Ok(match kind {
-            MappingKind::NodesToParticles => Mapper::NodesToParticles(NodalToParticles::build(
-                mesh,
-                &locator,
-                &p.positions,
-                cfg.config.mapping.outside_pressure,
-            )),
-            MappingKind::ParticlesToCells => Mapper::ParticlesToCells(CellsFromParticles::build(
-                mesh,
-                &locator,
-                &p.positions,
-                &p.volumes,
-            )?),
+        Ok(match e.mapping {
+            MappingKind::NodesToParticles => {
+                let outside = match e.source {
+                    FieldId::Temperature => cfg.config.mapping.outside_temperature,
+                    _ => Some(cfg.config.mapping.outside_pressure),
+                };
+                let m = NodalToParticles::build(
+                    mesh,
+                    &locator,
+                    &p.positions,
+                    outside.unwrap_or(f64::NAN),
+                );
+                if outside.is_none() && m.outside_count() > 0 {
+                    bail!(
+                        "`mapping.outside_temperature`: {} particles lie outside the flow mesh and the `{}` exchange needs a value for them",
+                        m.outside_count(),
+                        e.source.key()
+                    );
+                }
+                Mapper::NodesToParticles(m)
+            }
+            MappingKind::ParticlesToCells(how) => Mapper::ParticlesToCells(
+                CellsFromParticles::build(mesh, &locator, &p.positions, &p.volumes)?,
+                how,
+            ),
         })
     }
 }
@@ -512,7 +524,7 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
             // the plan gives each source one exchange
             reader: sources.remove(&e.source).expect("a reader per source"),
             source_len,
-            mapper: disc.mapper(e.mapping, cfg)?,
+            mapper: disc.mapper(e, cfg)?,
             writer: fields[&e.target].writer(target_len, 1)?,
             target_len,
         });

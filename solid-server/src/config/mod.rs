@@ -134,10 +134,14 @@ pub struct MaterialConfig {
     /// Critical stretch from a bounded Karhunen–Loève Gaussian random field.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub random_critical_stretch: Option<RandomStretchConfig>,
-    /// Linear thermal expansion coefficient α_T, 1/K (used with
-    /// `SolidModel::set_temperature_change`). Default 0.
+    /// Linear thermal expansion coefficient α_T, 1/K: thermal strain α_T (T − T_ref) per
+    /// direction, T the temperature a run feeds (`temperature_on_particles`). Default 0.
     #[serde(default)]
     pub thermal_expansion: f64,
+    /// Stress-free temperature T_ref, K (> 0); required with a non-zero
+    /// `thermal_expansion`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reference_temperature: Option<f64>,
 }
 
 /// Per-particle critical stretch s_c(x) = bounded(g(x), min, max), g a KL-truncated

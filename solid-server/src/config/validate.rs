@@ -27,6 +27,14 @@ impl MaterialConfig {
         positive(&k("shear_modulus"), self.shear_modulus)?;
         in_range(&k("biot_coefficient"), self.biot_coefficient, 0.0, 1.0)?;
         finite(&k("thermal_expansion"), self.thermal_expansion)?;
+        match self.reference_temperature {
+            Some(t) => positive(&k("reference_temperature"), t)?,
+            None if self.thermal_expansion != 0.0 => return Err(ConfigError::new(
+                k("reference_temperature"),
+                "is required with a non-zero `thermal_expansion` (the stress-free temperature, K)",
+            )),
+            None => {}
+        }
         let given = [
             self.critical_stretch.is_some(),
             self.fracture_energy.is_some(),

@@ -55,6 +55,7 @@ bulk_modulus = {k:e}
 shear_modulus = {MU:e}
 biot_coefficient = 0.7
 thermal_expansion = 1.0e-5
+reference_temperature = 300.0
 critical_stretch = inf
 [model]
 {plane}

@@ -193,6 +193,10 @@ impl SolidModel {
             .map(|m| block_material(dim, cfg.model.plane, m))
             .collect();
         let inv_rho: Vec<f64> = materials.iter().map(|m| 1.0 / m.density).collect();
+        let reference_temperature: Vec<f64> = mats
+            .iter()
+            .map(|m| m.reference_temperature.unwrap_or(0.0))
+            .collect();
         let m0 = &cfg.material;
         let params0 = LpsParams {
             dim,
@@ -352,6 +356,7 @@ impl SolidModel {
             block_names,
             m,
             materials,
+            reference_temperature,
             inv_rho,
             params0,
             weight,

@@ -75,6 +75,8 @@ pub(crate) struct Params {
     pub block_names: Vec<String>,
     pub m: Vec<f64>,
     pub materials: Vec<BlockMaterial>,
+    /// Stress-free temperature per block, K (0 for a block without thermal expansion).
+    pub reference_temperature: Vec<f64>,
     pub inv_rho: Vec<f64>,
     pub params0: LpsParams,
     pub weight: WeightFn,
@@ -264,6 +266,18 @@ impl SolidModel {
         self.state.temperature_change = Some(dt.to_vec());
         self.state.force_current = false;
         Ok(())
+    }
+
+    /// Sets the temperature T, K, per particle: [`SolidModel::set_temperature_change`]
+    /// with ΔT = T − T_ref of the particle's block (`material.reference_temperature`).
+    pub fn set_temperature(&mut self, t: &[f64]) -> Result<(), SolidError> {
+        check_field("temperature", t, self.num_particles())?;
+        let dt: Vec<f64> = t
+            .iter()
+            .zip(&self.params.block_ids)
+            .map(|(t, &b)| t - self.params.reference_temperature[b as usize])
+            .collect();
+        self.set_temperature_change(&dt)
     }
 
     /// Overwrites the displacement, m, `dim` per particle (initial conditions; constrained

@@ -1,9 +1,12 @@
-//! The fields a record of the solid model holds ([`SolidModel::record_fields`]), and θ
-//! of the current state ([`SolidModel::current_dilatation`]).
+//! The fields a record of the solid model holds ([`SolidModel::record_fields`]), and the
+//! observables of the current state a partner can take: θ
+//! ([`SolidModel::current_dilatation`]) and the crack opening
+//! ([`SolidModel::crack_opening`]).
 
 use super::SolidModel;
 use crate::kernel::{dilatation_and_coefficients, Soa};
 use proto::{Location, RecordField};
+use rayon::prelude::*;
 
 impl SolidModel {
     /// LPS dilatation θ_i = (d/m_i) Σ_intact V_j β ω r0 e of the current displacement and
@@ -25,6 +28,36 @@ impl SolidModel {
             &mut coef,
         );
         theta
+    }
+
+    /// Crack opening per particle, m: the largest elongation |Y| − |ξ| of the particle's
+    /// broken bonds (0 without any, and never below 0). A bond that crosses a crack of
+    /// aperture w normal to it stretches by w plus its small elastic part, an oblique one
+    /// by less, so the largest is the aperture at the particle. Parallel over particles,
+    /// the same bits for any thread count.
+    pub fn crack_opening(&self) -> Vec<f64> {
+        let dim = self.params.dim;
+        let (x, u) = (&self.params.positions, &self.state.displacement);
+        (0..self.num_particles())
+            .into_par_iter()
+            .with_min_len(256)
+            .map(|i| {
+                let mut w = 0.0f64;
+                self.bonds.for_each(i, |b| {
+                    if !b.intact {
+                        let (mut xx, mut yy) = (0.0, 0.0);
+                        for c in 0..dim {
+                            let xi = x[b.j * dim + c] - x[i * dim + c];
+                            let y = xi + u[b.j * dim + c] - u[i * dim + c];
+                            xx += xi * xi;
+                            yy += y * y;
+                        }
+                        w = w.max(yy.sqrt() - xx.sqrt());
+                    }
+                });
+                w
+            })
+            .collect()
     }
 
     /// The model's current fields as record fields, per particle in the model's order
@@ -71,7 +104,7 @@ impl SolidModel {
 #[cfg(test)]
 mod tests {
     use crate::config::tests::example;
-    use crate::config::{InitialConfig, SolidConfig};
+    use crate::config::{InitialConfig, NotchConfig, SolidConfig};
     use crate::test_support::model;
     use proto::{Location, RecordField};
 
@@ -123,6 +156,39 @@ correction = "none"
             center: Some(vec![0.5 * l; dim]),
         });
         cfg
+    }
+
+    #[test]
+    fn crack_opening_is_the_aperture_across_a_notch_and_zero_away_from_it() {
+        // A 16 mm square cut along y = 8 mm (between two rows), its halves moved apart by
+        // w: a vertical bond across the cut stretches by w exactly, an oblique one by less.
+        let mut cfg = body(2, 16, &[[0.0; 3]; 3], "none");
+        cfg.initial = None;
+        cfg.notch = vec![NotchConfig {
+            from: [0.0, 8.0e-3],
+            to: [16.0e-3, 8.0e-3],
+        }];
+        let mut m = model(&cfg).expect("model");
+        let w = 2.0e-6;
+        let u: Vec<f64> = m
+            .positions()
+            .chunks(2)
+            .flat_map(|p| [0.0, if p[1] > 8.0e-3 { w / 2.0 } else { -w / 2.0 }])
+            .collect();
+        m.set_displacement(&u).unwrap();
+        let open = m.crack_opening();
+        let mut at_cut = 0;
+        for (p, o) in m.positions().chunks(2).zip(&open) {
+            let from_cut = (p[1] - 8.0e-3).abs();
+            if from_cut > 3.1e-3 {
+                assert_eq!(*o, 0.0, "no broken bond at {p:?}");
+            } else {
+                // Rows within the horizon have a vertical bond across the cut.
+                assert!((o - w).abs() < 1e-9 * w, "{o} at {p:?}");
+                at_cut += 1;
+            }
+        }
+        assert_eq!(at_cut, 6 * 16, "three rows on each side");
     }
 
     #[test]

@@ -56,6 +56,7 @@ fn free_thermal_expansion_is_force_free() {
         for eps in [eps_free, other] {
             let mut cfg = base.clone();
             cfg.material.thermal_expansion = alpha_t;
+            cfg.material.reference_temperature = Some(300.0);
             with_gradient(
                 &mut cfg,
                 &Matrix3::from_diagonal_element(eps),

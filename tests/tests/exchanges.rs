@@ -1,0 +1,122 @@
+//! The exchanges beyond the default plan, each run by the real binaries on the coarse
+//! example and compared with the same run without that exchange: the crack opening
+//! feeding the cubic law, the temperature feeding the solid's thermal strain, the
+//! dilatation feeding the flow's Biot source.
+
+mod common;
+
+use common::*;
+
+/// `text` with `line` added at the top of table `header` (which must be there).
+fn with_key(text: &str, header: &str, line: &str) -> String {
+    let at = format!("\n{header}\n");
+    assert!(text.contains(&at), "no {header} in the example");
+    text.replacen(&at, &format!("\n{header}\n{line}\n"), 1)
+}
+
+/// The exchanges of the default plan plus `extra` (source, target) pairs.
+fn plan(extra: &[(&str, &str)]) -> String {
+    let mut s = String::new();
+    for (source, target) in [
+        ("pressure", "pressure_on_particles"),
+        ("damage", "damage_on_cells"),
+    ]
+    .iter()
+    .chain(extra)
+    {
+        s += &format!("[[coupling.exchange]]\nsource = \"{source}\"\ntarget = \"{target}\"\n");
+    }
+    s
+}
+
+/// Runs `text` (a unique `name` per run) and returns its QoI columns.
+fn run(name: &str, text: &str) -> std::collections::HashMap<String, Vec<f64>> {
+    let case = Case::new(name);
+    let out = case.run(&case.write_config(text));
+    assert!(out.status.success(), "{name}: {}", stderr(&out));
+    read_qoi(&case.out()).1
+}
+
+#[test]
+fn the_crack_opening_feeds_the_cubic_law_and_the_crack_leaks() {
+    let cubic = |extra: &[(&str, &str)]| {
+        with_key(
+            &variant(24, &plan(extra)),
+            "[flow.rock]",
+            "permeability_model = \"cubic_law\"",
+        )
+    };
+    let open = run(
+        "exchange-opening",
+        &cubic(&[("crack_opening", "crack_opening_on_cells")]),
+    );
+    let closed = run("exchange-no-opening", &cubic(&[]));
+    let flux = |c: &std::collections::HashMap<String, Vec<f64>>| c["flow.flux_top [m^2/s]"].clone();
+    let (open_flux, closed_flux) = (flux(&open), flux(&closed));
+    let damaged = open["solid.max_damage [-]"].last().copied().unwrap();
+    assert!(damaged > 0.5, "the plate cracks: max damage {damaged}");
+    // Without the opening the cubic law keeps k = k0: the flux only rises to the intact
+    // steady value k0/μ · Δp/H · W = 1e-15/1e-3 · 2e6/0.05 · 0.1 = 4e-6 m²/s.
+    let intact = 4.0e-6;
+    for f in &closed_flux {
+        assert!(*f <= intact * (1.0 + 1e-9), "{closed_flux:?}");
+    }
+    // With it, the opened crack carries w³/12 per unit gradient through its cells.
+    let last = *open_flux.last().unwrap();
+    assert!(last > 10.0 * intact, "the crack leaks: {open_flux:?}");
+}
+
+#[test]
+fn the_temperature_feeds_the_solid_thermal_strain() {
+    // A flow without [flow.thermal] publishes its fixed initial temperature: 350 K.
+    let (alpha, dt) = (1.0e-5, 50.0);
+    let heated = |reference: f64| {
+        let text = variant(
+            8,
+            &(plan(&[("temperature", "temperature_on_particles")])
+                + "[[solid.qoi]]\nname = \"theta\"\nkind = \"region\"\nfield = \"dilatation\"\nstat = \"mean\"\nregion = { x = [0.02, 0.04], y = [0.015, 0.035] }\n"),
+        );
+        let text = with_key(&text, "[flow.initial]", "temperature = 350.0");
+        with_key(
+            &text,
+            "[solid.material]",
+            &format!("thermal_expansion = {alpha:e}\nreference_temperature = {reference:e}"),
+        )
+    };
+    let warm = run("exchange-temperature", &heated(350.0 - dt));
+    let neutral = run("exchange-no-temperature-change", &heated(350.0));
+    let theta =
+        |c: &std::collections::HashMap<String, Vec<f64>>| *c["solid.theta [-]"].last().unwrap();
+    let rise = theta(&warm) - theta(&neutral);
+    // Free in-plane expansion gives θ = 2(1 + ν) α ΔT in plane strain; the grips hold
+    // x, which leaves about half of it, and the window is dynamic.
+    assert!(
+        rise > 0.25 * alpha * dt && rise < 4.0 * alpha * dt,
+        "dilatation rise {rise} for α ΔT = {}",
+        alpha * dt
+    );
+}
+
+#[test]
+fn the_dilatation_feeds_the_flow_biot_source() {
+    let biot = |extra: &[(&str, &str)]| {
+        with_key(
+            &variant(6, &plan(extra)),
+            "[flow.rock]",
+            "biot_coefficient = 0.8",
+        )
+    };
+    let coupled = run(
+        "exchange-strain",
+        &biot(&[("dilatation", "volumetric_strain_on_cells")]),
+    );
+    let uncoupled = run("exchange-no-strain", &biot(&[]));
+    let p = |c: &std::collections::HashMap<String, Vec<f64>>| c["flow.p_center [Pa]"].clone();
+    let (pc, pu) = (p(&coupled), p(&uncoupled));
+    // The grips stretch the plate (θ grows): the Biot source −α ∂θ/∂t lowers the pore
+    // pressure below the uncoupled run's.
+    assert!(
+        pc.iter().zip(&pu).skip(1).any(|(c, u)| c < u),
+        "coupled {pc:?} vs uncoupled {pu:?}"
+    );
+}
