@@ -69,6 +69,9 @@ pub struct RunSection {
 pub enum Scheme {
     /// Flow first, then the solid with the new pressure (Gauss-Seidel), once per window.
     Staggered,
+    /// Both servers step the same window at once on the fields of the previous window
+    /// (Jacobi): both cores work, at the price of a one-window lag in both directions.
+    Parallel,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]

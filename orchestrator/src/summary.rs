@@ -109,8 +109,9 @@ pub struct Discretization {
     pub particles: usize,
 }
 
-/// Where the time went, s. `exchange` is the coupling loop minus both servers'
-/// physics: mapping, shared-memory hand-offs, messages and wake-ups.
+/// Where the time went, s. `exchange` is the coupling loop minus the servers' physics
+/// on the wall clock (under `parallel`, the slower server's of each window): mapping,
+/// shared-memory hand-offs, messages and wake-ups.
 #[derive(Debug, Default, Clone, Serialize)]
 pub struct Timing {
     pub setup_seconds: f64,

@@ -120,3 +120,26 @@ fn the_dilatation_feeds_the_flow_biot_source() {
         "coupled {pc:?} vs uncoupled {pu:?}"
     );
 }
+
+#[test]
+fn the_parallel_scheme_steps_both_servers_on_the_last_window_fields() {
+    let text = variant(24, "");
+    let staggered = run("scheme-staggered", &text);
+    let parallel = run(
+        "scheme-parallel",
+        &text.replace("scheme = \"staggered\"", "scheme = \"parallel\""),
+    );
+    let col = "flow.flux_top [m^2/s]";
+    let (fs, fp) = (&staggered[col], &parallel[col]);
+    assert_eq!(fs.len(), fp.len());
+    // The flow of window k sees the damage of window k − 1 in both schemes; the solid of
+    // window k sees the pressure of window k (staggered) or k − 1 (parallel). The crack
+    // opens either way and the leak follows it.
+    assert!(fp.last().unwrap() > &(10.0 * fp[1]), "{fp:?}");
+    assert_ne!(
+        staggered["solid.max_damage [-]"], parallel["solid.max_damage [-]"],
+        "the solid's pressure lags by one window under parallel"
+    );
+    let rel = (fs.last().unwrap() - fp.last().unwrap()).abs() / fs.last().unwrap();
+    assert!(rel < 0.5, "the schemes agree to the lag: {rel}");
+}

@@ -22,7 +22,7 @@ use proto::{
     StepCommand, StepResult, ToOrchestrator, ToServer, PROTOCOL_VERSION,
 };
 
-use crate::config::ValidatedConfig;
+use crate::config::{Scheme, ValidatedConfig};
 use crate::launch::Servers;
 use crate::mapping::{CellsFromParticles, NodalToParticles};
 use crate::output::QoiCsv;
@@ -573,6 +573,7 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
     let step_timeout = Duration::from_secs_f64(coupling.step_timeout);
     let mut progress = Progress::new(coupling.windows, state.window, opts.progress);
     let mut timing = Timing::default();
+    let mut compute_wall_seconds = 0.0;
     let loop_start = Instant::now();
     let index = |role: Role| role.wire() as usize;
     for window in state.window + 1..=coupling.windows {
@@ -585,38 +586,58 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
             end_tick,
         };
         let _span = tracing::info_span!("window", window).entered();
+        // Staggered: feed, step and finish each server in turn (the solid gets the
+        // pressure of this window). Parallel: feed both from the last window, start both,
+        // then finish both, so both cores work at once.
+        let groups: Vec<Vec<Role>> = match coupling.scheme {
+            Scheme::Staggered => roles.iter().map(|&r| vec![r]).collect(),
+            Scheme::Parallel => vec![roles.clone()],
+        };
         let mut results = Vec::with_capacity(2);
-        for &role in &roles {
+        for group in &groups {
             let t = Instant::now();
-            for route in routes.iter().filter(|r| r.to == role) {
-                route
-                    .run(state.finished[index(route.from)], window)
-                    .with_context(|| format!("while feeding {role} for window {window}"))?;
+            for &role in group {
+                for route in routes.iter().filter(|r| r.to == role) {
+                    route
+                        .run(state.finished[index(route.from)], window)
+                        .with_context(|| format!("while feeding {role} for window {window}"))?;
+                }
             }
             timing.mapping_seconds += t.elapsed().as_secs_f64();
-
             let t = Instant::now();
-            s.send(role, &ToServer::Step(cmd))?;
-            let msg = s.receive(
-                role,
-                step_timeout,
-                &format!("stepping window {window}"),
-                "coupling.step_timeout",
-            )?;
-            let result = qois_and_compute(msg, role, window)?;
-            state.finished[index(role)] = window;
-            let round_trip = t.elapsed().as_secs_f64();
-            match role {
-                Role::Flow => {
-                    timing.flow_round_trip_seconds += round_trip;
-                    timing.flow_compute_seconds += result.compute_seconds;
-                }
-                Role::Solid => {
-                    timing.solid_round_trip_seconds += round_trip;
-                    timing.solid_compute_seconds += result.compute_seconds;
-                }
+            for &role in group {
+                s.send(role, &ToServer::Step(cmd))?;
             }
-            results.push((role.key(), result));
+            for &role in group {
+                let msg = s.receive(
+                    role,
+                    step_timeout,
+                    &format!("stepping window {window}"),
+                    "coupling.step_timeout",
+                )?;
+                let result = qois_and_compute(msg, role, window)?;
+                let round_trip = t.elapsed().as_secs_f64();
+                match role {
+                    Role::Flow => {
+                        timing.flow_round_trip_seconds += round_trip;
+                        timing.flow_compute_seconds += result.compute_seconds;
+                    }
+                    Role::Solid => {
+                        timing.solid_round_trip_seconds += round_trip;
+                        timing.solid_compute_seconds += result.compute_seconds;
+                    }
+                }
+                results.push((role.key(), result));
+            }
+            // The servers of a group compute at the same time: the group's wall-clock
+            // compute is its slowest server's.
+            compute_wall_seconds += results[results.len() - group.len()..]
+                .iter()
+                .map(|(_, r)| r.compute_seconds)
+                .fold(0.0, f64::max);
+            for &role in group {
+                state.finished[index(role)] = window;
+            }
         }
 
         let time = end_tick as f64 * tick;
@@ -682,8 +703,7 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
     progress.finish();
     timing.coupling_seconds = loop_start.elapsed().as_secs_f64();
     timing.setup_seconds = summary.timing.setup_seconds;
-    timing.exchange_seconds =
-        timing.coupling_seconds - timing.flow_compute_seconds - timing.solid_compute_seconds;
+    timing.exchange_seconds = timing.coupling_seconds - compute_wall_seconds;
     summary.timing = timing;
 
     for &role in &roles {
