@@ -91,14 +91,38 @@ impl CouplingPlan {
                 .find(|(_, h)| h.takes.contains(&f))
                 .map(|(r, _)| *r)
         };
+        // What each build offers, for the refusals: "solid-server (BUILD) gives a, b".
+        let offers = |gives: bool| {
+            hellos
+                .iter()
+                .map(|(r, h)| {
+                    let (what, fields) = if gives {
+                        ("gives", h.gives)
+                    } else {
+                        ("takes", h.takes)
+                    };
+                    let keys: Vec<&str> = fields.iter().map(|f| f.key()).collect();
+                    format!("{r} ({}) {what} {}", h.build_id, keys.join(", "))
+                })
+                .collect::<Vec<_>>()
+                .join("; ")
+        };
         let mut exchanges = Vec::new();
         for (i, &(source, target)) in pairs.iter().enumerate() {
             let key = format!("coupling.exchange[{i}]");
             let Some(from) = giver(source) else {
-                bail!("`{key}.source`: no server publishes `{}`", source.key());
+                bail!(
+                    "`{key}.source`: no server of this run publishes `{}` ({})",
+                    source.key(),
+                    offers(true)
+                );
             };
             let Some(to) = taker(target) else {
-                bail!("`{key}.target`: no server reads `{}`", target.key());
+                bail!(
+                    "`{key}.target`: no server of this run reads `{}` ({})",
+                    target.key(),
+                    offers(false)
+                );
             };
             if from == to {
                 bail!("`{key}`: {from} would feed itself `{}`", target.key());
@@ -226,6 +250,13 @@ mod tests {
             .to_string();
         assert!(
             e.contains("`coupling.exchange[2].target`: `pressure_on_particles` is fed twice"),
+            "{e}"
+        );
+        let e = CouplingPlan::build(&[(FieldId::CrackOpening, FieldId::DamageOnCells)], &hellos)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("`coupling.exchange[0].source`: no server of this run publishes `crack_opening` (flow-server (b) gives pressure; solid-server (b) gives damage, displacement)"),
             "{e}"
         );
         let alone = CouplingPlan::build(&[], &hellos[..1]).unwrap();

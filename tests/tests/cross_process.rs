@@ -452,6 +452,22 @@ fn check_asks_the_configured_server_build_to_judge_its_table() {
     cmd.arg("check").arg(&config);
     let out = output_within(cmd, Duration::from_secs(60));
     assert!(out.status.success(), "{}", stderr(&out));
+    // That build gives no dilatation: a plan that needs it is refused before anything
+    // starts, naming the build and what it gives.
+    let needs = format!(
+        "{text}\n[[coupling.exchange]]\nsource = \"pressure\"\ntarget = \"pressure_on_particles\"\n[[coupling.exchange]]\nsource = \"dilatation\"\ntarget = \"volumetric_strain_on_cells\"\n"
+    );
+    let config = case.write_config(&needs);
+    let mut cmd = orchestrator();
+    cmd.arg("check").arg(&config);
+    let out = output_within(cmd, Duration::from_secs(60));
+    let err = stderr(&out);
+    assert!(!out.status.success(), "{err}");
+    assert!(
+        err.contains("`coupling.exchange[1].source`: no server of this run publishes `dilatation`")
+            && err.contains("solid-server (solid-server next) gives damage, displacement"),
+        "{err}"
+    );
 }
 
 #[test]
