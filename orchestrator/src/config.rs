@@ -72,6 +72,61 @@ pub enum Scheme {
     /// Both servers step the same window at once on the fields of the previous window
     /// (Jacobi): both cores work, at the price of a one-window lag in both directions.
     Parallel,
+    /// Staggered, repeated from the window's start (both servers restored from an
+    /// in-memory snapshot) until the fields the solid gives the flow converge
+    /// (`[coupling.implicit]`).
+    Implicit,
+}
+
+/// How the implicit scheme updates the fields it iterates on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Acceleration {
+    /// x ← x + ω r with a fixed ω = `relaxation`.
+    Constant,
+    /// x ← x + ω_k r with Aitken's dynamic ω_k, starting each window from `relaxation`.
+    Aitken,
+}
+
+/// The implicit scheme's iteration (`[coupling.implicit]`).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ImplicitSection {
+    /// Most iterations per window; a window that has not converged then stops the run.
+    #[serde(default = "default_max_iterations")]
+    pub max_iterations: u32,
+    /// Convergence: ‖x̃ − x‖₂ ≤ tolerance · ‖x̃‖₂ for every iterated field, dimensionless.
+    #[serde(default = "default_tolerance")]
+    pub tolerance: f64,
+    #[serde(default = "default_acceleration")]
+    pub acceleration: Acceleration,
+    /// ω of `constant`, the first ω of each window with `aitken`, in (0, 1].
+    #[serde(default = "default_relaxation")]
+    pub relaxation: f64,
+}
+
+impl Default for ImplicitSection {
+    fn default() -> Self {
+        Self {
+            max_iterations: default_max_iterations(),
+            tolerance: default_tolerance(),
+            acceleration: default_acceleration(),
+            relaxation: default_relaxation(),
+        }
+    }
+}
+
+fn default_max_iterations() -> u32 {
+    30
+}
+fn default_tolerance() -> f64 {
+    1.0e-6
+}
+fn default_acceleration() -> Acceleration {
+    Acceleration::Aitken
+}
+fn default_relaxation() -> f64 {
+    0.5
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -97,6 +152,9 @@ pub struct CouplingSection {
     /// none.
     #[serde(default)]
     pub exchange: Option<Vec<ExchangeConfig>>,
+    /// The iteration of `scheme = "implicit"` (ignored by the other schemes).
+    #[serde(default)]
+    pub implicit: ImplicitSection,
 }
 
 impl CouplingSection {
@@ -357,6 +415,16 @@ fn validate(path: &Path, config: RunConfig, beside: &Path) -> Result<ValidatedCo
     positive("coupling.tick", c.tick)?;
     timeout("coupling.step_timeout", c.step_timeout)?;
     timeout("coupling.setup_timeout", c.setup_timeout)?;
+    let imp = &c.implicit;
+    if imp.max_iterations == 0 {
+        return Err("`coupling.implicit.max_iterations`: must be at least 1".into());
+    }
+    if !(imp.tolerance.is_finite() && imp.tolerance > 0.0) {
+        return Err("`coupling.implicit.tolerance`: must be positive and finite".into());
+    }
+    if !(imp.relaxation > 0.0 && imp.relaxation <= 1.0) {
+        return Err("`coupling.implicit.relaxation`: must be in (0, 1]".into());
+    }
     if c.windows == 0 {
         return Err("`coupling.windows`: must be at least 1".into());
     }

@@ -143,3 +143,79 @@ fn the_parallel_scheme_steps_both_servers_on_the_last_window_fields() {
     let rel = (fs.last().unwrap() - fp.last().unwrap()).abs() / fs.last().unwrap();
     assert!(rel < 0.5, "the schemes agree to the lag: {rel}");
 }
+
+/// The coarse example with the two-way Biot exchange, a storage of a real rock (the
+/// example's 1e-14 1/Pa makes the strain's pressure Δp = α Δε / S_s too strong for any
+/// fixed-point scheme) and `implicit` settings.
+fn biot_two_way(windows: u64, implicit: &str) -> String {
+    let text = with_key(
+        &variant(
+            windows,
+            &(plan(&[("dilatation", "volumetric_strain_on_cells")])
+                + "[coupling.implicit]\n"
+                + implicit),
+        ),
+        "[flow.rock]",
+        "biot_coefficient = 0.8",
+    );
+    assert!(
+        text.contains("specific_storage = 1.0e-14 "),
+        "the example's storage moved"
+    );
+    text.replace("specific_storage = 1.0e-14 ", "specific_storage = 1.0e-10 ")
+}
+
+#[test]
+fn the_implicit_scheme_iterates_each_window_to_its_tolerance() {
+    let text = biot_two_way(4, "tolerance = 1.0e-8\nacceleration = \"aitken\"\n");
+    let implicit = run(
+        "scheme-implicit",
+        &text.replace("scheme = \"staggered\"", "scheme = \"implicit\""),
+    );
+    let iterations = &implicit["coupling.iterations [-]"];
+    assert!(iterations.iter().all(|&n| n >= 2.0), "{iterations:?}");
+    for field in ["damage_on_cells", "volumetric_strain_on_cells"] {
+        let r = &implicit[&format!("coupling.residual_{field} [-]")];
+        assert!(r.iter().all(|&r| r <= 1.0e-8), "{field}: {r:?}");
+    }
+    // Aitken's dynamic ω takes fewer passes than a constant ω = 0.5 on the same case.
+    let constant = run(
+        "scheme-implicit-constant",
+        &biot_two_way(4, "tolerance = 1.0e-8\nacceleration = \"constant\"\n")
+            .replace("scheme = \"staggered\"", "scheme = \"implicit\""),
+    );
+    let total = |c: &std::collections::HashMap<String, Vec<f64>>| -> f64 {
+        c["coupling.iterations [-]"].iter().sum()
+    };
+    assert!(
+        total(&implicit) < total(&constant),
+        "Aitken {:?} vs constant {:?}",
+        implicit["coupling.iterations [-]"],
+        constant["coupling.iterations [-]"]
+    );
+    // The staggered run has no scheme columns and other numbers (one pass per window).
+    let staggered = run("scheme-implicit-staggered", &text);
+    assert!(!staggered.contains_key("coupling.iterations [-]"));
+    assert_ne!(
+        staggered["flow.p_center [Pa]"],
+        implicit["flow.p_center [Pa]"]
+    );
+}
+
+#[test]
+fn a_build_without_snapshots_is_refused_under_the_implicit_scheme() {
+    let case = Case::new("implicit-no-checkpoint");
+    let text = variant(
+        2,
+        "[servers.solid]\nargs = [\"--withhold-capability\", \"checkpoint\"]\n",
+    )
+    .replace("scheme = \"staggered\"", "scheme = \"implicit\"");
+    let out = case.run(&case.write_config(&text));
+    let err = stderr(&out);
+    assert!(!out.status.success(), "{err}");
+    assert!(
+        err.contains("`coupling.scheme = \"implicit\"` repeats windows from an in-memory snapshot, and solid-server (solid-server")
+            && err.contains("does not offer the `checkpoint` capability"),
+        "{err}"
+    );
+}

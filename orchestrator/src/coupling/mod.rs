@@ -22,7 +22,7 @@ use proto::{
     StepCommand, StepResult, ToOrchestrator, ToServer, PROTOCOL_VERSION,
 };
 
-use crate::config::{Scheme, ValidatedConfig};
+use crate::config::{ImplicitSection, Scheme, ValidatedConfig};
 use crate::launch::Servers;
 use crate::mapping::{CellsFromParticles, NodalToParticles};
 use crate::output::QoiCsv;
@@ -30,6 +30,7 @@ use crate::plan::{CouplingPlan, Mapper, MappingKind};
 use crate::progress::Progress;
 use crate::summary::{RecordingSummary, ServerInfo, Summary, Timing};
 
+mod implicit;
 mod recording;
 mod state;
 
@@ -286,6 +287,7 @@ impl Discretizations {
 struct Route {
     from: Role,
     to: Role,
+    target: FieldId,
     reader: FieldReader,
     source_len: usize,
     mapper: Mapper,
@@ -313,6 +315,225 @@ impl Route {
         self.writer
             .publish_from_fn(stamp, self.target_len, |i| self.mapper.value(source, i))?;
         Ok(())
+    }
+
+    /// The source sample of (`window`, `iteration`), mapped, with its tick and time.
+    fn mapped(&self, window: u64, iteration: u32) -> Result<(Vec<f64>, u64, f64)> {
+        let sample = self.reader.read(Expect {
+            window,
+            iteration,
+            len: Some(self.source_len),
+        })?;
+        let h = *sample.user_header();
+        let source = sample.payload();
+        let values = (0..self.target_len)
+            .map(|i| self.mapper.value(source, i))
+            .collect();
+        Ok((values, h.tick, h.time))
+    }
+
+    /// Publishes `values` (mapped target values) for (`window`, `iteration`), stamped
+    /// with the tick and time of the state they describe.
+    fn publish(
+        &self,
+        values: &[f64],
+        window: u64,
+        iteration: u32,
+        tick: u64,
+        time: f64,
+    ) -> Result<()> {
+        let stamp = Stamp {
+            window,
+            iteration,
+            tick,
+            time,
+        };
+        self.writer
+            .publish_from_fn(stamp, self.target_len, |i| values[i])?;
+        Ok(())
+    }
+}
+
+/// Mapped values of one exchange with the tick and time of the state they describe.
+type RouteValues = (Vec<f64>, u64, f64);
+
+/// An accepted implicit window: the servers' results of its last pass, the diagnostics
+/// (`coupling.*` QoIs) and the accepted fields into the flow.
+type AcceptedWindow = (
+    Vec<(&'static str, StepResult)>,
+    Vec<QoiValue>,
+    Vec<RouteValues>,
+);
+
+/// One window of the implicit scheme (module docs of [`implicit`]).
+struct ImplicitWindow<'a> {
+    window: u64,
+    start_tick: u64,
+    end_tick: u64,
+    tick_seconds: f64,
+    step_timeout: Duration,
+    section: &'a ImplicitSection,
+}
+
+impl ImplicitWindow<'_> {
+    /// Sends `msg` to both servers and waits for each answer, checked by `ok`.
+    fn both(
+        &self,
+        s: &mut Session,
+        msg: &ToServer,
+        doing: &str,
+        ok: impl Fn(&ToOrchestrator) -> bool,
+    ) -> Result<()> {
+        for role in [Role::Flow, Role::Solid] {
+            s.send(role, msg)?;
+        }
+        for role in [Role::Flow, Role::Solid] {
+            let answer = s.receive(role, self.step_timeout, doing, "coupling.step_timeout")?;
+            if !ok(&answer) {
+                bail!("{role} sent {answer:?} while {doing}");
+            }
+        }
+        Ok(())
+    }
+
+    /// Steps `role` through this window as iteration `iteration`.
+    fn step(
+        &self,
+        s: &mut Session,
+        role: Role,
+        iteration: u32,
+        timing: &mut Timing,
+        compute_wall: &mut f64,
+    ) -> Result<StepResult> {
+        let t = Instant::now();
+        s.send(
+            role,
+            &ToServer::Step(StepCommand {
+                window: self.window,
+                iteration,
+                start_tick: self.start_tick,
+                end_tick: self.end_tick,
+            }),
+        )?;
+        let window = self.window;
+        let msg = s.receive(
+            role,
+            self.step_timeout,
+            &format!("stepping window {window} (iteration {iteration})"),
+            "coupling.step_timeout",
+        )?;
+        let result = qois_and_compute(msg, role, window)?;
+        let round_trip = t.elapsed().as_secs_f64();
+        match role {
+            Role::Flow => {
+                timing.flow_round_trip_seconds += round_trip;
+                timing.flow_compute_seconds += result.compute_seconds;
+            }
+            Role::Solid => {
+                timing.solid_round_trip_seconds += round_trip;
+                timing.solid_compute_seconds += result.compute_seconds;
+            }
+        }
+        *compute_wall += result.compute_seconds;
+        Ok(result)
+    }
+
+    /// Runs the window to convergence: the servers' results of the accepted iteration, the
+    /// diagnostics (iterations, final residual per iterated field, last ω) and the accepted
+    /// fields into the flow. `first_guess`: the last window's accepted fields (`None`: read
+    /// the solid's fields as published for the last window, iteration 0).
+    fn run(
+        &self,
+        s: &mut Session,
+        routes: &[Route],
+        timing: &mut Timing,
+        compute_wall: &mut f64,
+        first_guess: Option<Vec<RouteValues>>,
+    ) -> Result<AcceptedWindow> {
+        let (k, imp) = (self.window, self.section);
+        let into_flow: Vec<&Route> = routes.iter().filter(|r| r.to == Role::Flow).collect();
+        let into_solid: Vec<&Route> = routes.iter().filter(|r| r.to == Role::Solid).collect();
+        self.both(
+            s,
+            &ToServer::Commit,
+            &format!("committing the start of window {k}"),
+            |m| matches!(m, ToOrchestrator::Committed { window } if *window == k - 1),
+        )?;
+        let mut x: Vec<Vec<f64>> = match first_guess {
+            Some(g) => g.into_iter().map(|(v, _, _)| v).collect(),
+            None => into_flow
+                .iter()
+                .map(|r| r.mapped(k - 1, 0).map(|(v, _, _)| v))
+                .collect::<Result<_>>()?,
+        };
+        let mut relax = implicit::Relaxation::new(imp.acceleration, imp.relaxation);
+        let mut residuals = vec![f64::INFINITY; into_flow.len()];
+        for it in 0..imp.max_iterations {
+            if it > 0 {
+                self.both(
+                    s,
+                    &ToServer::Restore(proto::RestoreFrom::Committed),
+                    &format!("restoring the start of window {k}"),
+                    |m| matches!(m, ToOrchestrator::Restored { window } if *window == k - 1),
+                )?;
+            }
+            for (r, v) in into_flow.iter().zip(&x) {
+                // The state the values describe: the end of this window.
+                let time = self.end_tick as f64 * self.tick_seconds;
+                r.publish(v, k, it, self.end_tick, time)?;
+            }
+            let flow = self.step(s, Role::Flow, it, timing, compute_wall)?;
+            for r in &into_solid {
+                let (v, tick, time) = r
+                    .mapped(k, it)
+                    .with_context(|| format!("while feeding solid-server for window {k}"))?;
+                r.publish(&v, k, it, tick, time)?;
+            }
+            let solid = self.step(s, Role::Solid, it, timing, compute_wall)?;
+            let new: Vec<RouteValues> = into_flow
+                .iter()
+                .map(|r| r.mapped(k, it))
+                .collect::<Result<_>>()?;
+            for (f, (xf, (nf, _, _))) in x.iter().zip(&new).enumerate() {
+                residuals[f] = implicit::relative_residual(xf, nf);
+            }
+            tracing::debug!(
+                window = k,
+                iteration = it,
+                ?residuals,
+                omega = relax.omega(),
+                "implicit iteration"
+            );
+            if residuals.iter().all(|r| *r <= imp.tolerance) {
+                let mut diagnostics = vec![QoiValue::new("iterations", "-", f64::from(it + 1))];
+                for (r, res) in into_flow.iter().zip(&residuals) {
+                    diagnostics.push(QoiValue::new(
+                        format!("residual_{}", r.target.key()),
+                        "-",
+                        *res,
+                    ));
+                }
+                diagnostics.push(QoiValue::new("omega", "-", relax.omega()));
+                return Ok((
+                    vec![(Role::Flow.key(), flow), (Role::Solid.key(), solid)],
+                    diagnostics,
+                    new,
+                ));
+            }
+            let new: Vec<Vec<f64>> = new.into_iter().map(|(v, _, _)| v).collect();
+            relax.update(&mut x, &new);
+        }
+        let worst = into_flow
+            .iter()
+            .zip(&residuals)
+            .map(|(r, res)| format!("`{}` {res:.3e}", r.target.key()))
+            .collect::<Vec<_>>()
+            .join(", ");
+        bail!(
+            "window {k}: the implicit scheme did not converge in {} iterations (`coupling.implicit.max_iterations`; tolerance {:e}): relative residuals {worst}",
+            imp.max_iterations,
+            imp.tolerance
+        )
     }
 }
 
@@ -438,6 +659,24 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
         hellos.push((role, hello));
     }
     recording.set_capabilities(&hellos);
+    if cfg.config.coupling.scheme == Scheme::Implicit {
+        for (role, hello) in &hellos {
+            if !hello
+                .capabilities
+                .iter()
+                .any(|c| c == proto::CAPABILITY_CHECKPOINT)
+            {
+                bail!(
+                    "`coupling.scheme = \"implicit\"` repeats windows from an in-memory snapshot, and {role} ({}) does not offer the `{}` capability",
+                    hello.build_id,
+                    proto::CAPABILITY_CHECKPOINT
+                );
+            }
+        }
+        if roles.len() != 2 {
+            bail!("`coupling.scheme = \"implicit\"` needs both servers");
+        }
+    }
     let plan = CouplingPlan::build(
         &cfg.exchanges,
         &hellos
@@ -521,6 +760,7 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
         routes.push(Route {
             from: e.from,
             to: e.to,
+            target: e.target,
             // the plan gives each source one exchange
             reader: sources.remove(&e.source).expect("a reader per source"),
             source_len,
@@ -574,6 +814,9 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
     let mut progress = Progress::new(coupling.windows, state.window, opts.progress);
     let mut timing = Timing::default();
     let mut compute_wall_seconds = 0.0;
+    // The implicit scheme's accepted fields into the flow of the last window (the next
+    // window's first guess); `None` at the start and after a restart.
+    let mut accepted: Option<Vec<RouteValues>> = None;
     let loop_start = Instant::now();
     let index = |role: Role| role.wire() as usize;
     for window in state.window + 1..=coupling.windows {
@@ -586,65 +829,92 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
             end_tick,
         };
         let _span = tracing::info_span!("window", window).entered();
-        // Staggered: feed, step and finish each server in turn (the solid gets the
-        // pressure of this window). Parallel: feed both from the last window, start both,
-        // then finish both, so both cores work at once.
-        let groups: Vec<Vec<Role>> = match coupling.scheme {
-            Scheme::Staggered => roles.iter().map(|&r| vec![r]).collect(),
-            Scheme::Parallel => vec![roles.clone()],
-        };
         let mut results = Vec::with_capacity(2);
-        for group in &groups {
-            let t = Instant::now();
-            for &role in group {
-                for route in routes.iter().filter(|r| r.to == role) {
-                    route
-                        .run(state.finished[index(route.from)], window)
-                        .with_context(|| format!("while feeding {role} for window {window}"))?;
-                }
-            }
-            timing.mapping_seconds += t.elapsed().as_secs_f64();
-            let t = Instant::now();
-            for &role in group {
-                s.send(role, &ToServer::Step(cmd))?;
-            }
-            for &role in group {
-                let msg = s.receive(
-                    role,
-                    step_timeout,
-                    &format!("stepping window {window}"),
-                    "coupling.step_timeout",
-                )?;
-                let result = qois_and_compute(msg, role, window)?;
-                let round_trip = t.elapsed().as_secs_f64();
-                match role {
-                    Role::Flow => {
-                        timing.flow_round_trip_seconds += round_trip;
-                        timing.flow_compute_seconds += result.compute_seconds;
-                    }
-                    Role::Solid => {
-                        timing.solid_round_trip_seconds += round_trip;
-                        timing.solid_compute_seconds += result.compute_seconds;
-                    }
-                }
-                results.push((role.key(), result));
-            }
-            // The servers of a group compute at the same time: the group's wall-clock
-            // compute is its slowest server's.
-            compute_wall_seconds += results[results.len() - group.len()..]
-                .iter()
-                .map(|(_, r)| r.compute_seconds)
-                .fold(0.0, f64::max);
-            for &role in group {
+        let mut diagnostics: Vec<QoiValue> = Vec::new();
+        if coupling.scheme == Scheme::Implicit {
+            let w = ImplicitWindow {
+                window,
+                start_tick,
+                end_tick,
+                tick_seconds: tick,
+                step_timeout,
+                section: &coupling.implicit,
+            };
+            let (r, d, accepted_x) = w.run(
+                &mut s,
+                &routes,
+                &mut timing,
+                &mut compute_wall_seconds,
+                accepted.take(),
+            )?;
+            results = r;
+            diagnostics = d;
+            accepted = Some(accepted_x);
+            for role in [Role::Flow, Role::Solid] {
                 state.finished[index(role)] = window;
             }
+        } else {
+            // Staggered: feed, step and finish each server in turn (the solid gets the
+            // pressure of this window). Parallel: feed both from the last window, start both,
+            // then finish both, so both cores work at once.
+            let groups: Vec<Vec<Role>> = match coupling.scheme {
+                Scheme::Staggered | Scheme::Implicit => roles.iter().map(|&r| vec![r]).collect(),
+                Scheme::Parallel => vec![roles.clone()],
+            };
+            for group in &groups {
+                let t = Instant::now();
+                for &role in group {
+                    for route in routes.iter().filter(|r| r.to == role) {
+                        route
+                            .run(state.finished[index(route.from)], window)
+                            .with_context(|| format!("while feeding {role} for window {window}"))?;
+                    }
+                }
+                timing.mapping_seconds += t.elapsed().as_secs_f64();
+                let t = Instant::now();
+                for &role in group {
+                    s.send(role, &ToServer::Step(cmd))?;
+                }
+                for &role in group {
+                    let msg = s.receive(
+                        role,
+                        step_timeout,
+                        &format!("stepping window {window}"),
+                        "coupling.step_timeout",
+                    )?;
+                    let result = qois_and_compute(msg, role, window)?;
+                    let round_trip = t.elapsed().as_secs_f64();
+                    match role {
+                        Role::Flow => {
+                            timing.flow_round_trip_seconds += round_trip;
+                            timing.flow_compute_seconds += result.compute_seconds;
+                        }
+                        Role::Solid => {
+                            timing.solid_round_trip_seconds += round_trip;
+                            timing.solid_compute_seconds += result.compute_seconds;
+                        }
+                    }
+                    results.push((role.key(), result));
+                }
+                // The servers of a group compute at the same time: the group's wall-clock
+                // compute is its slowest server's.
+                compute_wall_seconds += results[results.len() - group.len()..]
+                    .iter()
+                    .map(|(_, r)| r.compute_seconds)
+                    .fold(0.0, f64::max);
+                for &role in group {
+                    state.finished[index(role)] = window;
+                }
+            }
         }
-
         let time = end_tick as f64 * tick;
-        let qois: Vec<(&str, &[QoiValue])> = results
+        let mut qois: Vec<(&str, &[QoiValue])> = results
             .iter()
             .map(|(k, r)| (*k, r.qois.as_slice()))
             .collect();
+        if !diagnostics.is_empty() {
+            qois.push(("coupling", diagnostics.as_slice()));
+        }
         let (columns, values) = crate::output::flatten_qois(&qois);
         csv.write_values(window, end_tick, &columns, &values)
             .with_context(|| format!("cannot write {}", csv.path().display()))?;
