@@ -124,6 +124,22 @@ pub struct Timing {
     pub solid_round_trip_seconds: f64,
 }
 
+impl Timing {
+    /// Adds one step of `role`: its round trip (command to answer) and compute time, s.
+    pub fn add_step(&mut self, role: proto::Role, round_trip: f64, compute: f64) {
+        match role {
+            proto::Role::Flow => {
+                self.flow_round_trip_seconds += round_trip;
+                self.flow_compute_seconds += compute;
+            }
+            proto::Role::Solid => {
+                self.solid_round_trip_seconds += round_trip;
+                self.solid_compute_seconds += compute;
+            }
+        }
+    }
+}
+
 /// Hex SHA-256 of `bytes`.
 pub fn sha256_hex(bytes: &[u8]) -> String {
     use sha2::Digest;

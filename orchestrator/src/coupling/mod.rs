@@ -423,17 +423,7 @@ impl ImplicitWindow<'_> {
             "coupling.step_timeout",
         )?;
         let result = qois_and_compute(msg, role, window)?;
-        let round_trip = t.elapsed().as_secs_f64();
-        match role {
-            Role::Flow => {
-                timing.flow_round_trip_seconds += round_trip;
-                timing.flow_compute_seconds += result.compute_seconds;
-            }
-            Role::Solid => {
-                timing.solid_round_trip_seconds += round_trip;
-                timing.solid_compute_seconds += result.compute_seconds;
-            }
-        }
+        timing.add_step(role, t.elapsed().as_secs_f64(), result.compute_seconds);
         *compute_wall += result.compute_seconds;
         Ok(result)
     }
@@ -883,17 +873,7 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
                         "coupling.step_timeout",
                     )?;
                     let result = qois_and_compute(msg, role, window)?;
-                    let round_trip = t.elapsed().as_secs_f64();
-                    match role {
-                        Role::Flow => {
-                            timing.flow_round_trip_seconds += round_trip;
-                            timing.flow_compute_seconds += result.compute_seconds;
-                        }
-                        Role::Solid => {
-                            timing.solid_round_trip_seconds += round_trip;
-                            timing.solid_compute_seconds += result.compute_seconds;
-                        }
-                    }
+                    timing.add_step(role, t.elapsed().as_secs_f64(), result.compute_seconds);
                     results.push((role.key(), result));
                 }
                 // The servers of a group compute at the same time: the group's wall-clock
