@@ -703,6 +703,40 @@ mod load_tests {
     use super::*;
 
     #[test]
+    fn implicit_settings_are_checked_naming_the_key() {
+        let example = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/caprock_tension.toml");
+        let text = std::fs::read_to_string(&example).unwrap();
+        let with = |implicit: &str| -> Result<RunConfig, String> {
+            toml::from_str(&format!("{text}\n[coupling.implicit]\n{implicit}\n"))
+                .map_err(|e: toml::de::Error| e.to_string())
+        };
+        let defaults = with("").unwrap().coupling.implicit;
+        assert_eq!(
+            (
+                defaults.max_iterations,
+                defaults.tolerance,
+                defaults.relaxation
+            ),
+            (30, 1.0e-6, 0.5)
+        );
+        assert_eq!(defaults.acceleration, Acceleration::Aitken);
+        assert!(with("tolerence = 1e-6").unwrap_err().contains("tolerence"));
+        assert!(with("acceleration = \"newton\"")
+            .unwrap_err()
+            .contains("newton"));
+        for (bad, key) in [
+            ("relaxation = 1.5", "`coupling.implicit.relaxation`"),
+            ("relaxation = 0.0", "`coupling.implicit.relaxation`"),
+            ("tolerance = 0.0", "`coupling.implicit.tolerance`"),
+            ("tolerance = nan", "`coupling.implicit.tolerance`"),
+            ("max_iterations = 0", "`coupling.implicit.max_iterations`"),
+        ] {
+            let e = validate(&example, with(bad).unwrap(), Path::new("/")).unwrap_err();
+            assert!(e.contains(key), "{bad}: {e}");
+        }
+    }
+
+    #[test]
     fn a_missing_default_executable_is_named() {
         let empty = tempfile::tempdir().unwrap();
         let example = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/caprock_tension.toml");
