@@ -457,10 +457,7 @@ fn check_asks_the_configured_server_build_to_judge_its_table() {
     let needs = format!(
         "{text}\n[[coupling.exchange]]\nsource = \"pressure\"\ntarget = \"pressure_on_particles\"\n[[coupling.exchange]]\nsource = \"dilatation\"\ntarget = \"volumetric_strain_on_cells\"\n"
     );
-    let config = case.write_config(&needs);
-    let mut cmd = orchestrator();
-    cmd.arg("check").arg(&config);
-    let out = output_within(cmd, Duration::from_secs(60));
+    let (out, _) = check(&needs, "check-other-build-biot");
     let err = stderr(&out);
     assert!(!out.status.success(), "{err}");
     assert!(

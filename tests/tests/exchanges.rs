@@ -29,8 +29,30 @@ fn plan(extra: &[(&str, &str)]) -> String {
     s
 }
 
+/// QoI columns by header.
+type Qoi = std::collections::HashMap<String, Vec<f64>>;
+
+/// The coarse example with `windows` windows, the default plan plus `extra` exchanges,
+/// `tail` appended and `line` added to `[flow.rock]`.
+fn rock_variant(windows: u64, line: &str, extra: &[(&str, &str)], tail: &str) -> String {
+    with_key(
+        &variant(windows, &(plan(extra) + tail)),
+        "[flow.rock]",
+        line,
+    )
+}
+
+/// `text` under another `coupling.scheme`.
+fn with_scheme(text: &str, scheme: &str) -> String {
+    assert!(
+        text.contains("scheme = \"staggered\""),
+        "the example's scheme moved"
+    );
+    text.replace("scheme = \"staggered\"", &format!("scheme = \"{scheme}\""))
+}
+
 /// Runs `text` (a unique `name` per run) and returns its QoI columns.
-fn run(name: &str, text: &str) -> std::collections::HashMap<String, Vec<f64>> {
+fn run(name: &str, text: &str) -> Qoi {
     let case = Case::new(name);
     let out = case.run(&case.write_config(text));
     assert!(out.status.success(), "{name}: {}", stderr(&out));
@@ -39,19 +61,14 @@ fn run(name: &str, text: &str) -> std::collections::HashMap<String, Vec<f64>> {
 
 #[test]
 fn the_crack_opening_feeds_the_cubic_law_and_the_crack_leaks() {
-    let cubic = |extra: &[(&str, &str)]| {
-        with_key(
-            &variant(24, &plan(extra)),
-            "[flow.rock]",
-            "permeability_model = \"cubic_law\"",
-        )
-    };
+    let cubic =
+        |extra: &[(&str, &str)]| rock_variant(24, "permeability_model = \"cubic_law\"", extra, "");
     let open = run(
         "exchange-opening",
         &cubic(&[("crack_opening", "crack_opening_on_cells")]),
     );
     let closed = run("exchange-no-opening", &cubic(&[]));
-    let flux = |c: &std::collections::HashMap<String, Vec<f64>>| c["flow.flux_top [m^2/s]"].clone();
+    let flux = |c: &Qoi| c["flow.flux_top [m^2/s]"].clone();
     let (open_flux, closed_flux) = (flux(&open), flux(&closed));
     let damaged = open["solid.max_damage [-]"].last().copied().unwrap();
     assert!(damaged > 0.5, "the plate cracks: max damage {damaged}");
@@ -85,8 +102,7 @@ fn the_temperature_feeds_the_solid_thermal_strain() {
     };
     let warm = run("exchange-temperature", &heated(350.0 - dt));
     let neutral = run("exchange-no-temperature-change", &heated(350.0));
-    let theta =
-        |c: &std::collections::HashMap<String, Vec<f64>>| *c["solid.theta [-]"].last().unwrap();
+    let theta = |c: &Qoi| *c["solid.theta [-]"].last().unwrap();
     let rise = theta(&warm) - theta(&neutral);
     // Free in-plane expansion gives θ = 2(1 + ν) α ΔT in plane strain; the grips hold
     // x, which leaves about half of it, and the window is dynamic.
@@ -99,19 +115,13 @@ fn the_temperature_feeds_the_solid_thermal_strain() {
 
 #[test]
 fn the_dilatation_feeds_the_flow_biot_source() {
-    let biot = |extra: &[(&str, &str)]| {
-        with_key(
-            &variant(6, &plan(extra)),
-            "[flow.rock]",
-            "biot_coefficient = 0.8",
-        )
-    };
+    let biot = |extra: &[(&str, &str)]| rock_variant(6, "biot_coefficient = 0.8", extra, "");
     let coupled = run(
         "exchange-strain",
         &biot(&[("dilatation", "volumetric_strain_on_cells")]),
     );
     let uncoupled = run("exchange-no-strain", &biot(&[]));
-    let p = |c: &std::collections::HashMap<String, Vec<f64>>| c["flow.p_center [Pa]"].clone();
+    let p = |c: &Qoi| c["flow.p_center [Pa]"].clone();
     let (pc, pu) = (p(&coupled), p(&uncoupled));
     // The grips stretch the plate (θ grows): the Biot source −α ∂θ/∂t lowers the pore
     // pressure below the uncoupled run's.
@@ -125,10 +135,7 @@ fn the_dilatation_feeds_the_flow_biot_source() {
 fn the_parallel_scheme_steps_both_servers_on_the_last_window_fields() {
     let text = variant(24, "");
     let staggered = run("scheme-staggered", &text);
-    let parallel = run(
-        "scheme-parallel",
-        &text.replace("scheme = \"staggered\"", "scheme = \"parallel\""),
-    );
+    let parallel = run("scheme-parallel", &with_scheme(&text, "parallel"));
     let col = "flow.flux_top [m^2/s]";
     let (fs, fp) = (&staggered[col], &parallel[col]);
     assert_eq!(fs.len(), fp.len());
@@ -148,15 +155,11 @@ fn the_parallel_scheme_steps_both_servers_on_the_last_window_fields() {
 /// example's 1e-14 1/Pa makes the strain's pressure Δp = α Δε / S_s too strong for any
 /// fixed-point scheme) and `implicit` settings.
 fn biot_two_way(windows: u64, implicit: &str) -> String {
-    let text = with_key(
-        &variant(
-            windows,
-            &(plan(&[("dilatation", "volumetric_strain_on_cells")])
-                + "[coupling.implicit]\n"
-                + implicit),
-        ),
-        "[flow.rock]",
+    let text = rock_variant(
+        windows,
         "biot_coefficient = 0.8",
+        &[("dilatation", "volumetric_strain_on_cells")],
+        &format!("[coupling.implicit]\n{implicit}"),
     );
     assert!(
         text.contains("specific_storage = 1.0e-14 "),
@@ -168,10 +171,7 @@ fn biot_two_way(windows: u64, implicit: &str) -> String {
 #[test]
 fn the_implicit_scheme_iterates_each_window_to_its_tolerance() {
     let text = biot_two_way(4, "tolerance = 1.0e-8\nacceleration = \"aitken\"\n");
-    let implicit = run(
-        "scheme-implicit",
-        &text.replace("scheme = \"staggered\"", "scheme = \"implicit\""),
-    );
+    let implicit = run("scheme-implicit", &with_scheme(&text, "implicit"));
     let iterations = &implicit["coupling.iterations [-]"];
     assert!(iterations.iter().all(|&n| n >= 2.0), "{iterations:?}");
     for field in ["damage_on_cells", "volumetric_strain_on_cells"] {
@@ -181,12 +181,12 @@ fn the_implicit_scheme_iterates_each_window_to_its_tolerance() {
     // Aitken's dynamic ω takes fewer passes than a constant ω = 0.5 on the same case.
     let constant = run(
         "scheme-implicit-constant",
-        &biot_two_way(4, "tolerance = 1.0e-8\nacceleration = \"constant\"\n")
-            .replace("scheme = \"staggered\"", "scheme = \"implicit\""),
+        &with_scheme(
+            &biot_two_way(4, "tolerance = 1.0e-8\nacceleration = \"constant\"\n"),
+            "implicit",
+        ),
     );
-    let total = |c: &std::collections::HashMap<String, Vec<f64>>| -> f64 {
-        c["coupling.iterations [-]"].iter().sum()
-    };
+    let total = |c: &Qoi| -> f64 { c["coupling.iterations [-]"].iter().sum() };
     assert!(
         total(&implicit) < total(&constant),
         "Aitken {:?} vs constant {:?}",
@@ -205,11 +205,13 @@ fn the_implicit_scheme_iterates_each_window_to_its_tolerance() {
 #[test]
 fn a_build_without_snapshots_is_refused_under_the_implicit_scheme() {
     let case = Case::new("implicit-no-checkpoint");
-    let text = variant(
-        2,
-        "[servers.solid]\nargs = [\"--withhold-capability\", \"checkpoint\"]\n",
-    )
-    .replace("scheme = \"staggered\"", "scheme = \"implicit\"");
+    let text = with_scheme(
+        &variant(
+            2,
+            "[servers.solid]\nargs = [\"--withhold-capability\", \"checkpoint\"]\n",
+        ),
+        "implicit",
+    );
     let out = case.run(&case.write_config(&text));
     let err = stderr(&out);
     assert!(!out.status.success(), "{err}");
