@@ -86,6 +86,8 @@ pub enum Acceleration {
     Constant,
     /// x ← x + ω_k r with Aitken's dynamic ω_k, starting each window from `relaxation`.
     Aitken,
+    /// Interface quasi-Newton with inverse least squares, reusing earlier windows.
+    IqnIls,
 }
 
 /// The implicit scheme's iteration (`[coupling.implicit]`).
@@ -100,9 +102,20 @@ pub struct ImplicitSection {
     pub tolerance: f64,
     #[serde(default = "default_acceleration")]
     pub acceleration: Acceleration,
-    /// ω of `constant`, the first ω of each window with `aitken`, in (0, 1].
+    /// ω of `constant`, the first ω of each window with `aitken`, the first update of
+    /// `iqn_ils`, in (0, 1].
     #[serde(default = "default_relaxation")]
     pub relaxation: f64,
+    /// `iqn_ils`: how many earlier windows' secants the least squares keeps.
+    #[serde(default = "default_reused_windows")]
+    pub reused_windows: u64,
+    /// `iqn_ils`: most secant columns kept (the oldest go first).
+    #[serde(default = "default_max_columns")]
+    pub max_columns: usize,
+    /// `iqn_ils`: a column whose part orthogonal to the newer ones is below `filter`
+    /// times its norm is dropped (preCICE's QR2 filter), in [0, 1).
+    #[serde(default = "default_filter")]
+    pub filter: f64,
 }
 
 impl Default for ImplicitSection {
@@ -112,6 +125,9 @@ impl Default for ImplicitSection {
             tolerance: default_tolerance(),
             acceleration: default_acceleration(),
             relaxation: default_relaxation(),
+            reused_windows: default_reused_windows(),
+            max_columns: default_max_columns(),
+            filter: default_filter(),
         }
     }
 }
@@ -127,6 +143,15 @@ fn default_acceleration() -> Acceleration {
 }
 fn default_relaxation() -> f64 {
     0.5
+}
+fn default_reused_windows() -> u64 {
+    8
+}
+fn default_max_columns() -> usize {
+    50
+}
+fn default_filter() -> f64 {
+    1.0e-2
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -424,6 +449,12 @@ fn validate(path: &Path, config: RunConfig, beside: &Path) -> Result<ValidatedCo
     }
     if !(imp.relaxation > 0.0 && imp.relaxation <= 1.0) {
         return Err("`coupling.implicit.relaxation`: must be in (0, 1]".into());
+    }
+    if imp.max_columns == 0 {
+        return Err("`coupling.implicit.max_columns`: must be at least 1".into());
+    }
+    if !(imp.filter >= 0.0 && imp.filter < 1.0) {
+        return Err("`coupling.implicit.filter`: must be in [0, 1)".into());
     }
     if c.windows == 0 {
         return Err("`coupling.windows`: must be at least 1".into());
@@ -730,6 +761,9 @@ mod load_tests {
             ("tolerance = 0.0", "`coupling.implicit.tolerance`"),
             ("tolerance = nan", "`coupling.implicit.tolerance`"),
             ("max_iterations = 0", "`coupling.implicit.max_iterations`"),
+            ("max_columns = 0", "`coupling.implicit.max_columns`"),
+            ("filter = 1.0", "`coupling.implicit.filter`"),
+            ("filter = nan", "`coupling.implicit.filter`"),
         ] {
             let e = validate(&example, with(bad).unwrap(), Path::new("/")).unwrap_err();
             assert!(e.contains(key), "{bad}: {e}");

@@ -155,6 +155,12 @@ fn the_parallel_scheme_steps_both_servers_on_the_last_window_fields() {
 /// example's 1e-14 1/Pa makes the strain's pressure Δp = α Δε / S_s too strong for any
 /// fixed-point scheme) and `implicit` settings.
 fn biot_two_way(windows: u64, implicit: &str) -> String {
+    biot_two_way_with_storage(windows, implicit, "1.0e-10")
+}
+
+/// [`biot_two_way`] with the specific storage `storage` (1/Pa): the smaller, the stronger
+/// the coupling.
+fn biot_two_way_with_storage(windows: u64, implicit: &str, storage: &str) -> String {
     let text = rock_variant(
         windows,
         "biot_coefficient = 0.8",
@@ -165,7 +171,10 @@ fn biot_two_way(windows: u64, implicit: &str) -> String {
         text.contains("specific_storage = 1.0e-14 "),
         "the example's storage moved"
     );
-    text.replace("specific_storage = 1.0e-14 ", "specific_storage = 1.0e-10 ")
+    text.replace(
+        "specific_storage = 1.0e-14 ",
+        &format!("specific_storage = {storage} "),
+    )
 }
 
 #[test]
@@ -199,6 +208,31 @@ fn the_implicit_scheme_iterates_each_window_to_its_tolerance() {
     assert_ne!(
         staggered["flow.p_center [Pa]"],
         implicit["flow.p_center [Pa]"]
+    );
+}
+
+#[test]
+fn iqn_ils_takes_fewer_passes_than_aitken_on_a_strongly_coupled_case() {
+    // S_s = 3e-11 1/Pa: Aitken needs 13 to 14 passes a window, constant ω far more.
+    let passes = |name: &str, acceleration: &str| -> Vec<f64> {
+        let text = biot_two_way_with_storage(
+            4,
+            &format!("acceleration = \"{acceleration}\"\nmax_iterations = 60\n"),
+            "3.0e-11",
+        );
+        run(name, &with_scheme(&text, "implicit"))["coupling.iterations [-]"].clone()
+    };
+    let aitken = passes("strong-aitken", "aitken");
+    let quasi_newton = passes("strong-iqn-ils", "iqn_ils");
+    let total = |v: &[f64]| -> f64 { v.iter().sum() };
+    assert!(
+        total(&quasi_newton) < total(&aitken),
+        "IQN-ILS {quasi_newton:?} vs Aitken {aitken:?}"
+    );
+    // Reuse: its later windows need fewer passes than its first.
+    assert!(
+        quasi_newton[3] < quasi_newton[0],
+        "IQN-ILS per window {quasi_newton:?}"
     );
 }
 

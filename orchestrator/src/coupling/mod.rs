@@ -439,6 +439,7 @@ impl ImplicitWindow<'_> {
         timing: &mut Timing,
         compute_wall: &mut f64,
         first_guess: Option<Vec<RouteValues>>,
+        acc: &mut implicit::Accelerator,
     ) -> Result<AcceptedWindow> {
         let (k, imp) = (self.window, self.section);
         let into_flow: Vec<&Route> = routes.iter().filter(|r| r.to == Role::Flow).collect();
@@ -456,7 +457,7 @@ impl ImplicitWindow<'_> {
                 .map(|r| r.mapped(k - 1, 0).map(|(v, _, _)| v))
                 .collect::<Result<_>>()?,
         };
-        let mut relax = implicit::Relaxation::new(imp.acceleration, imp.relaxation);
+        acc.start_window();
         let mut residuals = vec![f64::INFINITY; into_flow.len()];
         for it in 0..imp.max_iterations {
             if it > 0 {
@@ -491,7 +492,7 @@ impl ImplicitWindow<'_> {
                 window = k,
                 iteration = it,
                 ?residuals,
-                omega = relax.omega(),
+                update = ?acc.diagnostic(),
                 "implicit iteration"
             );
             if residuals.iter().all(|r| *r <= imp.tolerance) {
@@ -503,7 +504,8 @@ impl ImplicitWindow<'_> {
                         *res,
                     ));
                 }
-                diagnostics.push(QoiValue::new("omega", "-", relax.omega()));
+                let (name, value) = acc.diagnostic();
+                diagnostics.push(QoiValue::new(name, "-", value));
                 return Ok((
                     vec![(Role::Flow.key(), flow), (Role::Solid.key(), solid)],
                     diagnostics,
@@ -511,7 +513,7 @@ impl ImplicitWindow<'_> {
                 ));
             }
             let new: Vec<Vec<f64>> = new.into_iter().map(|(v, _, _)| v).collect();
-            relax.update(&mut x, &new);
+            acc.update(&mut x, &new);
         }
         let worst = into_flow
             .iter()
@@ -809,6 +811,7 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
     let mut accepted: Option<Vec<RouteValues>> = None;
     let loop_start = Instant::now();
     let index = |role: Role| role.wire() as usize;
+    let mut accelerator = implicit::Accelerator::new(&coupling.implicit);
     for window in state.window + 1..=coupling.windows {
         let start_tick = (window - 1) * cfg.ticks_per_window;
         let end_tick = window * cfg.ticks_per_window;
@@ -836,6 +839,7 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
                 &mut timing,
                 &mut compute_wall_seconds,
                 accepted.take(),
+                &mut accelerator,
             )?;
             results = r;
             diagnostics = d;
