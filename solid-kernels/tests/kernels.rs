@@ -124,6 +124,7 @@ impl Fixture {
             alpha: 0.8,
             tau: 0.0,
             density: 2500.0,
+            model: ForceModel::Lps,
         };
         Fixture {
             dim,

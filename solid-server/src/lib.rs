@@ -73,6 +73,9 @@ mod test_support;
 mod tests;
 
 #[cfg(test)]
+mod tests_bond_based;
+
+#[cfg(test)]
 mod tests_features;
 
 #[cfg(test)]

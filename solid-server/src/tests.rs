@@ -8,7 +8,7 @@ use crate::config::{
 use crate::test_support::on_threads;
 use crate::SolidError;
 
-fn plate(nx: usize, ny: usize, h: f64) -> SolidConfig {
+pub(crate) fn plate(nx: usize, ny: usize, h: f64) -> SolidConfig {
     SolidConfig {
         lattice: Some(LatticeConfig {
             x: [0.0, nx as f64 * h],
@@ -73,7 +73,7 @@ fn bc(
 }
 
 /// Deterministic pseudo-random numbers in [-0.5, 0.5).
-fn noise(n: usize, seed: u64) -> Vec<f64> {
+pub(crate) fn noise(n: usize, seed: u64) -> Vec<f64> {
     let mut uniform = crate::test_support::lcg(seed);
     (0..n).map(|_| uniform() - 0.5).collect()
 }

@@ -10,11 +10,6 @@ use std::time::Duration;
 
 use common::*;
 
-fn summary(case: &Case) -> serde_json::Value {
-    let path = case.out().join("summary.json");
-    serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap()
-}
-
 /// `orchestrator FLAGS run CONFIG --out OUT --run-id ID`: `Case::run_command` without its
 /// `--no-progress`.
 fn run_with_progress(
@@ -156,7 +151,7 @@ fn summary_json_says_what_ran() {
     cmd.env("RAYON_NUM_THREADS", "1");
     let out = output_within(cmd, Duration::from_secs(300));
     assert!(out.status.success(), "{}", stderr(&out));
-    let s = summary(&case);
+    let s = summary(&case.out());
     let utc = |k: &str| {
         let v = s[k].as_str().unwrap_or_else(|| panic!("{k} missing"));
         assert!(
@@ -218,7 +213,7 @@ fn solid_server_of_a_run(case: &Case, text: &str) -> serde_json::Value {
     let config = case.write_config(text);
     let out = case.run(&config);
     assert!(out.status.success(), "{}", stderr(&out));
-    summary(case)["servers"]
+    summary(&case.out())["servers"]
         .as_array()
         .unwrap()
         .iter()

@@ -146,10 +146,6 @@ fn h5dump_reads(file: &Path) {
     );
 }
 
-fn summary(dir: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
-}
-
 fn run_watched(case: &Case, config: &Path, extra: &[&str]) -> Watched {
     let mut cmd = case.run_command(config);
     cmd.args(extra);

@@ -8,10 +8,6 @@ use std::time::Duration;
 
 use proto::Role;
 
-fn summary(dir: &std::path::Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
-}
-
 /// The example with only the `keep` server's tables.
 fn alone(keep: &str, windows: u64, extra: &str) -> String {
     let other = if keep == "flow" { "solid" } else { "flow" };

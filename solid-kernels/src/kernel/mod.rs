@@ -96,6 +96,22 @@ macro_rules! vector_or_portable {
     }};
 }
 
+/// The force state of a block's particles.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ForceModel {
+    /// Linear peridynamic solid: t = ω (A_i |ξ| + B_i e) with
+    /// A_i = (d/m_i)(κθ_i − αp_i − τΔT_i) − (c_d μ/m_i) θ_i/d and B_i = c_d μ/m_i.
+    #[default]
+    Lps,
+    /// Bond-based (prototype microelastic brittle, PMB, with micromodulus c(ξ) =
+    /// 2 c_d μ ω |ξ| / m): the same kernel without the dilatation terms, A_i =
+    /// (d/m_i)(−αp_i − τΔT_i), B_i = c_d μ/m_i. It is LPS with κ = c_d μ/d² (the
+    /// dilatation terms cancel), so its Poisson ratio is fixed: 1/4 in 3D and plane
+    /// strain, 1/3 for plane stress (κ' = 2μ in 2D, K = 5μ/3 in 3D); the pore-pressure
+    /// and thermal terms stay isotropic stresses −αp, −τΔT.
+    BondBased,
+}
+
 /// Material constants of one block for the force state.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BlockMaterial {
@@ -109,6 +125,8 @@ pub struct BlockMaterial {
     pub tau: f64,
     /// Density, kg/m^3.
     pub density: f64,
+    /// State-based (LPS) or bond-based.
+    pub model: ForceModel,
 }
 
 /// Panics, naming `who` and `what`, unless `got == per · n` (n particles, `per` values
@@ -288,9 +306,17 @@ fn dil_d<const D: usize, I: Infl, B: Beta>(
                 let t = d * sums[l] / mi;
                 let mat = &c.materials[c.block[i] as usize];
                 let dt = dtemp.map_or(0.0, |a| a[i]);
-                let psi = mat.kappa * t - mat.alpha * pressure[i] - mat.tau * dt;
                 *th = t;
-                *co = [(d * psi - cd * mat.mu * t / d) / mi, cd * mat.mu / mi];
+                *co = match mat.model {
+                    ForceModel::Lps => {
+                        let psi = mat.kappa * t - mat.alpha * pressure[i] - mat.tau * dt;
+                        [(d * psi - cd * mat.mu * t / d) / mi, cd * mat.mu / mi]
+                    }
+                    ForceModel::BondBased => {
+                        let psi = -mat.alpha * pressure[i] - mat.tau * dt;
+                        [d * psi / mi, cd * mat.mu / mi]
+                    }
+                };
             }
         });
 }
@@ -592,6 +618,7 @@ pub fn damage(bonds: &BondList, volumes: &[f64], out: &mut [f64]) {
 
 /// Strain-energy density W_i = κθ_i²/2 + (c_d μ/(2 m_i)) Σ_intact V_j β ω e_d², e_d = e −
 /// θ_i r0/d (θ from pass 1 of the same `u`), J/m^3; pore-pressure and thermal work excluded.
+/// Bond-based blocks: W_i = (c_d μ/(2 m_i)) Σ_intact V_j β ω e².
 /// With [`Ctx::correction`]: W_i = κθ_i²/2 + μ Σ_intact V_j β σ_ij e_d² (the potential of
 /// the corrected force state, [`corrected`]).
 ///
@@ -618,7 +645,11 @@ pub fn strain_energy_density(c: &Ctx, bonds: &BondList, u: &[f64], theta: &[f64]
                 *wi = 0.0;
                 return;
             }
-            let th = theta[i];
+            let mat = &c.materials[c.block[i] as usize];
+            let th = match mat.model {
+                ForceModel::Lps => theta[i],
+                ForceModel::BondBased => 0.0,
+            };
             let mut s = 0.0;
             bonds.for_each(i, |b| {
                 if !b.intact {
@@ -636,7 +667,6 @@ pub fn strain_energy_density(c: &Ctx, bonds: &BondList, u: &[f64], theta: &[f64]
                 let ed = e - th * b.r0 / d as f64;
                 s += c.volumes[b.j] * wf.wr0(b.r0) / b.r0 * ed * ed;
             });
-            let mat = &c.materials[c.block[i] as usize];
             *wi = 0.5 * mat.kappa * th * th + 0.5 * cd * mat.mu * s / mi;
         });
 }

@@ -9,7 +9,7 @@ use crate::config::{Correction, Interface, MaterialConfig, PartialVolume, Plane,
 use crate::damage::apply_notch_list;
 use crate::error::SolidError;
 use crate::integrator::{micromodulus_2d, micromodulus_3d, stable_time_step};
-use crate::kernel::{self, BlockMaterial, Ctx, Soa, StretchRule, WeightFn};
+use crate::kernel::{self, BlockMaterial, Ctx, ForceModel, Soa, StretchRule, WeightFn};
 use crate::lattice::{lattice, locality_order, mesh_particles};
 use crate::lps::{biot_in_plane, kappa_prime, LpsParams};
 use crate::ConfigError;
@@ -18,8 +18,22 @@ use rayon::prelude::*;
 /// Relative (to the spacing) widening of boundary boxes against round-off.
 const REGION_REL_TOL: f64 = 1.0e-9;
 
-fn block_material(dim: usize, plane: Option<Plane>, m: &MaterialConfig) -> BlockMaterial {
-    let (k, mu) = (m.bulk_modulus, m.shear_modulus);
+/// The kernel constants of a block. A bond-based block keeps the bulk modulus K and takes
+/// the shear modulus its fixed Poisson ratio implies ([`ForceModel::BondBased`]): ν = 1/4,
+/// μ = 3K/5 in 3D and plane strain; ν = 1/3, μ = 3K/8 in plane stress (so that κ' = 2μ);
+/// its pore-pressure and thermal coefficients follow from K and that μ as for LPS.
+fn block_material(
+    dim: usize,
+    plane: Option<Plane>,
+    m: &MaterialConfig,
+    model: ForceModel,
+) -> BlockMaterial {
+    let k = m.bulk_modulus;
+    let mu = match (model, dim, plane) {
+        (ForceModel::Lps, _, _) => m.shear_modulus,
+        (ForceModel::BondBased, 2, Some(Plane::Stress)) => 0.375 * k,
+        (ForceModel::BondBased, _, _) => 0.6 * k,
+    };
     if dim == 3 {
         BlockMaterial {
             kappa: k,
@@ -27,6 +41,7 @@ fn block_material(dim: usize, plane: Option<Plane>, m: &MaterialConfig) -> Block
             alpha: m.biot_coefficient,
             tau: 3.0 * k * m.thermal_expansion,
             density: m.density,
+            model,
         }
     } else {
         let plane = plane.unwrap_or(Plane::Strain);
@@ -40,6 +55,7 @@ fn block_material(dim: usize, plane: Option<Plane>, m: &MaterialConfig) -> Block
                 Plane::Stress => 2.0 * kp * m.thermal_expansion,
             },
             density: m.density,
+            model,
         }
     }
 }
@@ -60,6 +76,18 @@ impl SolidModel {
     /// (`qoi[i].region`), whose point is farther than the horizon from every particle
     /// (`qoi[i].point`) or whose field the model's dimension lacks (`qoi[i].field`).
     pub fn new(cfg: &SolidConfig, mesh: Option<mesh::Mesh>) -> Result<SolidModel, SolidError> {
+        Self::with_force_model(cfg, mesh, ForceModel::Lps)
+    }
+
+    /// [`SolidModel::new`] with the given force state. A bond-based model ignores
+    /// `model.correction` (the correction is one of the LPS weights) and uses the bulk
+    /// modulus of each material with its own fixed Poisson ratio
+    /// ([`ForceModel::BondBased`]).
+    pub fn with_force_model(
+        cfg: &SolidConfig,
+        mesh: Option<mesh::Mesh>,
+        force_model: ForceModel,
+    ) -> Result<SolidModel, SolidError> {
         cfg.validate()?;
         // Particles and their mesh regions.
         let (mut particles, region_names) = match (&cfg.lattice, &cfg.mesh, mesh) {
@@ -190,18 +218,17 @@ impl SolidModel {
         };
         let materials: Vec<BlockMaterial> = mats
             .iter()
-            .map(|m| block_material(dim, cfg.model.plane, m))
+            .map(|m| block_material(dim, cfg.model.plane, m, force_model))
             .collect();
         let inv_rho: Vec<f64> = materials.iter().map(|m| 1.0 / m.density).collect();
         let reference_temperature: Vec<f64> = mats
             .iter()
             .map(|m| m.reference_temperature.unwrap_or(0.0))
             .collect();
-        let m0 = &cfg.material;
         let params0 = LpsParams {
             dim,
             kappa: materials[0].kappa,
-            mu: m0.shear_modulus,
+            mu: materials[0].mu,
             alpha: materials[0].alpha,
         };
 
@@ -222,22 +249,31 @@ impl SolidModel {
             kernel::weighted_volume(&ctx, &bonds, &mut m);
         }
         // Position-aware weights from the families as they are now (pre-notches cut).
-        let correction = match cfg.model.correction {
-            Correction::None => None,
-            Correction::PositionAware => Some(crate::correction::build(&crate::correction::Site {
-                dim,
-                positions: &particles.positions,
-                volumes: &particles.volumes,
-                bonds: &bonds,
-                weight,
-                block: &block_ids,
-                materials: &materials,
-            })),
+        let correction = match (force_model, cfg.model.correction) {
+            (ForceModel::BondBased, _) | (_, Correction::None) => None,
+            (ForceModel::Lps, Correction::PositionAware) => {
+                Some(crate::correction::build(&crate::correction::Site {
+                    dim,
+                    positions: &particles.positions,
+                    volumes: &particles.volumes,
+                    bonds: &bonds,
+                    weight,
+                    block: &block_ids,
+                    materials: &materials,
+                }))
+            }
         };
 
         // Critical stretch per particle.
         let mut sc = vec![0f32; n];
         let mut derived = Vec::new();
+        if force_model == ForceModel::BondBased {
+            derived.push(proto::DerivedValue {
+                name: "bond_based_shear_modulus".into(),
+                unit: "Pa".into(),
+                values: materials.iter().map(|m| m.mu).collect(),
+            });
+        }
         for (k, mat) in mats.iter().enumerate() {
             let key = if k == 0 {
                 "material".to_string()

@@ -188,6 +188,13 @@ pub fn read_qoi(dir: &Path) -> (Vec<String>, HashMap<String, Vec<f64>>) {
     (header, cols)
 }
 
+/// The run's `summary.json` in output directory `dir`.
+pub fn summary(dir: &Path) -> serde_json::Value {
+    let path = dir.join("summary.json");
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
 pub fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
