@@ -180,6 +180,117 @@ pub struct CouplingSection {
     /// The iteration of `scheme = "implicit"` (ignored by the other schemes).
     #[serde(default)]
     pub implicit: ImplicitSection,
+    /// Adaptive window lengths (`[coupling.adaptive]`); absent: every window is `window`.
+    #[serde(default)]
+    pub adaptive: Option<AdaptiveSection>,
+}
+
+/// Adaptive windows (`[coupling.adaptive]`): a window that breaks more than
+/// `max_broken_bonds` bonds, or whose implicit iteration does not converge, is repeated
+/// from its start with a window `shrink` times as long (whole ticks, at least
+/// `min_window`); after `quiet_windows` windows in a row that broke at most half the
+/// allowed bonds the window grows `grow` times (at most `max_window`). The run still ends
+/// at `window · windows`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AdaptiveSection {
+    /// Most bonds (undirected) a window may break before it is repeated shorter.
+    pub max_broken_bonds: u64,
+    /// Shortest window, s (a whole number of ticks).
+    pub min_window: f64,
+    /// Longest window, s (a whole number of ticks); default `coupling.window`.
+    #[serde(default)]
+    pub max_window: Option<f64>,
+    /// Factor of a repeated window's length, in (0, 1).
+    #[serde(default = "default_shrink")]
+    pub shrink: f64,
+    /// Factor of the length after a quiet stretch, > 1.
+    #[serde(default = "default_grow")]
+    pub grow: f64,
+    /// Quiet windows in a row before the window grows, ≥ 1.
+    #[serde(default = "default_quiet_windows")]
+    pub quiet_windows: u32,
+}
+
+fn default_shrink() -> f64 {
+    0.5
+}
+fn default_grow() -> f64 {
+    2.0
+}
+fn default_quiet_windows() -> u32 {
+    2
+}
+
+/// `[coupling.adaptive]` in ticks.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AdaptiveTicks {
+    pub max_broken_bonds: u64,
+    pub min_ticks: u64,
+    pub max_ticks: u64,
+    pub shrink: f64,
+    pub grow: f64,
+    pub quiet_windows: u32,
+}
+
+/// `seconds` as a whole number of ticks of `tick` s, or an error naming `key`.
+fn whole_ticks(key: &str, seconds: f64, tick: f64) -> Result<u64, String> {
+    positive(key, seconds)?;
+    let ticks = seconds / tick;
+    let whole = ticks.round();
+    if whole < 1.0 || (ticks - whole).abs() > 1e-9 * whole {
+        return Err(format!(
+            "`{key}`: {seconds} s is not a whole number of ticks of {tick} s (`coupling.tick`)"
+        ));
+    }
+    Ok(whole as u64)
+}
+
+fn adaptive_ticks(
+    c: &CouplingSection,
+    ticks_per_window: u64,
+) -> Result<Option<AdaptiveTicks>, String> {
+    let Some(a) = &c.adaptive else {
+        return Ok(None);
+    };
+    if a.max_broken_bonds == 0 {
+        return Err("`coupling.adaptive.max_broken_bonds`: must be at least 1".into());
+    }
+    let min_ticks = whole_ticks("coupling.adaptive.min_window", a.min_window, c.tick)?;
+    let max_ticks = match a.max_window {
+        Some(w) => whole_ticks("coupling.adaptive.max_window", w, c.tick)?,
+        None => ticks_per_window,
+    };
+    if min_ticks > ticks_per_window {
+        return Err(format!(
+            "`coupling.adaptive.min_window`: {} s is longer than `coupling.window` ({} s)",
+            a.min_window, c.window
+        ));
+    }
+    if max_ticks < ticks_per_window {
+        return Err(format!(
+            "`coupling.adaptive.max_window`: {} s is shorter than `coupling.window` ({} s)",
+            a.max_window.unwrap_or(c.window),
+            c.window
+        ));
+    }
+    if !(a.shrink > 0.0 && a.shrink < 1.0) {
+        return Err("`coupling.adaptive.shrink`: must be in (0, 1)".into());
+    }
+    if !(a.grow > 1.0 && a.grow.is_finite()) {
+        return Err("`coupling.adaptive.grow`: must be finite and above 1".into());
+    }
+    if a.quiet_windows == 0 {
+        return Err("`coupling.adaptive.quiet_windows`: must be at least 1".into());
+    }
+    Ok(Some(AdaptiveTicks {
+        max_broken_bonds: a.max_broken_bonds,
+        min_ticks,
+        max_ticks,
+        shrink: a.shrink,
+        grow: a.grow,
+        quiet_windows: a.quiet_windows,
+    }))
 }
 
 impl CouplingSection {
@@ -295,6 +406,8 @@ pub struct ValidatedConfig {
     pub path: PathBuf,
     pub config: RunConfig,
     pub ticks_per_window: u64,
+    /// `[coupling.adaptive]` in ticks, if configured.
+    pub adaptive: Option<AdaptiveTicks>,
     /// Spatial dimension of the run (every server's).
     pub dim: usize,
     /// The exchanges, as field ids (source, target).
@@ -459,15 +572,8 @@ fn validate(path: &Path, config: RunConfig, beside: &Path) -> Result<ValidatedCo
     if c.windows == 0 {
         return Err("`coupling.windows`: must be at least 1".into());
     }
-    let ticks = c.window / c.tick;
-    let ticks_per_window = ticks.round();
-    if ticks_per_window < 1.0 || (ticks - ticks_per_window).abs() > 1e-9 * ticks_per_window {
-        return Err(format!(
-            "`coupling.window`: {} s is not a whole number of ticks of {} s (`coupling.tick`)",
-            c.window, c.tick
-        ));
-    }
-    let ticks_per_window = ticks_per_window as u64;
+    let ticks_per_window = whole_ticks("coupling.window", c.window, c.tick)?;
+    let adaptive = adaptive_ticks(c, ticks_per_window)?;
     if ticks_per_window
         .checked_mul(c.windows)
         .is_none_or(|t| t > u64::MAX / 2)
@@ -590,6 +696,7 @@ fn validate(path: &Path, config: RunConfig, beside: &Path) -> Result<ValidatedCo
         dim: servers[0].check.dim as usize,
         config,
         ticks_per_window,
+        adaptive,
         exchanges,
         servers,
         recorder_executable,

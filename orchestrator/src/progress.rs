@@ -64,11 +64,12 @@ impl Progress {
         Self { total, shown }
     }
 
-    /// Window `window` ended at simulated time `time` (as qoi.csv writes it, s).
+    /// A window ended at simulated time `time` (as qoi.csv writes it, s), `window`
+    /// windows of `coupling.window` into the run (adaptive windows count by their time).
     pub fn window_done(&mut self, window: u64, time: &str) {
         match &mut self.shown {
             Shown::Nothing => {}
-            Shown::Bar(bar) => bar.inc(1),
+            Shown::Bar(bar) => bar.set_position(window),
             Shown::Lines {
                 every,
                 start,

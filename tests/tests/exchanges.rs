@@ -255,3 +255,88 @@ fn a_build_without_snapshots_is_refused_under_the_implicit_scheme() {
         "{err}"
     );
 }
+
+#[test]
+fn adaptive_windows_shrink_around_a_burst_of_broken_bonds_grow_back_and_restart_bit_identical() {
+    let adaptive = "[coupling.adaptive]\nmax_broken_bonds = 30\nmin_window = 5.0e-6\n";
+    let text = variant(
+        24,
+        &format!("{adaptive}\n[recorder]\ncheckpoint_every = 8\n"),
+    );
+    let case = Case::new("adaptive");
+    let out = case.run(&case.write_config(&text));
+    assert!(out.status.success(), "{}", stderr(&out));
+    let (_, q) = read_qoi(&case.out());
+    let length = &q["coupling.window [s]"];
+    let attempts = &q["coupling.attempts [-]"];
+    let broken = &q["solid.broken_bonds [-]"];
+    let nominal = 5.0e-5;
+    // The crack's burst: some window was repeated, and shorter windows follow it...
+    let first_repeat = attempts
+        .iter()
+        .position(|&a| a > 1.0)
+        .expect("a repeated window");
+    assert!(length[first_repeat] < nominal, "{length:?}");
+    let shortest = length.iter().cloned().fold(f64::INFINITY, f64::min);
+    assert!((shortest - 5.0e-6).abs() < 1e-12, "{length:?}");
+    // ...each accepted one broke at most the allowed bonds unless it was at the minimum...
+    // (the first row's count includes the notch's bonds)
+    for w in 1..length.len() {
+        let newly = broken[w] - broken[w - 1];
+        assert!(
+            newly <= 30.0 || (length[w] - 5.0e-6).abs() < 1e-12,
+            "window {w}: {newly} bonds in {} s",
+            length[w]
+        );
+    }
+    // ...and once the plate is quiet the window grows back to its nominal length (the
+    // last one is clipped at the run's end).
+    let last_short = length.iter().rposition(|&l| l == shortest).unwrap();
+    assert!(length[last_short..].contains(&nominal), "{length:?}");
+    assert!(length.len() > 24, "{} windows", length.len());
+    let times = &q["time [s]"];
+    assert!((times.last().unwrap() - 24.0 * nominal).abs() < 1e-12);
+    // A restart from a checkpoint takes the same windows: the same qoi.csv.
+    let resumed = Case::new("adaptive-resumed");
+    let mut cmd = resumed.run_command(&case.write_config(&text));
+    cmd.arg("--restart").arg(case.out());
+    let out = output_within(cmd, std::time::Duration::from_secs(300));
+    assert!(out.status.success(), "{}", stderr(&out));
+    let from = summary(&resumed.out())["restarted_from"].as_u64().unwrap();
+    assert!(
+        from > 0 && from < length.len() as u64,
+        "restarted from {from}"
+    );
+    let csv = |c: &Case| std::fs::read_to_string(c.out().join("qoi.csv")).unwrap();
+    assert_eq!(csv(&resumed), csv(&case));
+}
+
+#[test]
+fn adaptive_windows_need_snapshots_and_whole_ticks() {
+    let case = Case::new("adaptive-no-checkpoint");
+    let text = variant(
+        2,
+        "[coupling.adaptive]\nmax_broken_bonds = 30\nmin_window = 5.0e-6\n\n[servers.solid]\nargs = [\"--withhold-capability\", \"checkpoint\"]\n",
+    );
+    let out = case.run(&case.write_config(&text));
+    let err = stderr(&out);
+    assert!(!out.status.success(), "{err}");
+    assert!(
+        err.contains("`[coupling.adaptive]` repeats windows from an in-memory snapshot")
+            && err.contains("does not offer the `checkpoint` capability"),
+        "{err}"
+    );
+    let case = Case::new("adaptive-bad-min");
+    let text = variant(
+        2,
+        "[coupling.adaptive]\nmax_broken_bonds = 30\nmin_window = 5.5e-9\n",
+    );
+    let out = case.run(&case.write_config(&text));
+    let err = stderr(&out);
+    assert!(!out.status.success(), "{err}");
+    assert!(
+        err.contains("`coupling.adaptive.min_window`: ")
+            && err.contains(" s is not a whole number of ticks"),
+        "{err}"
+    );
+}

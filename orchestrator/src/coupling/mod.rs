@@ -1,28 +1,28 @@
 //! One coupled run: start the servers, handshake, read both geometries, build the
-//! coupling plan and its mappings, and advance the staggered scheme window by window.
+//! coupling plan and its mappings, and advance the configured scheme window by window.
 //!
-//! Data flow of window k (covering ticks [(k-1)·n, k·n]), for each server in turn (flow,
+//! Data flow of a staggered window k (ticks [start, end]), for each server in turn (flow,
 //! then solid): every exchange of the plan that feeds it maps its source field (the
 //! latest window its giver finished: k-1 for the solid's damage when the flow steps, k
 //! for the flow's pressure when the solid steps) and publishes the target stamped k; then
 //! the server steps window k and publishes its fields stamped k. The window's row goes
-//! to qoi.csv.
+//! to qoi.csv. The schemes' attempts are in [`window`]; with `[coupling.adaptive]` an
+//! attempt may be refused, both servers restored and the window run again shorter
+//! ([`adaptive`]).
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, bail, Context, Result};
-use iceoryx2::node::Node;
 use proto::channel::{
-    self, ControlLink, Expect, FieldChannel, FieldReader, FieldWriter, GeometryChannel,
-    GeometryReader, Stamp, Svc,
+    self, ControlLink, Expect, FieldChannel, FieldReader, GeometryChannel, GeometryReader,
 };
 use proto::{
-    codec, FieldId, Geometry, Hello, Location, QoiValue, Ready, Role, ServiceNames, Setup,
-    StepCommand, StepResult, ToOrchestrator, ToServer, PROTOCOL_VERSION,
+    FieldId, Geometry, Location, QoiValue, Ready, Role, ServiceNames, Setup, ToOrchestrator,
+    ToServer,
 };
 
-use crate::config::{ImplicitSection, Scheme, ValidatedConfig};
+use crate::config::{Scheme, ValidatedConfig};
 use crate::launch::Servers;
 use crate::mapping::{CellsFromParticles, NodalToParticles};
 use crate::output::QoiCsv;
@@ -30,15 +30,20 @@ use crate::plan::{CouplingPlan, Mapper, MappingKind};
 use crate::progress::Progress;
 use crate::summary::{RecordingSummary, ServerInfo, Summary, Timing};
 
+mod adaptive;
 mod implicit;
 mod recording;
+mod session;
 mod state;
+mod window;
+
+use adaptive::Verdict;
+use session::{check_hello, Peer, Session};
+use window::{Route, RouteValues};
 
 use recording::Recording;
 pub use state::OrchestratorState;
 
-/// How often a wait looks at the children and the deadline.
-const POLL: Duration = Duration::from_millis(50);
 /// How long servers get to say goodbye before they are killed.
 const SHUTDOWN_GRACE: Duration = Duration::from_secs(5);
 
@@ -48,127 +53,6 @@ pub struct RunOptions {
     pub progress: bool,
     /// Resume from this checkpoint (`--restart`).
     pub restart: Option<proto::RunCheckpoint>,
-}
-
-/// The orchestrator's end of one server.
-struct Peer {
-    link: ControlLink,
-}
-
-struct Session<'a> {
-    cfg: &'a ValidatedConfig,
-    node: Node<Svc>,
-    servers: Servers,
-    /// The servers of the run (one or two), in [`Role::ALL`] order.
-    peers: Vec<(Role, Peer)>,
-    /// Servers that said goodbye (their exit is no failure).
-    said_bye: Vec<Role>,
-    step_timeout: Duration,
-}
-
-impl Session<'_> {
-    fn peer(&mut self, role: Role) -> &mut Peer {
-        self.peers
-            .iter_mut()
-            .find(|(r, _)| *r == role)
-            .map(|(_, p)| p)
-            .unwrap_or_else(|| panic!("the run has no {role}"))
-    }
-
-    fn roles(&self) -> Vec<Role> {
-        self.peers.iter().map(|(r, _)| *r).collect()
-    }
-
-    fn send(&mut self, role: Role, msg: &ToServer) -> Result<()> {
-        self.peer(role)
-            .link
-            .tx
-            .send(msg)
-            .with_context(|| format!("cannot send to {role}"))
-    }
-
-    /// The message of an `Error` `role` left unread, if any (reads its queue).
-    fn last_error(&mut self, role: Role) -> Option<String> {
-        while let Ok(Some(raw)) = self.peer(role).link.rx.try_recv() {
-            if let Ok(ToOrchestrator::Error(e)) =
-                codec::decode(&raw.bytes, raw.header.protocol_version)
-            {
-                return Some(e.message);
-            }
-        }
-        None
-    }
-
-    /// Waits for `role`'s next message, watching every child and the deadline.
-    fn receive(
-        &mut self,
-        role: Role,
-        timeout: Duration,
-        what: &str,
-        timeout_key: &str,
-    ) -> Result<ToOrchestrator> {
-        let deadline = Instant::now() + timeout;
-        loop {
-            if let Some(raw) = self.peer(role).link.rx.try_recv()? {
-                if raw.header.protocol_version != PROTOCOL_VERSION {
-                    bail!(
-                        "{role} ({}) speaks protocol version {}, this orchestrator speaks protocol version {}: refusing it",
-                        self.cfg.executable(role).display(),
-                        raw.header.protocol_version,
-                        PROTOCOL_VERSION
-                    );
-                }
-                let msg: ToOrchestrator = codec::decode(&raw.bytes, raw.header.protocol_version)
-                    .with_context(|| format!("bad message from {role}"))?;
-                if let ToOrchestrator::Error(e) = &msg {
-                    bail!("{role} failed while {what}: {}", e.message);
-                }
-                if let ToOrchestrator::Bye = &msg {
-                    self.said_bye.push(role);
-                }
-                return Ok(msg);
-            }
-            if let Err(exited) = self.servers.check_alive(&self.said_bye) {
-                // A server that failed says why before it exits: report its words.
-                for other in self.roles() {
-                    if let Some(why) = self.last_error(other) {
-                        bail!("{other} failed while {what}: {why} ({exited})");
-                    }
-                }
-                return Err(exited).with_context(|| format!("while {what}"));
-            }
-            if self.node.wait(Duration::ZERO).is_err() {
-                bail!("interrupted by a signal while {what}");
-            }
-            let now = Instant::now();
-            if now >= deadline {
-                bail!(
-                    "{role} did not answer within {:.1} s while {what} (`{timeout_key}`)",
-                    timeout.as_secs_f64()
-                );
-            }
-            self.peer(role).link.rx.wait(POLL.min(deadline - now))?;
-        }
-    }
-}
-
-fn check_hello(role: Role, hello: &Hello, exe: &std::path::Path) -> Result<()> {
-    if hello.protocol_version != PROTOCOL_VERSION {
-        bail!(
-            "{role} ({}) speaks protocol version {}, this orchestrator speaks protocol version {PROTOCOL_VERSION}: refusing it",
-            exe.display(),
-            hello.protocol_version
-        );
-    }
-    if hello.server != role.process_name() {
-        bail!(
-            "{} answered as `{}`, expected `{}`",
-            exe.display(),
-            hello.server,
-            role.process_name()
-        );
-    }
-    Ok(())
 }
 
 /// The particles of the solid, as it published them.
@@ -283,252 +167,6 @@ impl Discretizations {
     }
 }
 
-/// One exchange of the plan, ready to run: read the source, map, publish the target.
-struct Route {
-    from: Role,
-    to: Role,
-    target: FieldId,
-    reader: FieldReader,
-    source_len: usize,
-    mapper: Mapper,
-    writer: FieldWriter,
-    target_len: usize,
-}
-
-impl Route {
-    /// Maps the source sample of `source_window` and publishes it for `window`, stamped
-    /// with the source's tick and time (the state it describes).
-    fn run(&self, source_window: u64, window: u64) -> Result<()> {
-        let sample = self.reader.read(Expect {
-            window: source_window,
-            iteration: 0,
-            len: Some(self.source_len),
-        })?;
-        let h = *sample.user_header();
-        let stamp = Stamp {
-            window,
-            iteration: 0,
-            tick: h.tick,
-            time: h.time,
-        };
-        let source = sample.payload();
-        self.writer
-            .publish_from_fn(stamp, self.target_len, |i| self.mapper.value(source, i))?;
-        Ok(())
-    }
-
-    /// The source sample of (`window`, `iteration`), mapped, with its tick and time.
-    fn mapped(&self, window: u64, iteration: u32) -> Result<(Vec<f64>, u64, f64)> {
-        let sample = self.reader.read(Expect {
-            window,
-            iteration,
-            len: Some(self.source_len),
-        })?;
-        let h = *sample.user_header();
-        let source = sample.payload();
-        let values = (0..self.target_len)
-            .map(|i| self.mapper.value(source, i))
-            .collect();
-        Ok((values, h.tick, h.time))
-    }
-
-    /// Publishes `values` (mapped target values) for (`window`, `iteration`), stamped
-    /// with the tick and time of the state they describe.
-    fn publish(
-        &self,
-        values: &[f64],
-        window: u64,
-        iteration: u32,
-        tick: u64,
-        time: f64,
-    ) -> Result<()> {
-        let stamp = Stamp {
-            window,
-            iteration,
-            tick,
-            time,
-        };
-        self.writer
-            .publish_from_fn(stamp, self.target_len, |i| values[i])?;
-        Ok(())
-    }
-}
-
-/// Mapped values of one exchange with the tick and time of the state they describe.
-type RouteValues = (Vec<f64>, u64, f64);
-
-/// An accepted implicit window: the servers' results of its last pass, the diagnostics
-/// (`coupling.*` QoIs) and the accepted fields into the flow.
-type AcceptedWindow = (
-    Vec<(&'static str, StepResult)>,
-    Vec<QoiValue>,
-    Vec<RouteValues>,
-);
-
-/// One window of the implicit scheme (module docs of [`implicit`]).
-struct ImplicitWindow<'a> {
-    window: u64,
-    start_tick: u64,
-    end_tick: u64,
-    tick_seconds: f64,
-    step_timeout: Duration,
-    section: &'a ImplicitSection,
-}
-
-impl ImplicitWindow<'_> {
-    /// Sends `msg` to both servers and waits for each answer, checked by `ok`.
-    fn both(
-        &self,
-        s: &mut Session,
-        msg: &ToServer,
-        doing: &str,
-        ok: impl Fn(&ToOrchestrator) -> bool,
-    ) -> Result<()> {
-        for role in [Role::Flow, Role::Solid] {
-            s.send(role, msg)?;
-        }
-        for role in [Role::Flow, Role::Solid] {
-            let answer = s.receive(role, self.step_timeout, doing, "coupling.step_timeout")?;
-            if !ok(&answer) {
-                bail!("{role} sent {answer:?} while {doing}");
-            }
-        }
-        Ok(())
-    }
-
-    /// Steps `role` through this window as iteration `iteration`.
-    fn step(
-        &self,
-        s: &mut Session,
-        role: Role,
-        iteration: u32,
-        timing: &mut Timing,
-        compute_wall: &mut f64,
-    ) -> Result<StepResult> {
-        let t = Instant::now();
-        s.send(
-            role,
-            &ToServer::Step(StepCommand {
-                window: self.window,
-                iteration,
-                start_tick: self.start_tick,
-                end_tick: self.end_tick,
-            }),
-        )?;
-        let window = self.window;
-        let msg = s.receive(
-            role,
-            self.step_timeout,
-            &format!("stepping window {window} (iteration {iteration})"),
-            "coupling.step_timeout",
-        )?;
-        let result = qois_and_compute(msg, role, window)?;
-        timing.add_step(role, t.elapsed().as_secs_f64(), result.compute_seconds);
-        *compute_wall += result.compute_seconds;
-        Ok(result)
-    }
-
-    /// Runs the window to convergence: the servers' results of the accepted iteration, the
-    /// diagnostics (iterations, final residual per iterated field, last ω) and the accepted
-    /// fields into the flow. `first_guess`: the last window's accepted fields (`None`: read
-    /// the solid's fields as published for the last window, iteration 0).
-    fn run(
-        &self,
-        s: &mut Session,
-        routes: &[Route],
-        timing: &mut Timing,
-        compute_wall: &mut f64,
-        first_guess: Option<Vec<RouteValues>>,
-        acc: &mut implicit::Accelerator,
-    ) -> Result<AcceptedWindow> {
-        let (k, imp) = (self.window, self.section);
-        let into_flow: Vec<&Route> = routes.iter().filter(|r| r.to == Role::Flow).collect();
-        let into_solid: Vec<&Route> = routes.iter().filter(|r| r.to == Role::Solid).collect();
-        self.both(
-            s,
-            &ToServer::Commit,
-            &format!("committing the start of window {k}"),
-            |m| matches!(m, ToOrchestrator::Committed { window } if *window == k - 1),
-        )?;
-        let mut x: Vec<Vec<f64>> = match first_guess {
-            Some(g) => g.into_iter().map(|(v, _, _)| v).collect(),
-            None => into_flow
-                .iter()
-                .map(|r| r.mapped(k - 1, 0).map(|(v, _, _)| v))
-                .collect::<Result<_>>()?,
-        };
-        acc.start_window();
-        let mut residuals = vec![f64::INFINITY; into_flow.len()];
-        for it in 0..imp.max_iterations {
-            if it > 0 {
-                self.both(
-                    s,
-                    &ToServer::Restore(proto::RestoreFrom::Committed),
-                    &format!("restoring the start of window {k}"),
-                    |m| matches!(m, ToOrchestrator::Restored { window } if *window == k - 1),
-                )?;
-            }
-            for (r, v) in into_flow.iter().zip(&x) {
-                // The state the values describe: the end of this window.
-                let time = self.end_tick as f64 * self.tick_seconds;
-                r.publish(v, k, it, self.end_tick, time)?;
-            }
-            let flow = self.step(s, Role::Flow, it, timing, compute_wall)?;
-            for r in &into_solid {
-                let (v, tick, time) = r
-                    .mapped(k, it)
-                    .with_context(|| format!("while feeding solid-server for window {k}"))?;
-                r.publish(&v, k, it, tick, time)?;
-            }
-            let solid = self.step(s, Role::Solid, it, timing, compute_wall)?;
-            let new: Vec<RouteValues> = into_flow
-                .iter()
-                .map(|r| r.mapped(k, it))
-                .collect::<Result<_>>()?;
-            for (f, (xf, (nf, _, _))) in x.iter().zip(&new).enumerate() {
-                residuals[f] = implicit::relative_residual(xf, nf);
-            }
-            tracing::debug!(
-                window = k,
-                iteration = it,
-                ?residuals,
-                update = ?acc.diagnostic(),
-                "implicit iteration"
-            );
-            if residuals.iter().all(|r| *r <= imp.tolerance) {
-                let mut diagnostics = vec![QoiValue::new("iterations", "-", f64::from(it + 1))];
-                for (r, res) in into_flow.iter().zip(&residuals) {
-                    diagnostics.push(QoiValue::new(
-                        format!("residual_{}", r.target.key()),
-                        "-",
-                        *res,
-                    ));
-                }
-                let (name, value) = acc.diagnostic();
-                diagnostics.push(QoiValue::new(name, "-", value));
-                return Ok((
-                    vec![(Role::Flow.key(), flow), (Role::Solid.key(), solid)],
-                    diagnostics,
-                    new,
-                ));
-            }
-            let new: Vec<Vec<f64>> = new.into_iter().map(|(v, _, _)| v).collect();
-            acc.update(&mut x, &new);
-        }
-        let worst = into_flow
-            .iter()
-            .zip(&residuals)
-            .map(|(r, res)| format!("`{}` {res:.3e}", r.target.key()))
-            .collect::<Vec<_>>()
-            .join(", ");
-        bail!(
-            "window {k}: the implicit scheme did not converge in {} iterations (`coupling.implicit.max_iterations`; tolerance {:e}): relative residuals {worst}",
-            imp.max_iterations,
-            imp.tolerance
-        )
-    }
-}
-
 fn check_output(ready: &Ready, role: Role, id: FieldId, entities: usize) -> Result<()> {
     match ready.outputs.iter().find(|s| s.id == id) {
         Some(s) if s.entities as usize == entities && s.components == 1 => Ok(()),
@@ -539,16 +177,6 @@ fn check_output(ready: &Ready, role: Role, id: FieldId, entities: usize) -> Resu
             s.components
         ),
         None => bail!("{role} does not announce the `{}` field", id.key()),
-    }
-}
-
-fn qois_and_compute(msg: ToOrchestrator, role: Role, window: u64) -> Result<StepResult> {
-    match msg {
-        ToOrchestrator::StepDone(r) if r.window == window => Ok(r),
-        ToOrchestrator::StepDone(r) => {
-            bail!("{role} finished window {}, expected {window}", r.window)
-        }
-        other => bail!("{role} sent {other:?} instead of finishing window {window}"),
     }
 }
 
@@ -651,7 +279,14 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
         hellos.push((role, hello));
     }
     recording.set_capabilities(&hellos);
-    if cfg.config.coupling.scheme == Scheme::Implicit {
+    // What repeats a window from an in-memory snapshot: the implicit scheme, adaptive
+    // windows.
+    let repeats = match (cfg.config.coupling.scheme, cfg.adaptive.is_some()) {
+        (Scheme::Implicit, _) => Some("`coupling.scheme = \"implicit\"`"),
+        (_, true) => Some("`[coupling.adaptive]`"),
+        _ => None,
+    };
+    if let Some(what) = repeats {
         for (role, hello) in &hellos {
             if !hello
                 .capabilities
@@ -659,15 +294,15 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
                 .any(|c| c == proto::CAPABILITY_CHECKPOINT)
             {
                 bail!(
-                    "`coupling.scheme = \"implicit\"` repeats windows from an in-memory snapshot, and {role} ({}) does not offer the `{}` capability",
+                    "{what} repeats windows from an in-memory snapshot, and {role} ({}) does not offer the `{}` capability",
                     hello.build_id,
                     proto::CAPABILITY_CHECKPOINT
                 );
             }
         }
-        if roles.len() != 2 {
-            bail!("`coupling.scheme = \"implicit\"` needs both servers");
-        }
+    }
+    if cfg.config.coupling.scheme == Scheme::Implicit && roles.len() != 2 {
+        bail!("`coupling.scheme = \"implicit\"` needs both servers");
     }
     let plan = CouplingPlan::build(
         &cfg.exchanges,
@@ -775,14 +410,9 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
     let mut state = OrchestratorState::default();
     if let Some(checkpoint) = &opts.restart {
         state = restart(&mut s, checkpoint, &info)?;
-        for row in &state.qoi_rows {
-            csv.write_values(
-                row.window,
-                row.window * cfg.ticks_per_window,
-                &state.qoi_columns,
-                &row.values,
-            )
-            .with_context(|| format!("cannot write {}", csv.path().display()))?;
+        for (row, &end_tick) in state.qoi_rows.iter().zip(&state.row_ticks) {
+            csv.write_values(row.window, end_tick, &state.qoi_columns, &row.values)
+                .with_context(|| format!("cannot write {}", csv.path().display()))?;
         }
         summary.restarted_from = Some(state.window);
         summary.windows_completed = state.window;
@@ -790,106 +420,147 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
     }
     summary.timing.setup_seconds = started.elapsed().as_secs_f64();
     recording.wait_for_owned(&mut s, setup_timeout)?;
-    let start_tick = state.window * cfg.ticks_per_window;
+    if state.length.ticks == 0 {
+        state.length = adaptive::WindowLength::new(cfg.ticks_per_window);
+    }
+    let total_ticks = cfg.config.coupling.windows * cfg.ticks_per_window;
     recording.after_window(
         &mut s,
         &info,
         &state,
-        start_tick,
-        start_tick as f64 * tick,
+        state.tick,
+        state.tick as f64 * tick,
         true,
-        state.window == cfg.config.coupling.windows,
+        state.tick == total_ticks,
     )?;
 
     let coupling = &cfg.config.coupling;
     let step_timeout = Duration::from_secs_f64(coupling.step_timeout);
-    let mut progress = Progress::new(coupling.windows, state.window, opts.progress);
+    let mut progress = Progress::new(
+        coupling.windows,
+        state.tick / cfg.ticks_per_window,
+        opts.progress,
+    );
     let mut timing = Timing::default();
     let mut compute_wall_seconds = 0.0;
     // The implicit scheme's accepted fields into the flow of the last window (the next
     // window's first guess); `None` at the start and after a restart.
     let mut accepted: Option<Vec<RouteValues>> = None;
+    // The iteration each server's newest outputs are stamped with (a restore publishes
+    // them again as iteration 0).
+    let mut output_iteration = [0u32; 2];
     let loop_start = Instant::now();
     let index = |role: Role| role.wire() as usize;
     let mut accelerator = implicit::Accelerator::new(&coupling.implicit);
-    for window in state.window + 1..=coupling.windows {
-        let start_tick = (window - 1) * cfg.ticks_per_window;
-        let end_tick = window * cfg.ticks_per_window;
-        let cmd = StepCommand {
-            window,
-            iteration: 0,
-            start_tick,
-            end_tick,
-        };
+    let groups: Vec<Vec<Role>> = match coupling.scheme {
+        Scheme::Staggered | Scheme::Implicit => roles.iter().map(|&r| vec![r]).collect(),
+        Scheme::Parallel => vec![roles.clone()],
+    };
+    while state.tick < total_ticks {
+        let window = state.window + 1;
+        let start_tick = state.tick;
         let _span = tracing::info_span!("window", window).entered();
-        let mut results = Vec::with_capacity(2);
-        let mut diagnostics: Vec<QoiValue> = Vec::new();
-        if coupling.scheme == Scheme::Implicit {
-            let w = ImplicitWindow {
+        if cfg.adaptive.is_some() && coupling.scheme != Scheme::Implicit {
+            window::commit(&mut s, window, step_timeout)?;
+        }
+        let mut attempt = 0u32;
+        let mut first_iteration = 0u32;
+        let (stepped, end_tick) = loop {
+            let end_tick = match cfg.adaptive {
+                Some(_) => state.length.end_of(start_tick, total_ticks),
+                None => start_tick + cfg.ticks_per_window,
+            };
+            let span = window::Span {
                 window,
                 start_tick,
                 end_tick,
                 tick_seconds: tick,
                 step_timeout,
-                section: &coupling.implicit,
+                first_iteration,
             };
-            let (r, d, accepted_x) = w.run(
-                &mut s,
-                &routes,
-                &mut timing,
-                &mut compute_wall_seconds,
-                accepted.take(),
-                &mut accelerator,
-            )?;
-            results = r;
-            diagnostics = d;
-            accepted = Some(accepted_x);
-            for role in [Role::Flow, Role::Solid] {
-                state.finished[index(role)] = window;
-            }
-        } else {
-            // Staggered: feed, step and finish each server in turn (the solid gets the
-            // pressure of this window). Parallel: feed both from the last window, start both,
-            // then finish both, so both cores work at once.
-            let groups: Vec<Vec<Role>> = match coupling.scheme {
-                Scheme::Staggered | Scheme::Implicit => roles.iter().map(|&r| vec![r]).collect(),
-                Scheme::Parallel => vec![roles.clone()],
-            };
-            for group in &groups {
-                let t = Instant::now();
-                for &role in group {
-                    for route in routes.iter().filter(|r| r.to == role) {
-                        route
-                            .run(state.finished[index(route.from)], window)
-                            .with_context(|| format!("while feeding {role} for window {window}"))?;
+            let (stepped, failure) = if coupling.scheme == Scheme::Implicit {
+                match span.implicit(
+                    &mut s,
+                    &routes,
+                    &coupling.implicit,
+                    &mut timing,
+                    &mut compute_wall_seconds,
+                    accepted.as_deref(),
+                    &mut accelerator,
+                )? {
+                    window::Implicit::Converged(st) => (Some(st), None),
+                    window::Implicit::NotConverged {
+                        why,
+                        next_iteration,
+                    } => {
+                        first_iteration = next_iteration;
+                        (None, Some(why))
                     }
                 }
-                timing.mapping_seconds += t.elapsed().as_secs_f64();
-                let t = Instant::now();
-                for &role in group {
-                    s.send(role, &ToServer::Step(cmd))?;
+            } else {
+                let outputs = [0, 1].map(|r| {
+                    let iteration = if attempt == 0 { output_iteration[r] } else { 0 };
+                    (state.finished[r], iteration)
+                });
+                let st = span.explicit(
+                    &mut s,
+                    &routes,
+                    &groups,
+                    outputs,
+                    &mut timing,
+                    &mut compute_wall_seconds,
+                )?;
+                first_iteration += 1;
+                (Some(st), None)
+            };
+            let verdict = match &cfg.adaptive {
+                None => Verdict::Accept,
+                Some(a) => {
+                    let broken = stepped.as_ref().map_or(0, |st| st.broken_bonds());
+                    let v = state
+                        .length
+                        .judge(a, end_tick - start_tick, broken, failure.is_some());
+                    if let Verdict::Repeat(ticks) = v {
+                        tracing::info!(
+                            window,
+                            attempt,
+                            broken,
+                            converged = failure.is_none(),
+                            ticks,
+                            "repeating the window shorter"
+                        );
+                    }
+                    v
                 }
-                for &role in group {
-                    let msg = s.receive(
-                        role,
-                        step_timeout,
-                        &format!("stepping window {window}"),
-                        "coupling.step_timeout",
-                    )?;
-                    let result = qois_and_compute(msg, role, window)?;
-                    timing.add_step(role, t.elapsed().as_secs_f64(), result.compute_seconds);
-                    results.push((role.key(), result));
+            };
+            match (verdict, stepped, failure) {
+                (Verdict::Accept, Some(st), _) => break (st, end_tick),
+                (Verdict::Accept, None, Some(why)) => bail!(why),
+                (Verdict::Repeat(_), _, _) => {
+                    window::restore(&mut s, window, step_timeout)?;
+                    attempt += 1;
                 }
-                // The servers of a group compute at the same time: the group's wall-clock
-                // compute is its slowest server's.
-                compute_wall_seconds += results[results.len() - group.len()..]
-                    .iter()
-                    .map(|(_, r)| r.compute_seconds)
-                    .fold(0.0, f64::max);
-                for &role in group {
-                    state.finished[index(role)] = window;
-                }
+                (Verdict::Accept, None, None) => unreachable!("an attempt either steps or fails"),
             }
+        };
+        let window::Stepped {
+            results,
+            mut diagnostics,
+            accepted: accepted_x,
+            iterations,
+        } = stepped;
+        accepted = accepted_x;
+        for &role in &roles {
+            state.finished[index(role)] = window;
+            output_iteration[index(role)] = iterations[index(role)];
+        }
+        if cfg.adaptive.is_some() {
+            diagnostics.push(QoiValue::new(
+                "window",
+                "s",
+                (end_tick - start_tick) as f64 * tick,
+            ));
+            diagnostics.push(QoiValue::new("attempts", "-", f64::from(attempt + 1)));
         }
         let time = end_tick as f64 * tick;
         let mut qois: Vec<(&str, &[QoiValue])> = results
@@ -903,12 +574,14 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
         csv.write_values(window, end_tick, &columns, &values)
             .with_context(|| format!("cannot write {}", csv.path().display()))?;
         state.window = window;
+        state.tick = end_tick;
         state.qoi_columns = columns;
         state.qoi_rows.push(proto::QoiRow {
             window,
             time,
             values,
         });
+        state.row_ticks.push(end_tick);
         summary.windows_completed = window;
         summary.final_time = time;
         summary.final_qois = results
@@ -928,13 +601,16 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
             end_tick,
             time,
             false,
-            window == coupling.windows,
+            end_tick == total_ticks,
         )?;
-        progress.window_done(window, &crate::output::tick_time(end_tick, tick));
+        progress.window_done(
+            end_tick / cfg.ticks_per_window,
+            &crate::output::tick_time(end_tick, tick),
+        );
     }
     recording.finish(&mut s)?;
     if !recording.recorded(state.window) {
-        let time = (state.window * cfg.ticks_per_window) as f64 * tick;
+        let time = state.tick as f64 * tick;
         match last_window_maps(
             &opts.out_dir,
             &map_readers,
@@ -1041,11 +717,13 @@ fn restart(
             state.window
         );
     }
-    if state.window > info.windows_planned {
+    let total_ticks = info.windows_planned * s.cfg.ticks_per_window;
+    if state.tick > total_ticks || state.row_ticks.len() != state.qoi_rows.len() {
         bail!(
-            "the checkpoint is of window {}, but this run has only {} windows (`coupling.windows`)",
+            "the checkpoint is of window {} at t = {} s, beyond this run's end at {} s (`coupling.window` · `coupling.windows`)",
             state.window,
-            info.windows_planned
+            state.tick as f64 * info.tick_seconds,
+            total_ticks as f64 * info.tick_seconds
         );
     }
     for role in Role::ALL {
