@@ -286,6 +286,7 @@ impl Span {
     /// window is passed until the fields into the flow converge. `first_guess`: the last
     /// window's accepted fields (`None`: read the solid's fields as published for the
     /// last window, iteration 0).
+    #[allow(clippy::too_many_arguments)]
     pub fn implicit(
         &self,
         s: &mut Session,
