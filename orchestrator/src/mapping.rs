@@ -302,6 +302,129 @@ mod tests {
         }
     }
 
+    /// Particles at the centres of an `n × m × l` lattice over the box.
+    fn lattice_3d(b: [[f64; 2]; 3], n: [usize; 3]) -> (Vec<f64>, Vec<f64>) {
+        let h: Vec<f64> = (0..3).map(|d| (b[d][1] - b[d][0]) / n[d] as f64).collect();
+        let mut pos = Vec::new();
+        for k in 0..n[2] {
+            for j in 0..n[1] {
+                for i in 0..n[0] {
+                    for (d, idx) in [i, j, k].into_iter().enumerate() {
+                        pos.push(b[d][0] + (idx as f64 + 0.5) * h[d]);
+                    }
+                }
+            }
+        }
+        (pos, vec![h[0] * h[1] * h[2]; n[0] * n[1] * n[2]])
+    }
+
+    fn boxes() -> Vec<(CellKind, Mesh)> {
+        [CellKind::Tet4, CellKind::Hex8]
+            .into_iter()
+            .map(|kind| {
+                let mesh =
+                    generate::box_mesh([0.0, 1.0], [0.0, 0.6], [-0.2, 0.2], 5, 3, 2, kind).unwrap();
+                (kind, mesh)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn nodal_to_particles_reproduces_a_linear_field_exactly_in_3d() {
+        for (kind, mesh) in boxes() {
+            let locator = PointLocator::new(&mesh);
+            let (pos, _) = lattice_3d([[0.0, 1.0], [0.0, 0.6], [-0.2, 0.2]], [13, 7, 5]);
+            let map = NodalToParticles::build(&mesh, &locator, &pos, -99.0);
+            assert_eq!(map.outside_count(), 0, "{kind:?}");
+            let f = |p: &[f64]| 1.0 + 2.0 * p[0] - 3.0 * p[1] + 4.0 * p[2];
+            let nodal: Vec<f64> = (0..mesh.num_nodes()).map(|i| f(mesh.point(i))).collect();
+            let mapped = map.apply(&nodal);
+            for (i, p) in pos.chunks_exact(3).enumerate() {
+                assert!((mapped[i] - f(p)).abs() < 1e-12, "{kind:?} particle {i}");
+            }
+        }
+    }
+
+    #[test]
+    fn nodal_interpolation_converges_at_second_order_for_every_element_kind() {
+        // A smooth field sampled at the nodes and interpolated to the particles: the
+        // largest error falls by about 4 when the cells halve (P1 / Q1 interpolation).
+        let f = |p: &[f64]| {
+            (2.0 * p[0]).sin() * (1.0 + p[1] * p[1]) + p.get(2).map_or(0.0, |z| z.cos())
+        };
+        let error = |mesh: &Mesh, pos: &[f64]| -> f64 {
+            let locator = PointLocator::new(mesh);
+            let map = NodalToParticles::build(mesh, &locator, pos, f64::NAN);
+            let nodal: Vec<f64> = (0..mesh.num_nodes()).map(|i| f(mesh.point(i))).collect();
+            let mapped = map.apply(&nodal);
+            pos.chunks_exact(mesh.dim)
+                .zip(&mapped)
+                .map(|(p, v)| (v - f(p)).abs())
+                .fold(0.0, f64::max)
+        };
+        for kind in [CellKind::Tri3, CellKind::Quad4] {
+            let (pos, _) = lattice([0.0, 1.0], [0.0, 1.0], 37, 37);
+            let e: Vec<f64> = [4, 8]
+                .iter()
+                .map(|&n| {
+                    error(
+                        &generate::rectangle([0.0, 1.0], [0.0, 1.0], n, n, kind).unwrap(),
+                        &pos,
+                    )
+                })
+                .collect();
+            let rate = (e[0] / e[1]).log2();
+            assert!((1.7..2.4).contains(&rate), "{kind:?}: {e:?}, rate {rate}");
+        }
+        for kind in [CellKind::Tet4, CellKind::Hex8] {
+            let (pos, _) = lattice_3d([[0.0, 1.0], [0.0, 1.0], [0.0, 1.0]], [17, 17, 17]);
+            let e: Vec<f64> = [3, 6]
+                .iter()
+                .map(|&n| {
+                    let mesh =
+                        generate::box_mesh([0.0, 1.0], [0.0, 1.0], [0.0, 1.0], n, n, n, kind)
+                            .unwrap();
+                    error(&mesh, &pos)
+                })
+                .collect();
+            let rate = (e[0] / e[1]).log2();
+            assert!((1.6..2.5).contains(&rate), "{kind:?}: {e:?}, rate {rate}");
+        }
+    }
+
+    #[test]
+    fn particles_to_cells_conserves_the_integral_in_3d() {
+        for (kind, mesh) in boxes() {
+            let locator = PointLocator::new(&mesh);
+            // 4 × 4 × 4 particles per hexahedron.
+            let (pos, vol) = lattice_3d([[0.0, 1.0], [0.0, 0.6], [-0.2, 0.2]], [20, 12, 8]);
+            let map = CellsFromParticles::build(&mesh, &locator, &pos, &vol).unwrap();
+            assert_eq!(map.targets(), mesh.num_cells());
+            let constant = map.apply(&vec![0.37; vol.len()]);
+            assert!(
+                constant.iter().all(|v| (v - 0.37).abs() < 1e-15),
+                "{kind:?}"
+            );
+            let field: Vec<f64> = pos
+                .chunks_exact(3)
+                .map(|p| (7.0 * p[0]).sin() + p[1] * p[2])
+                .collect();
+            let cells = map.apply(&field);
+            let particle_integral: f64 = field.iter().zip(&vol).map(|(f, v)| f * v).sum();
+            let cell_integral: f64 = cells
+                .iter()
+                .zip(map.covered_volume())
+                .map(|(f, v)| f * v)
+                .sum();
+            assert!(
+                (particle_integral - cell_integral).abs() < 1e-14,
+                "{kind:?}"
+            );
+            let covered: f64 = map.covered_volume().iter().sum();
+            assert!((covered - mesh.total_volume()).abs() < 1e-12, "{kind:?}");
+        }
+    }
+
     #[test]
     fn particles_outside_the_mesh_take_the_outside_value() {
         let mesh = generate::rectangle([0.0, 1.0], [0.0, 1.0], 2, 2, CellKind::Quad4).unwrap();
