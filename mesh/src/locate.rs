@@ -166,6 +166,19 @@ impl PointLocator {
     /// Reference coordinates of `p` in cell `c` if `p` is inside (within tolerance).
     fn reference_coords(&self, c: usize, p: &[f64]) -> Option<[f64; 3]> {
         let x = self.coords(c);
+        // A point outside the cell's bounding box (enlarged by the tolerance) is not in
+        // the cell: skip the inverse map (most candidates of a bucket are such cells).
+        let npc = self.kind.nodes_per_cell();
+        for d in 0..self.dim {
+            let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+            for k in 0..npc {
+                lo = lo.min(x[k * self.dim + d]);
+                hi = hi.max(x[k * self.dim + d]);
+            }
+            if p[d] < lo - self.tol || p[d] > hi + self.tol {
+                return None;
+            }
+        }
         match self.kind {
             CellKind::Tri3 => {
                 // Affine map: x = x0 + J ξ, the columns of J the edges from node 0.

@@ -11,6 +11,7 @@
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use mesh::{Mesh, PointLocator};
 use proto::CellReduction;
+use rayon::prelude::*;
 
 /// Errors building a mapping.
 #[derive(Debug, thiserror::Error)]
@@ -77,6 +78,9 @@ impl SparseRows {
 }
 
 /// FE nodal field → particles (shape-function interpolation).
+/// Points per rayon task at least when locating particles.
+const LOCATE_CHUNK: usize = 4096;
+
 #[derive(Debug, Clone)]
 pub struct NodalToParticles {
     rows: SparseRows,
@@ -94,10 +98,16 @@ impl NodalToParticles {
         outside_value: f64,
     ) -> Self {
         let dim = mesh.dim;
+        // Point location is the cost: in parallel, in particle order.
+        let located: Vec<Option<(usize, Vec<(u32, f64)>)>> = positions
+            .par_chunks_exact(dim)
+            .with_min_len(LOCATE_CHUNK)
+            .map(|p| locator.interpolation_weights(p))
+            .collect();
         let mut rows = SparseRows::new();
         let mut outside = 0;
-        for p in positions.chunks_exact(dim) {
-            match locator.interpolation_weights(p) {
+        for l in located {
+            match l {
                 Some((_, weights)) => rows.push_row(weights),
                 None => {
                     outside += 1;
@@ -156,13 +166,32 @@ impl CellsFromParticles {
             return Err(MappingError::NoParticles);
         }
         let cells = mesh.num_cells();
-        let mut members: Vec<Vec<u32>> = vec![Vec::new(); cells];
-        for (i, p) in positions.chunks_exact(dim).enumerate() {
-            if let Some((c, _)) = locator.locate(p) {
-                members[c].push(i as u32);
+        // The cell of each particle (in parallel), then the particles of each cell in
+        // ascending order (a counting sort).
+        let cell_of: Vec<u32> = positions
+            .par_chunks_exact(dim)
+            .with_min_len(LOCATE_CHUNK)
+            .map(|p| locator.locate(p).map_or(u32::MAX, |(c, _)| c as u32))
+            .collect();
+        let mut start = vec![0usize; cells + 1];
+        for &c in &cell_of {
+            if c != u32::MAX {
+                start[c as usize + 1] += 1;
             }
         }
-        let empty: Vec<usize> = (0..cells).filter(|c| members[*c].is_empty()).collect();
+        for c in 0..cells {
+            start[c + 1] += start[c];
+        }
+        let mut fill = start.clone();
+        let mut member = vec![0u32; start[cells]];
+        for (i, &c) in cell_of.iter().enumerate() {
+            if c != u32::MAX {
+                member[fill[c as usize]] = i as u32;
+                fill[c as usize] += 1;
+            }
+        }
+        let members = |c: usize| &member[start[c]..start[c + 1]];
+        let empty: Vec<usize> = (0..cells).filter(|c| members(*c).is_empty()).collect();
         let nearest = nearest_particles(
             positions,
             dim,
@@ -178,14 +207,14 @@ impl CellsFromParticles {
         let mut rows = SparseRows::new();
         let mut covered_volume = vec![0.0; cells];
         for c in 0..cells {
-            if members[c].is_empty() {
+            if members(c).is_empty() {
                 rows.push_row([(nearest_of[c], 1.0)]);
                 continue;
             }
-            let total: f64 = members[c].iter().map(|p| volumes[*p as usize]).sum();
+            let total: f64 = members(c).iter().map(|p| volumes[*p as usize]).sum();
             covered_volume[c] = total;
             rows.push_row(
-                members[c]
+                members(c)
                     .iter()
                     .map(|p| (*p, volumes[*p as usize] / total)),
             );
