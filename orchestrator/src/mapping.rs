@@ -99,16 +99,16 @@ impl NodalToParticles {
     ) -> Self {
         let dim = mesh.dim;
         // Point location is the cost: in parallel, in particle order.
-        let located: Vec<Option<(usize, Vec<(u32, f64)>)>> = positions
+        let located: Vec<Option<Vec<(u32, f64)>>> = positions
             .par_chunks_exact(dim)
             .with_min_len(LOCATE_CHUNK)
-            .map(|p| locator.interpolation_weights(p))
+            .map(|p| locator.interpolation_weights(p).map(|(_, w)| w))
             .collect();
         let mut rows = SparseRows::new();
         let mut outside = 0;
         for l in located {
             match l {
-                Some((_, weights)) => rows.push_row(weights),
+                Some(weights) => rows.push_row(weights),
                 None => {
                     outside += 1;
                     rows.push_row([]);
