@@ -121,17 +121,22 @@ const NESTED_DISSECTION_MIN_N: usize = 20_000;
 fn symbolic_cholesky_least_fill(
     pattern: &SymbolicSparseColMat<usize>,
 ) -> Result<SymbolicCholesky<usize>, faer::sparse::FaerError> {
-    let amd = factorize_symbolic_cholesky(
-        pattern.as_ref(),
-        Side::Lower,
-        Default::default(),
-        Default::default(),
-    )?;
+    let amd = || {
+        factorize_symbolic_cholesky(
+            pattern.as_ref(),
+            Side::Lower,
+            Default::default(),
+            Default::default(),
+        )
+    };
     let n = pattern.nrows();
     if n < NESTED_DISSECTION_MIN_N {
-        return Ok(amd);
+        return amd();
     }
-    let Some((perm, iperm)) = nested_dissection(pattern) else {
+    // Both orderings at once (the choice between them does not depend on the order).
+    let (amd, nd_order) = rayon::join(amd, || nested_dissection(pattern));
+    let amd = amd?;
+    let Some((perm, iperm)) = nd_order else {
         return Ok(amd);
     };
     let nd = factorize_symbolic_cholesky(

@@ -628,18 +628,38 @@ fn validate(path: &Path, config: RunConfig, beside: &Path) -> Result<ValidatedCo
     }
     let base = path.parent().unwrap_or(Path::new("."));
     let limit = Duration::from_secs_f64(config.coupling.setup_timeout);
+    let executables = roles
+        .iter()
+        .map(|&role| {
+            let process = match role {
+                Role::Flow => &config.servers.flow,
+                Role::Solid => &config.servers.solid,
+            };
+            resolve_executable(base, beside, role, process)
+        })
+        .collect::<Result<Vec<_>, String>>()?;
+    // Both servers judge their tables at once (each builds its model to do so); a
+    // refusal is reported in role order, whichever finished first.
+    let checks: Vec<Result<CheckReport, String>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = roles
+            .iter()
+            .zip(&executables)
+            .map(|(&role, exe)| scope.spawn(move || server_check(role, exe, path, limit)))
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| {
+                h.join()
+                    .unwrap_or_else(|_| Err("a server check panicked".into()))
+            })
+            .collect()
+    });
     let mut servers = Vec::new();
-    for role in roles {
-        let process = match role {
-            Role::Flow => &config.servers.flow,
-            Role::Solid => &config.servers.solid,
-        };
-        let executable = resolve_executable(base, beside, role, process)?;
-        let check = server_check(role, &executable, path, limit)?;
+    for ((role, executable), check) in roles.iter().zip(executables).zip(checks) {
         servers.push(CheckedServer {
-            role,
+            role: *role,
             executable,
-            check,
+            check: check?,
         });
     }
     // The plan as the checked builds describe it (the handshake checks it again).
