@@ -171,14 +171,15 @@ fn run(name: &str, config_text: &str, dir: &Path) -> Result<(serde_json::Value, 
     let out = dir.join(name);
     let t = Instant::now();
     let status = Command::new(orchestrator_exe())
-        .arg("--no-progress")
         .arg("run")
+        .arg("--no-progress")
         .arg(&config)
         .arg("--out")
         .arg(&out)
         .arg("--run-id")
         .arg(format!("bench-{name}-{}", std::process::id()))
         .env("RUST_LOG", "error")
+        .stdout(std::process::Stdio::null())
         .status();
     let wall = t.elapsed().as_secs_f64();
     let _ = std::fs::remove_file(&config);

@@ -608,6 +608,8 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
             &crate::output::tick_time(end_tick, tick),
         );
     }
+    // The coupling loop ends with its last window (the end-of-run maps below are plots).
+    timing.coupling_seconds = loop_start.elapsed().as_secs_f64();
     recording.finish(&mut s)?;
     if !recording.recorded(state.window) {
         let time = state.tick as f64 * tick;
@@ -631,7 +633,6 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
         waiting_seconds: recording.waiting_seconds,
     });
     progress.finish();
-    timing.coupling_seconds = loop_start.elapsed().as_secs_f64();
     timing.setup_seconds = summary.timing.setup_seconds;
     timing.exchange_seconds = timing.coupling_seconds - compute_wall_seconds;
     summary.timing = timing;
