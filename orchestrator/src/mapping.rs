@@ -424,34 +424,45 @@ mod tests {
     #[test]
     fn particles_to_cells_conserves_the_integral_in_3d() {
         for (kind, mesh) in boxes() {
-            let locator = PointLocator::new(&mesh);
             // 4 × 4 × 4 particles per hexahedron.
             let (pos, vol) = lattice_3d([[0.0, 1.0], [0.0, 0.6], [-0.2, 0.2]], [20, 12, 8]);
-            let map = CellsFromParticles::build(&mesh, &locator, &pos, &vol).unwrap();
-            assert_eq!(map.targets(), mesh.num_cells());
-            let constant = map.apply(&vec![0.37; vol.len()]);
-            assert!(
-                constant.iter().all(|v| (v - 0.37).abs() < 1e-15),
-                "{kind:?}"
-            );
-            let field: Vec<f64> = pos
-                .chunks_exact(3)
-                .map(|p| (7.0 * p[0]).sin() + p[1] * p[2])
-                .collect();
-            let cells = map.apply(&field);
-            let particle_integral: f64 = field.iter().zip(&vol).map(|(f, v)| f * v).sum();
-            let cell_integral: f64 = cells
-                .iter()
-                .zip(map.covered_volume())
-                .map(|(f, v)| f * v)
-                .sum();
-            assert!(
-                (particle_integral - cell_integral).abs() < 1e-14,
-                "{kind:?}"
-            );
+            let map = check_conservation(&mesh, &pos, &vol, |p| (7.0 * p[0]).sin() + p[1] * p[2]);
             let covered: f64 = map.covered_volume().iter().sum();
             assert!((covered - mesh.total_volume()).abs() < 1e-12, "{kind:?}");
         }
+    }
+
+    /// Builds the particles → cells map of `mesh` and checks that it keeps a constant and
+    /// conserves the integral of `f`: Σ f_p V_p over the particles equals Σ f_c V_c over the
+    /// cells, V_c the particle volume in each cell. Returns the map.
+    fn check_conservation(
+        mesh: &Mesh,
+        pos: &[f64],
+        vol: &[f64],
+        f: impl Fn(&[f64]) -> f64,
+    ) -> CellsFromParticles {
+        let kind = mesh.kind;
+        let locator = PointLocator::new(mesh);
+        let map = CellsFromParticles::build(mesh, &locator, pos, vol).unwrap();
+        assert_eq!(map.targets(), mesh.num_cells());
+        let constant = map.apply(&vec![0.37; vol.len()]);
+        assert!(
+            constant.iter().all(|v| (v - 0.37).abs() < 1e-15),
+            "{kind:?}"
+        );
+        let field: Vec<f64> = pos.chunks_exact(mesh.dim).map(f).collect();
+        let cells = map.apply(&field);
+        let particle_integral: f64 = field.iter().zip(vol).map(|(f, v)| f * v).sum();
+        let cell_integral: f64 = cells
+            .iter()
+            .zip(map.covered_volume())
+            .map(|(f, v)| f * v)
+            .sum();
+        assert!(
+            (particle_integral - cell_integral).abs() < 1e-14,
+            "{kind:?}"
+        );
+        map
     }
 
     #[test]
@@ -470,37 +481,18 @@ mod tests {
         for kind in [CellKind::Tri3, CellKind::Quad4] {
             // 4x4 particles per quad: particles nest in the cells of a 5x3 mesh.
             let mesh = generate::rectangle([0.0, 1.0], [0.0, 0.6], 5, 3, kind).unwrap();
-            let locator = PointLocator::new(&mesh);
             let (pos, vol) = lattice([0.0, 1.0], [0.0, 0.6], 20, 12);
-            let map = CellsFromParticles::build(&mesh, &locator, &pos, &vol).unwrap();
-            assert_eq!(map.targets(), mesh.num_cells());
-            let constant = map.apply(&vec![0.37; vol.len()]);
-            assert!(
-                constant.iter().all(|v| (v - 0.37).abs() < 1e-15),
-                "{kind:?}"
-            );
-            // A varying field: the volume integral over the particles equals the
-            // integral of the cell field weighted by the particle volume in each cell.
-            let field: Vec<f64> = pos
-                .chunks_exact(2)
-                .map(|p| (7.0 * p[0]).sin() + p[1] * p[1])
-                .collect();
-            let cells = map.apply(&field);
-            let particle_integral: f64 = field.iter().zip(&vol).map(|(f, v)| f * v).sum();
-            let cell_integral: f64 = cells
-                .iter()
-                .zip(map.covered_volume())
-                .map(|(f, v)| f * v)
-                .sum();
-            assert!(
-                (particle_integral - cell_integral).abs() < 1e-14,
-                "{kind:?}"
-            );
+            let f = |p: &[f64]| (7.0 * p[0]).sin() + p[1] * p[1];
+            let map = check_conservation(&mesh, &pos, &vol, f);
             if kind == CellKind::Quad4 {
-                // Particles tile each quad, so the covered volume is the cell volume.
+                // Particles tile each quad, so the covered volume is the cell volume and
+                // the FE integral of the cell field is the particles' integral.
                 for c in 0..mesh.num_cells() {
                     assert!((map.covered_volume()[c] - mesh.cell_volume(c)).abs() < 1e-14);
                 }
+                let field: Vec<f64> = pos.chunks_exact(2).map(f).collect();
+                let cells = map.apply(&field);
+                let particle_integral: f64 = field.iter().zip(&vol).map(|(f, v)| f * v).sum();
                 let fe_integral: f64 = (0..mesh.num_cells())
                     .map(|c| cells[c] * mesh.cell_volume(c))
                     .sum();
