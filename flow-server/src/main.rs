@@ -28,13 +28,31 @@ fn named(e: FlowError) -> String {
     }
 }
 
-/// Parses, validates and builds the model of the `[flow]` table.
-fn build(table: &ServerTable) -> Result<FlowModel, String> {
+/// Parses and validates the `[flow]` table and loads its mesh.
+fn parse(table: &ServerTable) -> Result<(FlowConfig, mesh::Mesh), String> {
     let cfg: FlowConfig = table.parse("flow")?;
     cfg.validate().map_err(|e| e.within("flow").to_string())?;
     let mesh = mesh::io::load(&cfg.mesh, table.base_dir)
         .map_err(|e| format!("`flow.{}`: {e}", cfg.mesh.source_key()))?;
+    Ok((cfg, mesh))
+}
+
+/// Parses, validates and builds the model of the `[flow]` table.
+fn build(table: &ServerTable) -> Result<FlowModel, String> {
+    let (cfg, mesh) = parse(table)?;
     FlowModel::new(&cfg, mesh).map_err(named)
+}
+
+/// What a run's discretization announces: the mesh and the fields on it.
+fn built(mesh: &mesh::Mesh) -> Built {
+    Built {
+        geometry: Geometry::Mesh(mesh::wire::to_geometry(mesh)),
+        outputs: vec![
+            field_spec(FieldId::Pressure, mesh.num_nodes(), 1),
+            field_spec(FieldId::Temperature, mesh.num_nodes(), 1),
+        ],
+        derived: Vec::new(),
+    }
 }
 
 impl Solver for FlowSolver {
@@ -57,17 +75,15 @@ impl Solver for FlowSolver {
             proto::CAPABILITY_RECORD.to_string(),
         ]
     }
+    fn check(&mut self, table: &ServerTable) -> Result<Built, String> {
+        let (cfg, mesh) = parse(table)?;
+        let mesh = FlowModel::check(&cfg, mesh).map_err(named)?;
+        Ok(built(&mesh))
+    }
     fn setup(&mut self, table: &ServerTable) -> Result<Built, String> {
         let model = build(table)?;
         let mesh = model.mesh();
-        let built = Built {
-            geometry: Geometry::Mesh(mesh::wire::to_geometry(mesh)),
-            outputs: vec![
-                field_spec(FieldId::Pressure, mesh.num_nodes(), 1),
-                field_spec(FieldId::Temperature, mesh.num_nodes(), 1),
-            ],
-            derived: Vec::new(),
-        };
+        let built = built(mesh);
         tracing::info!(
             nodes = mesh.num_nodes(),
             cells = mesh.num_cells(),

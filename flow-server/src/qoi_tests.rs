@@ -503,9 +503,18 @@ fn mesh_dependent_probe_problems_are_config_errors_at_construction() {
     let regions = mesh.cell_regions.clone();
     let names = vec!["lower".into(), "upper".into(), "empty".into()];
     let mesh = mesh.with_regions(regions, names).unwrap();
-    let e = key_of(FlowModel::new(&c, mesh));
+    let e = key_of(FlowModel::new(&c, mesh.clone()));
     assert_eq!(e.key, "qoi[0].region");
     assert!(e.reason.contains("has no cells"), "{e}");
+    // `check` (no factorisation) refuses the same, and accepts what `new` accepts.
+    match FlowModel::check(&c, mesh) {
+        Err(FlowError::Config(e)) => assert_eq!(e.key, "qoi[0].region"),
+        other => panic!("expected a config error, got {other:?}"),
+    }
+    let good = cfg(region("p", "pressure", "max", Some("upper")));
+    let mesh = good.mesh.generate().unwrap();
+    let nodes = mesh.num_nodes();
+    assert_eq!(FlowModel::check(&good, mesh).unwrap().num_nodes(), nodes);
 }
 
 #[test]

@@ -92,6 +92,12 @@ pub trait Solver {
     /// name the full key (`` `flow.rock.permeability`: must be positive ``). `check` mode
     /// calls this too, so everything a run would refuse at setup is refused by `check`.
     fn setup(&mut self, table: &ServerTable) -> Result<Built, String>;
+    /// What `SERVER check CONFIG` runs: refuses everything [`Solver::setup`] refuses and
+    /// describes the same discretization, but may skip work that cannot fail on a valid
+    /// table (the flow skips its factorisation's ordering). Default: `setup`.
+    fn check(&mut self, table: &ServerTable) -> Result<Built, String> {
+        self.setup(table)
+    }
     /// Advances over `[t_start, t_end]` (s) with this window's input fields, one per
     /// [`Solver::inputs`] entry: `None` for a field the run does not feed (no partner
     /// server gives it), which the solver then holds at its initial value.
@@ -565,7 +571,7 @@ fn check<S: Solver>(
     let table_text = toml::to_string(table).map_err(|e| format!("{file}: `{key}`: {e}"))?;
     let base_dir = config.parent().unwrap_or(Path::new("."));
     let built = solver
-        .setup(&ServerTable {
+        .check(&ServerTable {
             toml: &table_text,
             config_file: config,
             base_dir,

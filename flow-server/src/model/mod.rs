@@ -186,6 +186,17 @@ impl FlowModel {
     /// constant), is a [`FlowError::Config`] whose key is relative to the `[flow]` table.
     /// Reads no file: the caller builds the mesh (`MeshSpec::generate`, `mesh::io::load`).
     pub fn new(cfg: &FlowConfig, mesh: Mesh) -> Result<FlowModel, FlowError> {
+        Self::build(cfg, mesh, true)
+    }
+
+    /// Everything [`FlowModel::new`] checks, without the fill-reducing ordering and the
+    /// symbolic factorisation (what `flow-server check` needs: they cannot fail on a valid
+    /// table, and on a 10^6-node mesh they are most of the set-up). Gives the mesh back.
+    pub fn check(cfg: &FlowConfig, mesh: Mesh) -> Result<Mesh, FlowError> {
+        Ok(Self::build(cfg, mesh, false)?.mesh)
+    }
+
+    fn build(cfg: &FlowConfig, mesh: Mesh, factorise: bool) -> Result<FlowModel, FlowError> {
         cfg.validate()?;
         cfg.check_against_mesh(&mesh)?;
         let qois = qoi::plan(&mesh, &cfg.qoi)?;
@@ -388,7 +399,7 @@ impl FlowModel {
         };
         let reduced = Reduced::new(&pattern, &is_dirichlet);
         let n_free = reduced.free_nodes.len();
-        let solver = if n_free > 0 && coupled.is_none() {
+        let solver = if factorise && n_free > 0 && coupled.is_none() {
             Some(CholeskySolver::new(
                 n_free,
                 reduced.col_ptr.clone(),
