@@ -14,9 +14,10 @@
 //!    of the wall time, from `summary.json` (`timing.exchange_seconds`: the coupling
 //!    loop's wall time minus the servers' compute; it holds the messages, the maps,
 //!    commits and restores).
-//! 3. **Schemes**: the caprock example (and a variant whose flow mesh is 10 times finer
-//!    in each direction, so both servers work) under `staggered` and `parallel`, wall
-//!    time of the coupling loop.
+//! 3. **Schemes**: the caprock example, a variant whose flow mesh is 10 times finer in
+//!    each direction, and a balanced variant (solid at twice the spacing, flow on 600 ×
+//!    300 cells: about the same work each), under `staggered` and `parallel`, wall time
+//!    of the coupling loop; the balanced one also with one rayon thread per server.
 //! 4. **Set-up at scale**: the caprock plate with a 1000 × 1000 FE mesh (1.0e6 nodes)
 //!    and a 1600 × 800 lattice (1.28e6 particles): `orchestrator check` (both servers
 //!    build their models to judge their tables) and the run's set-up until its first
@@ -164,13 +165,27 @@ fn workspace() -> PathBuf {
 /// Runs `config_text` (written beside the configs so relative paths hold) and returns
 /// its summary.json and wall time.
 fn run(name: &str, config_text: &str, dir: &Path) -> Result<(serde_json::Value, f64)> {
+    run_with(name, config_text, dir, None)
+}
+
+/// [`run`] with `threads` rayon threads in each server (`None`: their default).
+fn run_with(
+    name: &str,
+    config_text: &str,
+    dir: &Path,
+    threads: Option<usize>,
+) -> Result<(serde_json::Value, f64)> {
     let config = workspace()
         .join("configs")
         .join(format!(".bench-{name}.toml"));
     std::fs::write(&config, config_text)?;
     let out = dir.join(name);
     let t = Instant::now();
-    let status = Command::new(orchestrator_exe())
+    let mut cmd = Command::new(orchestrator_exe());
+    if let Some(n) = threads {
+        cmd.env("RAYON_NUM_THREADS", n.to_string());
+    }
+    let status = cmd
         .arg("run")
         .arg("--no-progress")
         .arg(&config)
@@ -233,16 +248,31 @@ fn caprock() -> Result<String> {
 
 fn schemes(dir: &Path) -> Result<()> {
     println!("\n## Schemes: staggered against parallel (wall time of the coupling loop)\n");
-    println!("| case | flow compute s | solid compute s | staggered s | parallel s | parallel / staggered |");
-    println!("|---|---:|---:|---:|---:|---:|");
+    println!(
+        "Threads: each server's rayon threads (`RAYON_NUM_THREADS`; default: one per core).\n"
+    );
+    println!("| case | threads per server | flow compute s | solid compute s | staggered s | parallel s | parallel / staggered |");
+    println!("|---|---:|---:|---:|---:|---:|---:|");
     let base = caprock()?;
     let fine = base.replace("nx = 40\nny = 20", "nx = 400\nny = 200");
-    for (name, text) in [("caprock", base), ("caprock-fine-flow", fine)] {
+    // Both servers with about the same work: the solid at twice the spacing, the flow
+    // on a 600 x 300 mesh.
+    let balanced = base
+        .replace("nx = 40\nny = 20", "nx = 600\nny = 300")
+        .replace("spacing = 1.0e-3 ", "spacing = 2.0e-3 ")
+        .replace("horizon = 3.015e-3 ", "horizon = 6.03e-3 ");
+    for (name, text, threads) in [
+        ("caprock", &base, None),
+        ("caprock-fine-flow", &fine, None),
+        ("balanced", &balanced, None),
+        ("balanced", &balanced, Some(1)),
+    ] {
         let mut walls = Vec::new();
         let mut computes = (0.0, 0.0);
         for scheme in ["staggered", "parallel"] {
             let t = text.replace("scheme = \"staggered\"", &format!("scheme = \"{scheme}\""));
-            let (s, _) = run(&format!("{name}-{scheme}"), &t, dir)?;
+            let label = format!("{name}-{scheme}-{}", threads.unwrap_or(0));
+            let (s, _) = run_with(&label, &t, dir, threads)?;
             walls.push(timing(&s, "coupling_seconds"));
             computes = (
                 timing(&s, "flow_compute_seconds"),
@@ -250,7 +280,8 @@ fn schemes(dir: &Path) -> Result<()> {
             );
         }
         println!(
-            "| {name} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} |",
+            "| {name} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} |",
+            threads.map_or("default".to_string(), |t| t.to_string()),
             computes.0,
             computes.1,
             walls[0],
