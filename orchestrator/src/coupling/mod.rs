@@ -446,9 +446,9 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
     // The implicit scheme's accepted fields into the flow of the last window (the next
     // window's first guess); `None` at the start and after a restart.
     let mut accepted: Option<Vec<RouteValues>> = None;
-    // The iteration each server's newest outputs are stamped with (a restore publishes
+    // The iteration the servers' newest outputs are stamped with (a restore publishes
     // them again as iteration 0).
-    let mut output_iteration = [0u32; 2];
+    let mut output_iteration = 0u32;
     let loop_start = Instant::now();
     let index = |role: Role| role.wire() as usize;
     let mut accelerator = implicit::Accelerator::new(&coupling.implicit);
@@ -498,10 +498,8 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
                     }
                 }
             } else {
-                let outputs = [0, 1].map(|r| {
-                    let iteration = if attempt == 0 { output_iteration[r] } else { 0 };
-                    (state.finished[r], iteration)
-                });
+                let iteration = if attempt == 0 { output_iteration } else { 0 };
+                let outputs = state.finished.map(|w| (w, iteration));
                 let st = span.explicit(
                     &mut s,
                     &routes,
@@ -547,12 +545,12 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
             results,
             mut diagnostics,
             accepted: accepted_x,
-            iterations,
+            iteration,
         } = stepped;
         accepted = accepted_x;
+        output_iteration = iteration;
         for &role in &roles {
             state.finished[index(role)] = window;
-            output_iteration[index(role)] = iterations[index(role)];
         }
         if cfg.adaptive.is_some() {
             diagnostics.push(QoiValue::new(

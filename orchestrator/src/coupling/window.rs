@@ -104,12 +104,12 @@ pub(super) struct Span {
 
 /// A finished attempt: the servers' results (of the last pass), the scheme's diagnostics
 /// (`coupling.*` QoIs), the implicit scheme's accepted fields into the flow, and the
-/// iteration each server's outputs are stamped with, by [`Role::wire`].
+/// iteration the servers' outputs are stamped with (the same for both).
 pub(super) struct Stepped {
     pub results: Vec<(&'static str, StepResult)>,
     pub diagnostics: Vec<QoiValue>,
     pub accepted: Option<Vec<RouteValues>>,
-    pub iterations: [u32; 2],
+    pub iteration: u32,
 }
 
 impl Stepped {
@@ -210,15 +210,24 @@ impl Span {
         let t = Instant::now();
         s.send(role, &ToServer::Step(self.command(iteration)))?;
         let window = self.window;
-        let msg = s.receive(
-            role,
-            self.step_timeout,
-            &format!("stepping window {window} (iteration {iteration})"),
-            "coupling.step_timeout",
-        )?;
-        let result = qois_and_compute(msg, role, window)?;
-        timing.add_step(role, t.elapsed().as_secs_f64(), result.compute_seconds);
+        let doing = format!("stepping window {window} (iteration {iteration})");
+        let result = self.finish(s, role, &doing, t, timing)?;
         *compute_wall += result.compute_seconds;
+        Ok(result)
+    }
+
+    /// Waits for `role`'s answer to the step sent at `sent` and books its times.
+    fn finish(
+        &self,
+        s: &mut Session,
+        role: Role,
+        doing: &str,
+        sent: Instant,
+        timing: &mut Timing,
+    ) -> Result<StepResult> {
+        let msg = s.receive(role, self.step_timeout, doing, "coupling.step_timeout")?;
+        let result = qois_and_compute(msg, role, self.window)?;
+        timing.add_step(role, sent.elapsed().as_secs_f64(), result.compute_seconds);
         Ok(result)
     }
 
@@ -253,15 +262,9 @@ impl Span {
             for &role in group {
                 s.send(role, &ToServer::Step(self.command(it)))?;
             }
+            let doing = format!("stepping window {window}");
             for &role in group {
-                let msg = s.receive(
-                    role,
-                    self.step_timeout,
-                    &format!("stepping window {window}"),
-                    "coupling.step_timeout",
-                )?;
-                let result = qois_and_compute(msg, role, window)?;
-                timing.add_step(role, t.elapsed().as_secs_f64(), result.compute_seconds);
+                let result = self.finish(s, role, &doing, t, timing)?;
                 results.push((role.key(), result));
             }
             // The servers of a group compute at the same time: the group's wall-clock
@@ -278,7 +281,7 @@ impl Span {
             results,
             diagnostics: Vec::new(),
             accepted: None,
-            iterations: [it, it],
+            iteration: it,
         })
     }
 
@@ -357,7 +360,7 @@ impl Span {
                     results: vec![(Role::Flow.key(), flow), (Role::Solid.key(), solid)],
                     diagnostics,
                     accepted: Some(new),
-                    iterations: [it, it],
+                    iteration: it,
                 }));
             }
             let new: Vec<Vec<f64>> = new.into_iter().map(|(v, _, _)| v).collect();
