@@ -82,6 +82,13 @@ struct Layout {
     regular_share: f64,
     bonds_per_slot: f64,
     bond_store_bytes_per_particle: f64,
+    /// Share of the regular slots whose lanes share their corrected weights (0 without
+    /// the correction).
+    #[serde(default)]
+    uniform_slot_share: f64,
+    /// Distinct weight sets of those slots.
+    #[serde(default)]
+    uniform_weight_sets: usize,
 }
 
 impl Run {
@@ -115,6 +122,12 @@ fn single(n: usize, steps: usize, corr: &str) -> Result<()> {
             regular_share: b.bonds_in_regular_slots() as f64 / b.num_directed() as f64,
             bonds_per_slot: b.num_directed() as f64 / (reg + irr) as f64,
             bond_store_bytes_per_particle: b.heap_bytes() as f64 / b.num_particles() as f64,
+            uniform_slot_share: model
+                .correction()
+                .map_or(0.0, |c| c.weights.uniform_slots().uniform_share()),
+            uniform_weight_sets: model
+                .correction()
+                .map_or(0, |c| c.weights.uniform_slots().distinct()),
         }
     };
     let t = Instant::now();
@@ -299,7 +312,19 @@ fn main() -> Result<()> {
                 .find(|(c, th, _)| c == code && *th == t)
                 .map(|(_, th, r)| r.bond_updates_per_second() / *th as f64)
         };
-        if let Some(l) = rows.iter().find_map(|(_, _, r)| r.layout) {
+        if let Some(mut l) = rows.iter().find_map(|(_, _, r)| r.layout) {
+            // The uniform slots exist only in the corrected runs.
+            l.uniform_slot_share = rows
+                .iter()
+                .filter_map(|(_, _, r)| r.layout)
+                .map(|r| r.uniform_slot_share)
+                .fold(0.0, f64::max);
+            l.uniform_weight_sets = rows
+                .iter()
+                .filter_map(|(_, _, r)| r.layout)
+                .map(|r| r.uniform_weight_sets)
+                .max()
+                .unwrap_or(0);
             layouts.push((n, l));
         }
         for corr in &args.corrections {
@@ -340,10 +365,12 @@ fn main() -> Result<()> {
     println!("{table}");
     for (n, l) in layouts {
         println!(
-            "n={n}: {:.1} % of our bonds in regular slots, {:.2} bonds per slot, bond store {:.0} B/particle",
+            "n={n}: {:.1} % of our bonds in regular slots, {:.2} bonds per slot, bond store {:.0} B/particle, {:.1} % of the regular slots uniform under the correction ({} weight sets)",
             100.0 * l.regular_share,
             l.bonds_per_slot,
-            l.bond_store_bytes_per_particle
+            l.bond_store_bytes_per_particle,
+            100.0 * l.uniform_slot_share,
+            l.uniform_weight_sets
         );
     }
     for (n, corr, r, rc) in ratios {

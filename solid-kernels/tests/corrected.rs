@@ -111,3 +111,163 @@ fn lane_loops_give_the_bits_of_the_scalar_loops() {
     }
     each_weight_case!(check);
 }
+
+/// The weights of the uniform-slot test: in the lattice part one set per parity of the
+/// row (so a slot's two ends may differ, and rows repeat), each field moved by a few ulps per particle as rounding
+/// does; random ones in the jittered part.
+fn near_uniform_weights(dim: usize, x: &[f64], rnd: &mut impl FnMut() -> f64) -> WeightTable {
+    let n = x.len() / dim;
+    let shared = ParticleWeights {
+        u: 1.0,
+        b: 2.0,
+        k2: 0.3,
+        lambda: std::array::from_fn(|k| 0.01 * (k as f64 + 1.0)),
+        t: std::array::from_fn(|k| 0.02 * (k as f64 - 2.5)),
+    };
+    let w: Vec<ParticleWeights> = (0..n)
+        .map(|i| {
+            if x[i * dim] > 8.5 {
+                ParticleWeights {
+                    u: 1.0 + 0.1 * rnd(),
+                    b: 2.0 + 0.1 * rnd(),
+                    k2: 0.3,
+                    lambda: std::array::from_fn(|_| 0.05 * rnd()),
+                    t: std::array::from_fn(|_| 0.05 * rnd()),
+                }
+            } else {
+                let parity = |c: usize| (x[i * dim + c] as usize % 2) as f64;
+                let row = 1.0 + 0.05 * parity(1) + 0.03 * parity(dim - 1);
+                let mut ulps = || row * (1.0 + 4.0 * f64::EPSILON * rnd());
+                ParticleWeights {
+                    u: shared.u * ulps(),
+                    b: shared.b * ulps(),
+                    k2: shared.k2,
+                    lambda: shared.lambda.map(|v| v * ulps()),
+                    t: shared.t.map(|v| v * ulps()),
+                }
+            }
+        })
+        .collect();
+    WeightTable::from_particles(dim, &w)
+}
+
+#[test]
+fn uniform_slots_move_the_corrected_passes_by_rounding_only_and_do_not_depend_on_threads() {
+    fn check<const D: usize, I: Infl, B: Beta>(w: W<I, B>, wf: WeightFn) {
+        let mut uniform = lcg(11);
+        let mut rnd = move || uniform() - 0.5;
+        let (x, u) = jittered_lattice(D, &mut rnd);
+        let bonds = build_bond_list(D, &x, 3.015, &|_, _| true);
+        let n = bonds.num_particles();
+        let general = near_uniform_weights(D, &x, &mut rnd);
+        let slots_on = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| UniformSlots::build(D, &x, &bonds, &general, wf))
+        };
+        let slots = slots_on(1);
+        assert_eq!(slots, slots_on(2), "the table depends on the thread count");
+        let share = slots.uniform_share();
+        assert!(share > 0.3 && share < 0.95, "uniform share {share}");
+        let uniform_count = (share * slots.len() as f64) as usize;
+        assert!(
+            slots.distinct() < uniform_count / 2,
+            "{} sets for {uniform_count} slots",
+            slots.distinct()
+        );
+        let mut fast = general.clone();
+        fast.set_uniform_slots(slots);
+
+        let (xs, us) = (Soa::from_aos(D, &x), Soa::from_aos(D, &u));
+        let (xs, us) = (xs.comps::<D>(), us.comps::<D>());
+        let vol = vec![1.0; n];
+        let blk = vec![0u32; n];
+        let sc = vec![1.2e-3f32; n];
+        let coef: Vec<[f64; 2]> = (0..n).map(|_| [1.0 + rnd(), 1e-3 * rnd()]).collect();
+        let p = ForceInputs::<D> {
+            x: xs,
+            u: us,
+            vol: &vol,
+            blk: &blk,
+            coef: &coef,
+            sc: &sc,
+        };
+        // (dilatation sums, forces, masks after breaking) of every block under `pw`.
+        let passes = |pw: &WeightTable, portable: bool| {
+            let (mut dil, mut force, mut masks) = (Vec::new(), Vec::new(), Vec::new());
+            let mut broke = 0;
+            for b in 0..bonds.num_blocks() {
+                let s = bonds.block(b);
+                let (ri, ii) = bonds.block_intact_masks(b);
+                let (first, lanes) = (b * LANES, (n - b * LANES).min(LANES));
+                let d = if portable {
+                    base::dil_block::<D, _, _>(&xs, &us, &vol, pw, &s, ri, ii, first, lanes, w)
+                } else {
+                    corrected_lanes::dil_block::<D, _, _>(
+                        &xs, &us, &vol, pw, &s, ri, ii, first, lanes, w,
+                    )
+                };
+                dil.extend(d[..lanes].iter().flatten().copied());
+                let (mut r, mut i, mut out) = (ri.to_vec(), ii.to_vec(), vec![0.0; lanes * D]);
+                broke += if portable {
+                    base::force_block::<D, false, true, _, _>(
+                        &p, pw, &s, &mut r, &mut i, first, lanes, w, &mut out,
+                    )
+                } else {
+                    corrected_lanes::force_block::<D, false, true, _, _>(
+                        &p, pw, &s, &mut r, &mut i, first, lanes, w, &mut out,
+                    )
+                };
+                force.extend(out);
+                masks.push((r, i));
+            }
+            assert!(broke > 0, "no bond broke");
+            (dil, force, masks)
+        };
+        let close = |a: &[f64], b: &[f64], what: &str| {
+            let scale = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let worst = a
+                .iter()
+                .zip(b)
+                .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+            assert!(worst <= 1e-12 * scale, "{what}: {worst:e} of {scale:e}");
+            worst
+        };
+        for portable in [true, false] {
+            let (d0, f0, m0) = passes(&general, portable);
+            let (d1, f1, m1) = passes(&fast, portable);
+            close(&d0, &d1, "dilatation sums");
+            let moved = close(&f0, &f1, "forces");
+            assert!(moved > 0.0 || d0 != d1, "the uniform path was not taken");
+            assert!(m0 == m1, "other bonds broke");
+        }
+    }
+    let (beta, gauss) = (
+        Lammps::new(3.015, 1.0),
+        Gauss {
+            inv_d2: 1.0 / (3.015f64 * 3.015),
+        },
+    );
+    let wf = |influence, beta_spacing| WeightFn {
+        influence,
+        horizon: 3.015,
+        beta_spacing,
+    };
+    check::<2, _, _>(
+        W { i: Inv, b: beta },
+        wf(Influence::InverseDistance, Some(1.0)),
+    );
+    check::<3, _, _>(
+        W { i: Inv, b: beta },
+        wf(Influence::InverseDistance, Some(1.0)),
+    );
+    check::<3, _, _>(
+        W {
+            i: gauss,
+            b: NoBeta,
+        },
+        wf(Influence::Gaussian, None),
+    );
+}

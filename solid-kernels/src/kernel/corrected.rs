@@ -31,6 +31,7 @@
 
 use super::corrected_lanes;
 use super::portable::ForceInputs;
+use super::uniform::UniformSlots;
 use super::{expect_len, with_weight, Beta, Ctx, Infl, Soa, BLOCKS_PER_TASK, CHUNK, W};
 use crate::bond_list::{BondList, LANES};
 use rayon::prelude::*;
@@ -63,6 +64,9 @@ pub struct WeightTable {
     pub(crate) k2: Vec<f64>,
     pub(crate) lambda: [Vec<f64>; 6],
     pub(crate) t: [Vec<f64>; 6],
+    /// The regular slots whose lanes share their weights ([`UniformSlots`]); empty until
+    /// [`Self::set_uniform_slots`] (then every slot takes the general path).
+    pub(crate) slots: UniformSlots,
 }
 
 impl WeightTable {
@@ -89,7 +93,19 @@ impl WeightTable {
                     Vec::new()
                 }
             }),
+            slots: UniformSlots::default(),
         }
+    }
+
+    /// Installs the uniform slots of the bond store the kernels will run on (built from
+    /// this table by [`UniformSlots::build`]).
+    pub fn set_uniform_slots(&mut self, slots: UniformSlots) {
+        self.slots = slots;
+    }
+
+    /// The uniform slots installed (empty if none).
+    pub fn uniform_slots(&self) -> &UniformSlots {
+        &self.slots
     }
 
     /// Number of particles.
@@ -125,7 +141,7 @@ impl WeightTable {
 
     /// Heap bytes held.
     pub fn heap_bytes(&self) -> usize {
-        8 * self.len() * (3 + 2 * basis_len(self.dim))
+        8 * self.len() * (3 + 2 * basis_len(self.dim)) + self.slots.heap_bytes()
     }
 }
 

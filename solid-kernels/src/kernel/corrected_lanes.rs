@@ -12,6 +12,7 @@
 
 use super::corrected::{basis_len, WeightTable};
 use super::portable::{ForceInputs, SlotKind};
+use super::uniform::GENERAL;
 use super::{exceeds, Beta, Infl, W};
 use crate::bond_list::{BlockSlots, LANES};
 
@@ -102,6 +103,18 @@ fn weights<const D: usize>(
         s[l] = (w.b[l] * wr[l] * r0[l] + dt[l]) * inv[l];
     }
     (a, s)
+}
+
+/// The four weights (a_ij, s_ij, a_ji, s_ji) of regular slot `k` when it is uniform
+/// ([`super::uniform`]), as lanes.
+#[inline(always)]
+fn uniform_weights(pw: &WeightTable, class: &[u32], k: usize) -> Option<[L; 4]> {
+    let c = *class.get(k)?;
+    if c == GENERAL {
+        return None;
+    }
+    let v = pw.slots.values[c as usize];
+    Some(v.map(|x| [x; LANES]))
 }
 
 /// Asks the cache for the neighbour weights of regular slot `k` (if there is one): a
@@ -372,6 +385,7 @@ fn dil_impl<const D: usize, I: Infl, B: Beta>(
     lanes: usize,
     w: W<I, B>,
 ) -> [[f64; 2]; LANES] {
+    let class = pw.slots.block(i0 / LANES);
     let me = own::<D>(x, u, i0, lanes);
     let wi = gather::<D>(pw, &me.idx, me.run);
     let (mut acc0, mut acc1) = ([0.0; LANES], [0.0; LANES]);
@@ -381,8 +395,13 @@ fn dil_impl<const D: usize, I: Infl, B: Beta>(
             continue;
         }
         let s = slot::<D, I, B>(x, u, &me, m, base, j, r0, w);
-        let (phi, n) = basis::<D>(&s.xi, &s.r0);
-        let (a, sd) = weights::<D>(&wi, &s.wr, &s.r0, &s.inv, &phi, &n);
+        let (a, sd) = match uniform_weights(pw, class, k) {
+            Some([a, sd, _, _]) => (a, sd),
+            None => {
+                let (phi, n) = basis::<D>(&s.xi, &s.r0);
+                weights::<D>(&wi, &s.wr, &s.r0, &s.inv, &phi, &n)
+            }
+        };
         let vj = lanes_of(vol, &s.j, s.run);
         for l in 0..LANES {
             let e = s.num[l] / (s.yy[l].sqrt() + s.r0[l]);
@@ -410,6 +429,7 @@ fn force_impl<const D: usize, const MAXA: bool, const BREAK: bool, I: Infl, B: B
     w: W<I, B>,
     out: &mut [f64],
 ) -> u64 {
+    let class = pw.slots.block(i0 / LANES);
     let me = own::<D>(&p.x, &p.u, i0, lanes);
     let wi = gather::<D>(pw, &me.idx, me.run);
     let mut ci = [[0.0; LANES]; 2];
@@ -425,7 +445,9 @@ fn force_impl<const D: usize, const MAXA: bool, const BREAK: bool, I: Infl, B: B
         if m == 0 {
             continue;
         }
-        prefetch_slot::<D>(pw, bs, k + 2);
+        if class.get(k + 2).is_none_or(|&c| c == GENERAL) {
+            prefetch_slot::<D>(pw, bs, k + 2);
+        }
         let s = slot::<D, I, B>(&p.x, &p.u, &me, m, base, j, r0, w);
         let mut cj = [[0.0; LANES]; 2];
         for l in 0..LANES {
@@ -434,9 +456,11 @@ fn force_impl<const D: usize, const MAXA: bool, const BREAK: bool, I: Infl, B: B
             cj[1][l] = qj;
         }
         let vj = lanes_of(p.vol, &s.j, s.run);
-        let [ai, si, aj, sj] = match s.run {
-            Some(b) => both_weights_run::<D>(&wi, pw, b, &s.xi, &s.wr, &s.r0, &s.inv),
-            None => {
+        let uniform = uniform_weights(pw, class, k);
+        let [ai, si, aj, sj] = match (uniform, s.run) {
+            (Some(v), _) => v,
+            (None, Some(b)) => both_weights_run::<D>(&wi, pw, b, &s.xi, &s.wr, &s.r0, &s.inv),
+            (None, None) => {
                 let (phi, n) = basis::<D>(&s.xi, &s.r0);
                 let wj = gather::<D>(pw, &s.j, None);
                 let (ai, si) = weights::<D>(&wi, &s.wr, &s.r0, &s.inv, &phi, &n);

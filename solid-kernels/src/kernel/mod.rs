@@ -38,6 +38,7 @@ pub use corrected::{ParticleWeights, WeightTable};
 pub use portable::ForceInputs;
 use rayon::prelude::*;
 pub use soa::Soa;
+pub use uniform::UniformSlots;
 pub(crate) use weight::with_weight;
 pub use weight::Influence;
 pub use weight::WeightFn;
@@ -56,6 +57,7 @@ pub mod corrected_lanes;
 #[doc(hidden)]
 pub mod portable;
 mod soa;
+pub mod uniform;
 mod weight;
 
 /// Particles per parallel task (fixed: the schedule never affects results anyway).

@@ -44,7 +44,9 @@ mod tests;
 mod tests_specimen;
 
 use crate::bond_list::BondList;
-use crate::kernel::{basis_len, BlockMaterial, ParticleWeights, WeightFn, WeightTable};
+use crate::kernel::{
+    basis_len, BlockMaterial, ParticleWeights, UniformSlots, WeightFn, WeightTable,
+};
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 
@@ -170,8 +172,16 @@ pub fn build(site: &Site) -> PositionAware {
         .collect();
     let (weights, guard): (Vec<_>, Vec<_>) = per.into_iter().unzip();
     let stiffness_ratio = stable::stiffness_ratio(site, &weights);
+    let mut table = WeightTable::from_particles(site.dim, &weights);
+    table.set_uniform_slots(UniformSlots::build(
+        site.dim,
+        site.positions,
+        site.bonds,
+        &table,
+        site.weight,
+    ));
     PositionAware {
-        weights: WeightTable::from_particles(site.dim, &weights),
+        weights: table,
         guard,
         stiffness_ratio,
     }
