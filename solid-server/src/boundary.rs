@@ -248,7 +248,7 @@ pub fn build_constraints(
                     init_v.push((i, v.clone()));
                 }
             }
-            BoundaryKind::Traction | BoundaryKind::Pressure => {}
+            BoundaryKind::Traction | BoundaryKind::Pressure | BoundaryKind::RigidPlate => {}
         }
     }
     let list = rule_of

@@ -49,6 +49,7 @@ pub mod integrator;
 pub mod lattice;
 pub mod lps;
 pub mod model;
+pub mod plate;
 pub mod random_field;
 pub mod traction;
 mod wiring;

@@ -579,7 +579,12 @@ pub(crate) fn adr_load_step(
     // their norm over the free dofs: a load step that changes nothing (a constant load
     // over several windows) then converges at once instead of chasing round-off. Without
     // them the scale is ‖F(u⁰)‖ of each round, as `relax` takes it.
-    let load_scale = p.body.map(|b| free_norm(b, &fixed));
+    let plate_scale =
+        (!p.plates.is_empty()).then(|| crate::plate::load_norm(p.plates, p.load_time, p.volumes));
+    let load_scale = match (p.body.map(|b| free_norm(b, &fixed)), plate_scale) {
+        (Some(b), Some(q)) => Some(b.hypot(q)),
+        (b, q) => b.or(q),
+    };
     let n = p.volumes.len();
     let mut theta = vec![0.0; n];
     let mut coef = vec![[0.0; 2]; n];
@@ -604,10 +609,12 @@ pub(crate) fn adr_load_step(
         };
         let bonds = &*p.bonds;
         let (pressure, dtemp, body) = (p.pressure, p.dtemp, p.body);
+        let (plates, load_time, lam) = (p.plates, p.load_time, &lam);
         let mut force = |uu: &[f64], f: &mut [f64]| {
             u_soa.assign(dim, uu);
             dilatation_and_coefficients(&c, bonds, &u_soa, pressure, dtemp, &mut theta, &mut coef);
             kernel::force_only(&c, bonds, &u_soa, &coef, body, f);
+            crate::plate::apply(plates, dim, load_time, c.volumes, |dof| lam[dof], f);
         };
         let mut round_settings = settings;
         if let Some(load) = load_scale {

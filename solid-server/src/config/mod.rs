@@ -384,6 +384,11 @@ pub struct NotchConfig {
 /// first moment, pointing inwards near a surface): for curved surfaces such as a borehole.
 /// Loads add up where sets overlap (and add to `body_force`).
 ///
+/// `rigid_plate` (`component`, and the total force `value` or `table` [[t, F], ...], N/m
+/// per unit thickness in 2D, N in 3D): the set moves as one frictionless rigid platen
+/// along the component, free in the others ([`crate::plate`]); its particles must not be
+/// constrained along that component.
+///
 /// ```toml
 /// [[boundary]]              # σ = 1 MPa pulling the right end of a bar
 /// name = "pull"
@@ -494,6 +499,10 @@ pub enum BoundaryKind {
     Traction,
     /// Pressure along the inward normal, Pa (`value` / `table`, `normal`).
     Pressure,
+    /// The set moves as one rigid, frictionless plate along `component` under the total
+    /// force `value` or `table` (N/m per unit thickness in 2D, N in 3D; see
+    /// [`crate::plate`]).
+    RigidPlate,
 }
 
 /// Displacement component.

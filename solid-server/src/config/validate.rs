@@ -315,7 +315,10 @@ impl SolidConfig {
             }
             let needs_component = matches!(
                 b.kind,
-                BoundaryKind::Roller | BoundaryKind::Displacement | BoundaryKind::Velocity
+                BoundaryKind::Roller
+                    | BoundaryKind::Displacement
+                    | BoundaryKind::Velocity
+                    | BoundaryKind::RigidPlate
             );
             let allowed: &[&str] = match b.kind {
                 BoundaryKind::Fixed | BoundaryKind::Hold => &[],
@@ -325,6 +328,7 @@ impl SolidConfig {
                 BoundaryKind::BodyForce | BoundaryKind::InitialVelocity => &["vector"],
                 BoundaryKind::Traction => &["component", "value", "table", "vector"],
                 BoundaryKind::Pressure => &["value", "table", "normal"],
+                BoundaryKind::RigidPlate => &["component", "value", "table"],
             };
             for (k, present) in [
                 ("component", b.component.is_some()),
@@ -402,6 +406,13 @@ impl SolidConfig {
             }
             if matches!(b.kind, BoundaryKind::Traction | BoundaryKind::Pressure) {
                 load_magnitude(i, b, dim)?;
+            }
+            if b.kind == BoundaryKind::RigidPlate && b.value.is_none() && b.table.is_none() {
+                return Err(ConfigError::new(
+                    key("value"),
+                    "a rigid plate needs its total force: `value` (N/m in 2D, N in 3D) or \
+                     `table` [[t, force], ...]",
+                ));
             }
         }
 

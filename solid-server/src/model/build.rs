@@ -324,6 +324,28 @@ impl SolidModel {
         };
         let loads =
             crate::traction::Loads::build(&load_site, &cfg.boundary, &mut setup.body_force)?;
+        let constraints = &setup.constraints;
+        let plates = crate::plate::build(
+            dim,
+            &cfg.boundary,
+            |bi| {
+                crate::boundary::select(
+                    dim,
+                    &particles.positions,
+                    &block_ids,
+                    &block_names,
+                    bi,
+                    &cfg.boundary[bi],
+                    tol,
+                )
+            },
+            |dof| {
+                constraints
+                    .list
+                    .binary_search_by_key(&(dof as u32), |c| c.dof)
+                    .is_ok()
+            },
+        )?;
 
         let mut u = vec![0.0; n * dim];
         if let Some(ini) = &cfg.initial {
@@ -403,6 +425,7 @@ impl SolidModel {
             sc,
             body: setup.body_force,
             loads,
+            plates,
             constraints: setup.constraints,
             damping: it.damping,
             kind: it.kind,

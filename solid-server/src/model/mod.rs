@@ -85,6 +85,8 @@ pub(crate) struct Params {
     pub body: Option<Vec<f64>>,
     /// Traction / pressure loads; their values at the state's `load_time` are in `body`.
     pub loads: crate::traction::Loads,
+    /// Rigid plates: sets that move as one along a component under a total force.
+    pub plates: Vec<crate::plate::RigidPlate>,
     /// Rules and dofs; the captured u0 and t0 are state (mirrored in [`SolidState`]).
     pub constraints: Constraints,
     /// What the model derived from its table (critical stretch from a fracture energy,
@@ -415,14 +417,33 @@ impl SolidModel {
             &mut f,
         );
         self.state.force = f;
+        self.apply_plates();
         self.state.force_current = true;
+    }
+
+    /// The rigid plates' share of the force density ([`crate::plate::apply`] with the
+    /// particles' densities, at the load time).
+    fn apply_plates(&mut self) {
+        let p = &self.params;
+        if p.plates.is_empty() {
+            return;
+        }
+        let density = |dof: usize| 1.0 / p.inv_rho[p.block_ids[dof / p.dim] as usize];
+        crate::plate::apply(
+            &p.plates,
+            p.dim,
+            self.state.load_time,
+            &p.volumes,
+            density,
+            &mut self.state.force,
+        );
     }
 
     /// Pass 1 + fused force/break pass; returns directed bonds broken.
     fn step_forces(&mut self) -> u64 {
         self.pass1();
         let c = model_ctx!(self);
-        force_and_break(
+        let broke = force_and_break(
             &c,
             &mut self.bonds,
             &self.cache.u_soa,
@@ -431,7 +452,9 @@ impl SolidModel {
             self.params.rule,
             self.params.body.as_deref(),
             &mut self.state.force,
-        )
+        );
+        self.apply_plates();
+        broke
     }
 
     /// The first particle with a non-finite value in `a` (`dim` values per particle).
@@ -690,6 +713,8 @@ impl SolidModel {
             pressure: &self.state.pore_pressure,
             dtemp: self.state.temperature_change.as_deref(),
             body: self.params.body.as_deref(),
+            plates: &self.params.plates,
+            load_time: self.state.load_time,
             constraints: &mut self.params.constraints,
             max_iterations: self.params.adr_max_iterations,
             tolerance: self.params.adr_tolerance,
@@ -731,6 +756,9 @@ pub(crate) struct ModelParts<'a> {
     pub pressure: &'a [f64],
     pub dtemp: Option<&'a [f64]>,
     pub body: Option<&'a [f64]>,
+    pub plates: &'a [crate::plate::RigidPlate],
+    /// The time the loads are at, s.
+    pub load_time: f64,
     pub constraints: &'a mut Constraints,
     pub max_iterations: u32,
     pub tolerance: f64,
