@@ -9,7 +9,8 @@
 //!   ADR quasi-static fracture;
 //! - [`probes`]: the `point` / `region` probe QoIs;
 //! - [`traction`]: traction and pressure boundaries (total force, bars under traction,
-//!   a thick cylinder under internal pressure), the `reaction` and `strain` QoIs.
+//!   a thick cylinder under internal pressure), the `reaction` and `strain` QoIs;
+//! - [`plates`]: rigid plates (a block squeezed between two, the config's refusals).
 //!
 //! This file holds what they share: the test bodies' constants and configs, and small
 //! helpers on a model.
@@ -18,6 +19,7 @@ mod fracture;
 mod influence;
 mod loads;
 mod mesh_particles;
+mod plates;
 mod probes;
 mod traction;
 
