@@ -622,7 +622,7 @@ pub(crate) fn adr_load_step(
             force(&u, &mut f0);
             round_settings.force_scale = Some(load.max(free_norm(&f0, &fixed)));
         }
-        let report = relax(&mut u, &mut v, &lam, &fixed, &round_settings, &mut force);
+        let report = relax(&mut u, &mut v, lam, &fixed, &round_settings, &mut force);
         iterations += report.iterations as u64;
         last = Some(report);
         let broke = kernel::break_only(&c, p.bonds, &u, p.sc, p.rule);
