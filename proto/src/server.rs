@@ -94,7 +94,8 @@ pub trait Solver {
     fn setup(&mut self, table: &ServerTable) -> Result<Built, String>;
     /// What `SERVER check CONFIG` runs: refuses everything [`Solver::setup`] refuses and
     /// describes the same discretization, but may skip work that cannot fail on a valid
-    /// table (the flow skips its factorisation's ordering). Default: `setup`.
+    /// table (the flow skips its factorisation's ordering, the solid its position-aware
+    /// correction weights). Default: `setup`.
     fn check(&mut self, table: &ServerTable) -> Result<Built, String> {
         self.setup(table)
     }

@@ -37,7 +37,12 @@ fn named(e: SolidError) -> String {
 }
 
 /// Parses, validates and builds the model of the `[solid]` table.
-fn build(table: &ServerTable, force_model: ForceModel) -> Result<SolidModel, String> {
+/// The model of `table` (`for_check`: [`SolidModel::check_with_force_model`]).
+fn build(
+    table: &ServerTable,
+    force_model: ForceModel,
+    for_check: bool,
+) -> Result<SolidModel, String> {
     let cfg: SolidConfig = table.parse("solid")?;
     cfg.validate().map_err(|e| e.within("solid").to_string())?;
     let mesh = match &cfg.mesh {
@@ -47,7 +52,43 @@ fn build(table: &ServerTable, force_model: ForceModel) -> Result<SolidModel, Str
         ),
         None => None,
     };
-    SolidModel::with_force_model(&cfg, mesh, force_model).map_err(named)
+    if for_check {
+        SolidModel::check_with_force_model(&cfg, mesh, force_model).map_err(named)
+    } else {
+        SolidModel::with_force_model(&cfg, mesh, force_model).map_err(named)
+    }
+}
+
+impl SolidSolver {
+    /// What set-up (or check) tells the orchestrator of `model`, which the solver keeps.
+    fn built(&mut self, model: SolidModel) -> Result<Built, String> {
+        let n = model.num_particles();
+        let built = Built {
+            geometry: Geometry::Particles(ParticleGeometry {
+                dim: model.dim() as u32,
+                positions: model.positions().to_vec(),
+                volumes: model.volumes().to_vec(),
+                block_ids: model.block_ids().to_vec(),
+                block_names: model.block_names().to_vec(),
+            }),
+            outputs: vec![
+                field_spec(FieldId::Damage, n, 1),
+                field_spec(FieldId::Displacement, n, model.dim() as u32),
+                field_spec(FieldId::Dilatation, n, 1),
+                field_spec(FieldId::CrackOpening, n, 1),
+            ],
+            derived: model.derived().to_vec(),
+        };
+        tracing::info!(
+            particles = n,
+            force_model = ?self.force_model,
+            stable_dt = model.stable_time_step(),
+            "solid model built"
+        );
+        self.model = Some(model);
+        self.refresh_outputs();
+        Ok(built)
+    }
 }
 
 impl Solver for SolidSolver {
@@ -75,33 +116,10 @@ impl Solver for SolidSolver {
         ]
     }
     fn setup(&mut self, table: &ServerTable) -> Result<Built, String> {
-        let model = build(table, self.force_model)?;
-        let n = model.num_particles();
-        let built = Built {
-            geometry: Geometry::Particles(ParticleGeometry {
-                dim: model.dim() as u32,
-                positions: model.positions().to_vec(),
-                volumes: model.volumes().to_vec(),
-                block_ids: model.block_ids().to_vec(),
-                block_names: model.block_names().to_vec(),
-            }),
-            outputs: vec![
-                field_spec(FieldId::Damage, n, 1),
-                field_spec(FieldId::Displacement, n, model.dim() as u32),
-                field_spec(FieldId::Dilatation, n, 1),
-                field_spec(FieldId::CrackOpening, n, 1),
-            ],
-            derived: model.derived().to_vec(),
-        };
-        tracing::info!(
-            particles = n,
-            force_model = ?self.force_model,
-            stable_dt = model.stable_time_step(),
-            "solid model built"
-        );
-        self.model = Some(model);
-        self.refresh_outputs();
-        Ok(built)
+        self.built(build(table, self.force_model, false)?)
+    }
+    fn check(&mut self, table: &ServerTable) -> Result<Built, String> {
+        self.built(build(table, self.force_model, true)?)
     }
     fn step(
         &mut self,

@@ -149,3 +149,36 @@ fn a_gmsh_region_with_z_is_checked_against_the_loaded_mesh() {
         Ok(_) => panic!("z on a 2D mesh built"),
     }
 }
+
+#[test]
+fn check_skips_the_correction_weights_but_refuses_what_the_run_refuses() {
+    use crate::kernel::ForceModel;
+    use crate::SolidModel;
+    let cfg = plate(3.015e-3, "");
+    let run = crate::test_support::model(&cfg).expect("model");
+    let checked = SolidModel::check_with_force_model(&cfg, None, ForceModel::Lps).expect("check");
+    assert!(run.correction().is_some() && checked.correction().is_none());
+    assert_eq!(checked.positions(), run.positions());
+    assert_eq!(checked.block_ids(), run.block_ids());
+    // An explicit step is judged against the stable step the correction scales: check
+    // then builds the correction too, and refuses what the run refuses.
+    let dt = run.stable_time_step();
+    for (factor, refused) in [(0.5, false), (20.0, true)] {
+        let cfg = plate(
+            3.015e-3,
+            &format!("[integrator]\ntime_step = {:e}\n", factor * dt),
+        );
+        let checked = SolidModel::check_with_force_model(&cfg, None, ForceModel::Lps);
+        let run = crate::test_support::model(&cfg);
+        match (checked, run) {
+            (Ok(c), Ok(_)) if !refused => assert!(c.correction().is_some()),
+            (Err(SolidError::Config(a)), Err(SolidError::Config(b))) if refused => {
+                assert_eq!(
+                    (a.key.as_str(), &a.reason),
+                    ("integrator.time_step", &b.reason)
+                );
+            }
+            (c, r) => panic!("check {:?} and run {:?} disagree", c.err(), r.err()),
+        }
+    }
+}

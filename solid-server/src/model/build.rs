@@ -88,6 +88,30 @@ impl SolidModel {
         mesh: Option<mesh::Mesh>,
         force_model: ForceModel,
     ) -> Result<SolidModel, SolidError> {
+        Self::build(cfg, mesh, force_model, true)
+    }
+
+    /// Everything [`SolidModel::with_force_model`] refuses, for `solid-server check`: the
+    /// model is built without the position-aware correction's weights (which cannot fail
+    /// on a valid table, and are most of the set-up of a large lattice), except where a
+    /// given explicit `time_step` is judged against the stable step, which they scale.
+    /// The model returned is for describing the discretization, not for running.
+    pub fn check_with_force_model(
+        cfg: &SolidConfig,
+        mesh: Option<mesh::Mesh>,
+        force_model: ForceModel,
+    ) -> Result<SolidModel, SolidError> {
+        let judged_step = cfg.integrator.kind == crate::config::IntegratorKind::Verlet
+            && cfg.integrator.time_step.is_some();
+        Self::build(cfg, mesh, force_model, judged_step)
+    }
+
+    fn build(
+        cfg: &SolidConfig,
+        mesh: Option<mesh::Mesh>,
+        force_model: ForceModel,
+        with_correction: bool,
+    ) -> Result<SolidModel, SolidError> {
         cfg.validate()?;
         // Particles and their mesh regions.
         let (mut particles, region_names) = match (&cfg.lattice, &cfg.mesh, mesh) {
@@ -250,6 +274,7 @@ impl SolidModel {
         }
         // Position-aware weights from the families as they are now (pre-notches cut).
         let correction = match (force_model, cfg.model.correction) {
+            _ if !with_correction => None,
             (ForceModel::BondBased, _) | (_, Correction::None) => None,
             (ForceModel::Lps, Correction::PositionAware) => {
                 Some(crate::correction::build(&crate::correction::Site {
