@@ -80,57 +80,58 @@ fn family_terms<const D: usize>(
     }
 }
 
-/// Gershgorin row bound R_k per particle for the weights `w` (one per particle).
-fn row_bounds<const D: usize>(site: &Site, w: &[ParticleWeights]) -> Vec<f64> {
-    let n = site.bonds.num_particles();
-    let kappa = |i: usize| site.materials[site.block[i] as usize].kappa;
-    let terms: Vec<FamilyTerms> = (0..n)
-        .into_par_iter()
-        .with_min_len(64)
-        .map(|i| family_terms(&family::<D>(site, i), &w[i], site.volumes[i], kappa(i)))
-        .collect();
-    (0..n)
-        .into_par_iter()
-        .with_min_len(64)
-        .map(|k| {
-            let mut r = terms[k].own;
-            // Bond k → i is the twin of i → k: the same r0 and ξ up to sign (the bases
-            // are even), the neighbour volume V_k.
-            for b in family::<D>(site, k) {
-                let i = b.j;
-                let twin = FamBond {
-                    vb: site.volumes[k] * site.weight.beta(b.r0),
-                    ..b
-                };
-                let (a, s) = weights_of(&w[i], &twin);
-                let n1 = norm1(&twin);
-                let nb = 2.0 * n1 + twin.r0 / D as f64 * terms[i].gamma;
-                r += twin.vb * a.abs() * n1 * terms[i].zq + site.volumes[i] * twin.vb * s * n1 * nb;
-            }
-            r
-        })
-        .collect()
-}
-
-/// r_k = max(1, R_k(corrected)/R_k(plain)) per particle (module docs).
+/// r_k = max(1, R_k(corrected)/R_k(plain)) per particle (module docs), both bounds from
+/// one walk of each family per pass: pass 1 the family terms of both weight sets (and
+/// the plain weights), pass 2 each particle's row from its own and its neighbours'.
 pub(crate) fn stiffness_ratio(site: &Site, corrected: &[ParticleWeights]) -> Vec<f64> {
     fn go<const D: usize>(site: &Site, corrected: &[ParticleWeights]) -> Vec<f64> {
         let n = site.bonds.num_particles();
-        let plain: Vec<ParticleWeights> = (0..n)
+        let kappa = |i: usize| site.materials[site.block[i] as usize].kappa;
+        // Per particle: its plain weights, and the family terms of [corrected, plain].
+        let per: Vec<(ParticleWeights, [FamilyTerms; 2])> = (0..n)
             .into_par_iter()
             .with_min_len(64)
             .map(|i| {
+                let fam = family::<D>(site, i);
                 let mu = site.materials[site.block[i] as usize].mu;
-                plain_weights(D, weighted_volume(&family::<D>(site, i)), mu)
+                let plain = plain_weights(D, weighted_volume(&fam), mu);
+                let (vi, ki) = (site.volumes[i], kappa(i));
+                let terms = [
+                    family_terms(&fam, &corrected[i], vi, ki),
+                    family_terms(&fam, &plain, vi, ki),
+                ];
+                (plain, terms)
             })
             .collect();
-        let (rc, rp) = (
-            row_bounds::<D>(site, corrected),
-            row_bounds::<D>(site, &plain),
-        );
-        rc.iter()
-            .zip(&rp)
-            .map(|(c, p)| if *p > 0.0 { (c / p).max(1.0) } else { 1.0 })
+        (0..n)
+            .into_par_iter()
+            .with_min_len(64)
+            .map(|k| {
+                let mut r = [per[k].1[0].own, per[k].1[1].own];
+                // Bond k → i is the twin of i → k: the same r0 and ξ up to sign (the
+                // bases are even), the neighbour volume V_k.
+                for b in family::<D>(site, k) {
+                    let i = b.j;
+                    let twin = FamBond {
+                        vb: site.volumes[k] * site.weight.beta(b.r0),
+                        ..b
+                    };
+                    let n1 = norm1(&twin);
+                    for (set, w) in [(0, &corrected[i]), (1, &per[i].0)] {
+                        let terms = &per[i].1[set];
+                        let (a, s) = weights_of(w, &twin);
+                        let nb = 2.0 * n1 + twin.r0 / D as f64 * terms.gamma;
+                        r[set] += twin.vb * a.abs() * n1 * terms.zq
+                            + site.volumes[i] * twin.vb * s * n1 * nb;
+                    }
+                }
+                let [c, p] = r;
+                if p > 0.0 {
+                    (c / p).max(1.0)
+                } else {
+                    1.0
+                }
+            })
             .collect()
     }
     match site.dim {
