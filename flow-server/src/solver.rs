@@ -152,10 +152,16 @@ fn symbolic_cholesky_least_fill(
     })
 }
 
-/// METIS nested-dissection ordering of the graph of a lower-triangular pattern:
-/// `(perm, iperm)` with row `i` of the permuted matrix being row `perm[i]` of the original.
-/// `None` if METIS fails (the caller then keeps AMD).
-fn nested_dissection(pattern: &SymbolicSparseColMat<usize>) -> Option<(Vec<usize>, Vec<usize>)> {
+/// From this size on, [`nested_dissection`] finds the top-level vertex separator first and
+/// orders the two halves at once (two METIS calls on two threads; METIS keeps its state
+/// per thread), which is what METIS's own recursion does next, so the ordering is as good.
+const SPLIT_DISSECTION_MIN_N: usize = 200_000;
+
+type Idx = metis_sys::idx_t;
+
+/// The adjacency graph (CSR without the diagonal, METIS's `xadj`, `adjncy`) of a
+/// lower-triangular pattern; `None` if it does not fit METIS's index type.
+fn metis_graph(pattern: &SymbolicSparseColMat<usize>) -> Option<(Vec<Idx>, Vec<Idx>)> {
     let n = pattern.nrows();
     let col_ptr = pattern.col_ptr();
     let row_idx = pattern.row_idx();
@@ -169,27 +175,36 @@ fn nested_dissection(pattern: &SymbolicSparseColMat<usize>) -> Option<(Vec<usize
         }
     }
     let mut xadj = Vec::with_capacity(n + 1);
-    xadj.push(0 as metis_sys::idx_t);
+    xadj.push(0 as Idx);
     for d in &degree {
         let next = *xadj.last()? as usize + d;
-        xadj.push(metis_sys::idx_t::try_from(next).ok()?);
+        xadj.push(Idx::try_from(next).ok()?);
     }
     let mut fill: Vec<usize> = xadj[..n].iter().map(|x| *x as usize).collect();
-    let mut adjncy = vec![0 as metis_sys::idx_t; *xadj.last()? as usize];
+    let mut adjncy = vec![0 as Idx; *xadj.last()? as usize];
     for j in 0..n {
         for &i in &row_idx[col_ptr[j]..col_ptr[j + 1]] {
             if i != j {
-                adjncy[fill[i]] = j as metis_sys::idx_t;
+                adjncy[fill[i]] = j as Idx;
                 fill[i] += 1;
-                adjncy[fill[j]] = i as metis_sys::idx_t;
+                adjncy[fill[j]] = i as Idx;
                 fill[j] += 1;
             }
         }
     }
-    let mut nvtxs = metis_sys::idx_t::try_from(n).ok()?;
-    let mut options = [0 as metis_sys::idx_t; metis_sys::METIS_NOPTIONS as usize];
-    let mut perm = vec![0 as metis_sys::idx_t; n];
-    let mut iperm = vec![0 as metis_sys::idx_t; n];
+    Some((xadj, adjncy))
+}
+
+/// METIS_NodeND of a graph: the vertices in elimination order (`perm`).
+fn node_nd(mut xadj: Vec<Idx>, mut adjncy: Vec<Idx>) -> Option<Vec<usize>> {
+    let n = xadj.len() - 1;
+    if n == 0 {
+        return Some(Vec::new());
+    }
+    let mut nvtxs = Idx::try_from(n).ok()?;
+    let mut options = [0 as Idx; metis_sys::METIS_NOPTIONS as usize];
+    let mut perm = vec![0 as Idx; n];
+    let mut iperm = vec![0 as Idx; n];
     // SAFETY: every array has the length METIS_NodeND documents (n + 1, 2|E|, NOPTIONS,
     // n, n), and they live until the call returns; METIS keeps no pointer.
     let status = unsafe {
@@ -204,13 +219,91 @@ fn nested_dissection(pattern: &SymbolicSparseColMat<usize>) -> Option<(Vec<usize
             iperm.as_mut_ptr(),
         )
     };
-    if status != metis_sys::rstatus_et_METIS_OK {
+    (status == metis_sys::rstatus_et_METIS_OK).then(|| perm.iter().map(|p| *p as usize).collect())
+}
+
+/// METIS's vertex separator of a graph: per vertex 0 or 1 (its half) or 2 (separator).
+fn vertex_separator(xadj: &mut [Idx], adjncy: &mut [Idx]) -> Option<Vec<Idx>> {
+    let n = xadj.len() - 1;
+    let mut nvtxs = Idx::try_from(n).ok()?;
+    let mut options = [0 as Idx; metis_sys::METIS_NOPTIONS as usize];
+    let mut sepsize: Idx = 0;
+    let mut part = vec![0 as Idx; n];
+    // SAFETY: xadj has n + 1 entries, adjncy 2|E| (xadj[n]), options NOPTIONS and part
+    // n, as METIS_ComputeVertexSeparator documents; all live until it returns.
+    let status = unsafe {
+        metis_sys::METIS_SetDefaultOptions(options.as_mut_ptr());
+        metis_sys::METIS_ComputeVertexSeparator(
+            &mut nvtxs,
+            xadj.as_mut_ptr(),
+            adjncy.as_mut_ptr(),
+            std::ptr::null_mut(),
+            options.as_mut_ptr(),
+            &mut sepsize,
+            part.as_mut_ptr(),
+        )
+    };
+    (status == metis_sys::rstatus_et_METIS_OK).then_some(part)
+}
+
+/// The subgraph induced by the vertices with `part[v] == side`, and its vertices'
+/// indices in the whole graph.
+fn induced(
+    xadj: &[Idx],
+    adjncy: &[Idx],
+    part: &[Idx],
+    side: Idx,
+) -> (Vec<Idx>, Vec<Idx>, Vec<usize>) {
+    let vertices: Vec<usize> = (0..part.len()).filter(|&v| part[v] == side).collect();
+    let mut local = vec![Idx::MAX; part.len()];
+    for (k, &v) in vertices.iter().enumerate() {
+        local[v] = k as Idx;
+    }
+    let mut sub_xadj = Vec::with_capacity(vertices.len() + 1);
+    let mut sub_adj = Vec::new();
+    sub_xadj.push(0);
+    for &v in &vertices {
+        for &w in &adjncy[xadj[v] as usize..xadj[v + 1] as usize] {
+            if part[w as usize] == side {
+                sub_adj.push(local[w as usize]);
+            }
+        }
+        sub_xadj.push(sub_adj.len() as Idx);
+    }
+    (sub_xadj, sub_adj, vertices)
+}
+
+/// METIS nested-dissection ordering of the graph of a lower-triangular pattern:
+/// `(perm, iperm)` with row `i` of the permuted matrix being row `perm[i]` of the original.
+/// `None` if METIS fails (the caller then keeps AMD). From [`SPLIT_DISSECTION_MIN_N`]
+/// unknowns on: the top-level separator, then both halves at once, the separator last.
+fn nested_dissection(pattern: &SymbolicSparseColMat<usize>) -> Option<(Vec<usize>, Vec<usize>)> {
+    let n = pattern.nrows();
+    let (mut xadj, mut adjncy) = metis_graph(pattern)?;
+    let perm = if n < SPLIT_DISSECTION_MIN_N {
+        node_nd(xadj, adjncy)?
+    } else {
+        let part = vertex_separator(&mut xadj, &mut adjncy)?;
+        let (xa, aa, va) = induced(&xadj, &adjncy, &part, 0);
+        let (xb, ab, vb) = induced(&xadj, &adjncy, &part, 1);
+        drop((xadj, adjncy));
+        let (pa, pb) = rayon::join(|| node_nd(xa, aa), || node_nd(xb, ab));
+        let mut perm: Vec<usize> = pa?.into_iter().map(|k| va[k]).collect();
+        perm.extend(pb?.into_iter().map(|k| vb[k]));
+        perm.extend((0..n).filter(|&v| part[v] == 2));
+        perm
+    };
+    if perm.len() != n {
         return None;
     }
-    Some((
-        perm.iter().map(|p| *p as usize).collect(),
-        iperm.iter().map(|p| *p as usize).collect(),
-    ))
+    let mut iperm = vec![usize::MAX; n];
+    for (i, &p) in perm.iter().enumerate() {
+        iperm[p] = i;
+    }
+    iperm
+        .iter()
+        .all(|&i| i != usize::MAX)
+        .then_some((perm, iperm))
 }
 
 /// LU solver for a general square matrix with a fixed pattern (full CSC, sorted rows).
@@ -338,5 +431,71 @@ mod tests {
         for i in 0..3 {
             assert!((b[i] - x[i]).abs() < 1e-14);
         }
+    }
+
+    /// The lower-triangular pattern (diagonal included) of the 5-point Laplacian on an
+    /// m × m grid.
+    fn grid_pattern(m: usize) -> SymbolicSparseColMat<usize> {
+        let n = m * m;
+        let (mut col_ptr, mut rows) = (vec![0usize], Vec::new());
+        for j in 0..n {
+            rows.push(j);
+            if j % m + 1 < m {
+                rows.push(j + 1);
+            }
+            if j + m < n {
+                rows.push(j + m);
+            }
+            col_ptr.push(rows.len());
+        }
+        SymbolicSparseColMat::new_checked(n, n, col_ptr, None, rows)
+    }
+
+    #[test]
+    fn split_nested_dissection_is_a_permutation_with_the_fill_of_metis_alone() {
+        // 460 × 460 = 211 600 unknowns: the split path (separator, then both halves).
+        let pattern = grid_pattern(460);
+        let n = pattern.nrows();
+        assert!(n >= SPLIT_DISSECTION_MIN_N);
+        let (perm, iperm) = nested_dissection(&pattern).expect("METIS");
+        let mut seen = vec![false; n];
+        for (i, &p) in perm.iter().enumerate() {
+            assert!(!seen[p] && iperm[p] == i);
+            seen[p] = true;
+        }
+        let fill = |perm: &[usize], iperm: &[usize]| {
+            factorize_symbolic_cholesky(
+                pattern.as_ref(),
+                Side::Lower,
+                SymmetricOrdering::Custom(PermRef::new_checked(perm, iperm, n)),
+                Default::default(),
+            )
+            .unwrap()
+            .len_val()
+        };
+        let split = fill(&perm, &iperm);
+        // METIS's own recursion on the whole graph.
+        let (xadj, adjncy) = metis_graph(&pattern).unwrap();
+        let whole = node_nd(xadj, adjncy).unwrap();
+        let mut whole_inv = vec![0; n];
+        for (i, &p) in whole.iter().enumerate() {
+            whole_inv[p] = i;
+        }
+        let alone = fill(&whole, &whole_inv);
+        let ratio = split as f64 / alone as f64;
+        assert!(
+            ratio < 1.05,
+            "split fill {split} against {alone} ({ratio:.3})"
+        );
+        // And far below AMD's on a 2D grid.
+        let amd = factorize_symbolic_cholesky(
+            pattern.as_ref(),
+            Side::Lower,
+            Default::default(),
+            Default::default(),
+        )
+        .unwrap()
+        .len_val();
+        assert!(split < amd, "split {split}, AMD {amd}");
     }
 }
