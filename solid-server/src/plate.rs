@@ -17,27 +17,8 @@
 //! unit thickness (N/m) in 2D, N in 3D; a table gives it in time, piecewise linear and
 //! constant beyond its ends.
 
-use crate::boundary::interp;
 use crate::config::{BoundaryConfig, BoundaryKind, ConfigError};
-
-/// The force on a plate in time.
-#[derive(Debug, Clone, PartialEq)]
-pub enum PlateForce {
-    /// Constant, N/m (2D) or N (3D).
-    Constant(f64),
-    /// `[[t, F], ...]`, piecewise linear, constant beyond the ends.
-    Table(Vec<[f64; 2]>),
-}
-
-impl PlateForce {
-    /// F at time `t` (s).
-    pub fn at(&self, t: f64) -> f64 {
-        match self {
-            PlateForce::Constant(f) => *f,
-            PlateForce::Table(tab) => interp(tab, t).0,
-        }
-    }
-}
+use crate::traction::Magnitude;
 
 /// One rigid plate.
 #[derive(Debug, Clone, PartialEq)]
@@ -48,8 +29,8 @@ pub struct RigidPlate {
     pub particles: Vec<u32>,
     /// Component index along which the set moves as one.
     pub component: usize,
-    /// Total force on the set.
-    pub force: PlateForce,
+    /// Total force on the set over time, N/m (2D) or N (3D).
+    pub force: Magnitude,
 }
 
 /// The rigid plates of `boundaries`, from the particle sets `select` gives for boundary
@@ -79,8 +60,8 @@ pub fn build(
             ));
         }
         let force = match (&b.table, b.value) {
-            (Some(t), None) => PlateForce::Table(t.clone()),
-            (None, Some(v)) => PlateForce::Constant(v),
+            (Some(t), None) => Magnitude::Table(t.clone()),
+            (None, Some(v)) => Magnitude::Constant(v),
             _ => {
                 return Err(ConfigError::new(
                     key("value"),
@@ -177,7 +158,7 @@ mod tests {
             name: "top".into(),
             particles: vec![1, 2],
             component: 1,
-            force: PlateForce::Constant(force),
+            force: Magnitude::Constant(force),
         }
     }
 
@@ -201,7 +182,7 @@ mod tests {
 
     #[test]
     fn a_table_force_is_piecewise_linear_and_the_load_norm_spreads_it() {
-        let f = PlateForce::Table(vec![[0.0, 0.0], [2.0, -4.0]]);
+        let f = Magnitude::Table(vec![[0.0, 0.0], [2.0, -4.0]]);
         assert_eq!((f.at(-1.0), f.at(1.0), f.at(5.0)), (0.0, -2.0, -4.0));
         let n = load_norm(&[plate(-6.0)], 0.0, &[1.0, 1.0, 2.0]);
         // −6 over volume 3: density −2 on two particles.
