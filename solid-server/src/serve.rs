@@ -36,8 +36,8 @@ fn named(e: SolidError) -> String {
     }
 }
 
-/// Parses, validates and builds the model of the `[solid]` table.
-/// The model of `table` (`for_check`: [`SolidModel::check_with_force_model`]).
+/// Parses, validates and builds the model of the `[solid]` table (`for_check`: the
+/// lighter model of [`SolidModel::check_with_force_model`]).
 fn build(
     table: &ServerTable,
     force_model: ForceModel,
