@@ -197,9 +197,13 @@ fn metis_graph(pattern: &SymbolicSparseColMat<usize>) -> Option<(Vec<Idx>, Vec<I
 
 /// METIS_NodeND of a graph: the vertices in elimination order (`perm`).
 fn node_nd(mut xadj: Vec<Idx>, mut adjncy: Vec<Idx>) -> Option<Vec<usize>> {
-    let n = xadj.len() - 1;
+    let n = xadj.len().checked_sub(1)?;
     if n == 0 {
         return Some(Vec::new());
+    }
+    // What the SAFETY comment below relies on.
+    if adjncy.len() != xadj[n] as usize || adjncy.iter().any(|&v| v < 0 || v as usize >= n) {
+        return None;
     }
     let mut nvtxs = Idx::try_from(n).ok()?;
     let mut options = [0 as Idx; metis_sys::METIS_NOPTIONS as usize];
@@ -224,7 +228,14 @@ fn node_nd(mut xadj: Vec<Idx>, mut adjncy: Vec<Idx>) -> Option<Vec<usize>> {
 
 /// METIS's vertex separator of a graph: per vertex 0 or 1 (its half) or 2 (separator).
 fn vertex_separator(xadj: &mut [Idx], adjncy: &mut [Idx]) -> Option<Vec<Idx>> {
-    let n = xadj.len() - 1;
+    let n = xadj.len().checked_sub(1)?;
+    // What the SAFETY comment below relies on.
+    if n == 0
+        || adjncy.len() != xadj[n] as usize
+        || adjncy.iter().any(|&v| v < 0 || v as usize >= n)
+    {
+        return None;
+    }
     let mut nvtxs = Idx::try_from(n).ok()?;
     let mut options = [0 as Idx; metis_sys::METIS_NOPTIONS as usize];
     let mut sepsize: Idx = 0;
