@@ -195,6 +195,26 @@ fn metis_graph(pattern: &SymbolicSparseColMat<usize>) -> Option<(Vec<Idx>, Vec<I
     Some((xadj, adjncy))
 }
 
+/// METIS's default options.
+fn default_options() -> [Idx; metis_sys::METIS_NOPTIONS as usize] {
+    let mut options = [0 as Idx; metis_sys::METIS_NOPTIONS as usize];
+    // SAFETY: `options` has the METIS_NOPTIONS entries METIS_SetDefaultOptions writes.
+    unsafe { metis_sys::METIS_SetDefaultOptions(options.as_mut_ptr()) };
+    options
+}
+
+/// The inverse of a permutation of 0..n (`None` if `perm` is not one).
+fn inverse_permutation(perm: &[usize]) -> Option<Vec<usize>> {
+    let mut inv = vec![usize::MAX; perm.len()];
+    for (i, &p) in perm.iter().enumerate() {
+        if *inv.get(p)? != usize::MAX {
+            return None;
+        }
+        inv[p] = i;
+    }
+    Some(inv)
+}
+
 /// METIS_NodeND of a graph: the vertices in elimination order (`perm`).
 fn node_nd(mut xadj: Vec<Idx>, mut adjncy: Vec<Idx>) -> Option<Vec<usize>> {
     let n = xadj.len().checked_sub(1)?;
@@ -206,13 +226,12 @@ fn node_nd(mut xadj: Vec<Idx>, mut adjncy: Vec<Idx>) -> Option<Vec<usize>> {
         return None;
     }
     let mut nvtxs = Idx::try_from(n).ok()?;
-    let mut options = [0 as Idx; metis_sys::METIS_NOPTIONS as usize];
+    let mut options = default_options();
     let mut perm = vec![0 as Idx; n];
     let mut iperm = vec![0 as Idx; n];
     // SAFETY: every array has the length METIS_NodeND documents (n + 1, 2|E|, NOPTIONS,
     // n, n), and they live until the call returns; METIS keeps no pointer.
     let status = unsafe {
-        metis_sys::METIS_SetDefaultOptions(options.as_mut_ptr());
         metis_sys::METIS_NodeND(
             &mut nvtxs,
             xadj.as_mut_ptr(),
@@ -237,13 +256,12 @@ fn vertex_separator(xadj: &mut [Idx], adjncy: &mut [Idx]) -> Option<Vec<Idx>> {
         return None;
     }
     let mut nvtxs = Idx::try_from(n).ok()?;
-    let mut options = [0 as Idx; metis_sys::METIS_NOPTIONS as usize];
+    let mut options = default_options();
     let mut sepsize: Idx = 0;
     let mut part = vec![0 as Idx; n];
     // SAFETY: xadj has n + 1 entries, adjncy 2|E| (xadj[n]), options NOPTIONS and part
     // n, as METIS_ComputeVertexSeparator documents; all live until it returns.
     let status = unsafe {
-        metis_sys::METIS_SetDefaultOptions(options.as_mut_ptr());
         metis_sys::METIS_ComputeVertexSeparator(
             &mut nvtxs,
             xadj.as_mut_ptr(),
@@ -307,14 +325,8 @@ fn nested_dissection(pattern: &SymbolicSparseColMat<usize>) -> Option<(Vec<usize
     if perm.len() != n {
         return None;
     }
-    let mut iperm = vec![usize::MAX; n];
-    for (i, &p) in perm.iter().enumerate() {
-        iperm[p] = i;
-    }
-    iperm
-        .iter()
-        .all(|&i| i != usize::MAX)
-        .then_some((perm, iperm))
+    let iperm = inverse_permutation(&perm)?;
+    Some((perm, iperm))
 }
 
 /// LU solver for a general square matrix with a fixed pattern (full CSC, sorted rows).
@@ -488,10 +500,7 @@ mod tests {
         // METIS's own recursion on the whole graph.
         let (xadj, adjncy) = metis_graph(&pattern).unwrap();
         let whole = node_nd(xadj, adjncy).unwrap();
-        let mut whole_inv = vec![0; n];
-        for (i, &p) in whole.iter().enumerate() {
-            whole_inv[p] = i;
-        }
+        let whole_inv = inverse_permutation(&whole).unwrap();
         let alone = fill(&whole, &whole_inv);
         let ratio = split as f64 / alone as f64;
         assert!(

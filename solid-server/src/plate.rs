@@ -33,6 +33,20 @@ pub struct RigidPlate {
     pub force: Magnitude,
 }
 
+/// Why a `rigid_plate` boundary without its force is refused.
+pub const MISSING_FORCE: &str =
+    "a rigid plate needs its total force: `value` (N/m in 2D, N in 3D) or `table` [[t, force], ...]";
+
+/// The total force of a `rigid_plate` boundary: its `table` or its `value`, `None` when it
+/// has neither or both.
+pub fn force(b: &BoundaryConfig) -> Option<Magnitude> {
+    match (&b.table, b.value) {
+        (Some(t), None) => Some(Magnitude::Table(t.clone())),
+        (None, Some(v)) => Some(Magnitude::Constant(v)),
+        _ => None,
+    }
+}
+
 /// The rigid plates of `boundaries`, from the particle sets `select` gives for boundary
 /// `bi` (the sets of every boundary kind are chosen alike). A plate whose particles are
 /// held along its component by a constraint (`constrained(dof)`) or lie on another plate
@@ -59,17 +73,7 @@ pub fn build(
                 format!("this model is {dim}D"),
             ));
         }
-        let force = match (&b.table, b.value) {
-            (Some(t), None) => Magnitude::Table(t.clone()),
-            (None, Some(v)) => Magnitude::Constant(v),
-            _ => {
-                return Err(ConfigError::new(
-                    key("value"),
-                    "a rigid plate needs its total force: `value` (N/m in 2D, N in 3D) or \
-                     `table` [[t, force], ...]",
-                ))
-            }
-        };
+        let force = force(b).ok_or_else(|| ConfigError::new(key("value"), MISSING_FORCE))?;
         let particles = select(bi)?;
         if let Some(&i) = particles
             .iter()

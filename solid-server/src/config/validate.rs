@@ -407,12 +407,8 @@ impl SolidConfig {
             if matches!(b.kind, BoundaryKind::Traction | BoundaryKind::Pressure) {
                 load_magnitude(i, b, dim)?;
             }
-            if b.kind == BoundaryKind::RigidPlate && b.value.is_none() && b.table.is_none() {
-                return Err(ConfigError::new(
-                    key("value"),
-                    "a rigid plate needs its total force: `value` (N/m in 2D, N in 3D) or \
-                     `table` [[t, force], ...]",
-                ));
+            if b.kind == BoundaryKind::RigidPlate && crate::plate::force(b).is_none() {
+                return Err(ConfigError::new(key("value"), crate::plate::MISSING_FORCE));
             }
         }
 
