@@ -33,7 +33,7 @@ use std::time::Instant;
 use anyhow::{bail, Context, Result};
 use clap::Parser;
 use mesh::{generate, CellKind, PointLocator};
-use orchestrator::mapping::{CellsFromParticles, NodalToParticles};
+use orchestrator::mapping::{CellsFromParticles, Located, NodalToParticles};
 use proto::channel::{self, Expect, FieldChannel, Stamp};
 use proto::{FieldId, ServiceNames};
 
@@ -80,8 +80,9 @@ fn exchange(n: usize, reps: usize, run_id: &str) -> Result<String> {
     let particles = volumes.len();
     let t = Instant::now();
     let locator = PointLocator::new(&mesh);
-    let to_particles = NodalToParticles::build(&mesh, &locator, &positions, 0.0);
-    let to_cells = CellsFromParticles::build(&mesh, &locator, &positions, &volumes)?;
+    let located = Located::new(&locator, &positions);
+    let to_particles = NodalToParticles::build(&mesh, &located, 0.0);
+    let to_cells = CellsFromParticles::build(&mesh, &located, &positions, &volumes)?;
     let build = t.elapsed().as_secs_f64();
     assert_eq!(to_cells.targets(), mesh.num_cells());
     let nodal: Vec<f64> = (0..mesh.num_nodes()).map(|i| mesh.point(i)[0]).collect();

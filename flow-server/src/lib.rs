@@ -74,6 +74,7 @@ mod energy_tests;
 #[cfg(test)]
 mod ignition_tests;
 mod newton;
+mod ordering;
 mod qoi;
 #[cfg(test)]
 mod snapshot_tests;

@@ -12,6 +12,8 @@ use faer::sparse::linalg::lu::{factorize_symbolic_lu, LuRef, NumericLu, Symbolic
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, MatMut, Par, Side};
 
+use crate::ordering::{geometric_dissection, Graph};
+
 /// Failure of the linear solver, as text (faer's errors are not `Clone`/`PartialEq`).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{stage}: {message}")]
@@ -42,18 +44,21 @@ impl std::fmt::Debug for CholeskySolver {
 }
 
 impl CholeskySolver {
-    /// Symbolic analysis of the lower-triangular CSC pattern (`col_ptr`, sorted `row_idx`).
+    /// Symbolic analysis of the lower-triangular CSC pattern (`col_ptr`, sorted `row_idx`);
+    /// `coords` (dimension, coordinates of each unknown) lets a large system be ordered by
+    /// geometric nested dissection ([`crate::ordering`]).
     pub(crate) fn new(
         n: usize,
         col_ptr: Vec<usize>,
         row_idx: Vec<usize>,
+        coords: Option<(usize, &[f64])>,
     ) -> Result<CholeskySolver, SolverError> {
         let err = |stage, e: &dyn std::fmt::Debug| SolverError {
             stage,
             message: format!("{e:?}"),
         };
         let pattern = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
-        let symbolic = symbolic_cholesky_least_fill(&pattern)
+        let symbolic = symbolic_cholesky_least_fill(&pattern, coords)
             .map_err(|e| err("symbolic factorisation", &e))?;
         let req = StackReq::any_of(&[
             symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
@@ -115,11 +120,23 @@ impl CholeskySolver {
 /// Below this size AMD alone is used: nested dissection does not pay.
 const NESTED_DISSECTION_MIN_N: usize = 20_000;
 
-/// Symbolic Cholesky with the fill-reducing ordering that gives the smaller factor: faer's
-/// AMD, or METIS nested dissection (much less fill on 3D meshes), as CHOLMOD chooses.
-/// Both orderings are deterministic, so the choice is too.
+/// From this size on, with the unknowns' coordinates, the ordering is geometric nested
+/// dissection alone ([`crate::ordering`]): METIS's multilevel dissection and AMD each
+/// take seconds at 10^6 unknowns, and on the meshes of a flow model (quasi-uniform
+/// cells) the coordinate cuts give about the same fill (the tests compare them).
+const GEOMETRIC_DISSECTION_MIN_N: usize = 200_000;
+
+/// Leaves of the geometric dissection: sets of at most this many unknowns are ordered by
+/// METIS.
+const GEOMETRIC_LEAF: usize = 256;
+
+/// Symbolic Cholesky with a fill-reducing ordering: from [`GEOMETRIC_DISSECTION_MIN_N`]
+/// unknowns with coordinates, geometric nested dissection; otherwise the one that gives
+/// the smaller factor of faer's AMD and METIS nested dissection (much less fill on 3D
+/// meshes), as CHOLMOD chooses. Every ordering is deterministic, so the choice is too.
 fn symbolic_cholesky_least_fill(
     pattern: &SymbolicSparseColMat<usize>,
+    coords: Option<(usize, &[f64])>,
 ) -> Result<SymbolicCholesky<usize>, faer::sparse::FaerError> {
     let amd = || {
         factorize_symbolic_cholesky(
@@ -130,6 +147,33 @@ fn symbolic_cholesky_least_fill(
         )
     };
     let n = pattern.nrows();
+    let custom = |perm: &[usize], iperm: &[usize]| {
+        factorize_symbolic_cholesky(
+            pattern.as_ref(),
+            Side::Lower,
+            SymmetricOrdering::Custom(PermRef::new_checked(perm, iperm, n)),
+            Default::default(),
+        )
+    };
+    if let Some((dim, x)) = coords.filter(|_| n >= GEOMETRIC_DISSECTION_MIN_N) {
+        let graph = Graph::from_lower(n, pattern.col_ptr(), pattern.row_idx());
+        // Leaves by METIS (its own dissection, then minimum degree on the smallest parts).
+        let leaf = |xadj: &[usize], adj: &[u32]| {
+            let xadj = xadj
+                .iter()
+                .map(|&v| Idx::try_from(v).ok())
+                .collect::<Option<_>>()?;
+            let adj = adj
+                .iter()
+                .map(|&v| Idx::try_from(v).ok())
+                .collect::<Option<_>>()?;
+            node_nd(xadj, adj)
+        };
+        let perm = geometric_dissection(&graph, dim, x, GEOMETRIC_LEAF, &leaf);
+        let iperm = inverse_permutation(&perm).expect("a permutation");
+        let r = custom(&perm, &iperm);
+        return r;
+    }
     if n < NESTED_DISSECTION_MIN_N {
         return amd();
     }
@@ -139,12 +183,7 @@ fn symbolic_cholesky_least_fill(
     let Some((perm, iperm)) = nd_order else {
         return Ok(amd);
     };
-    let nd = factorize_symbolic_cholesky(
-        pattern.as_ref(),
-        Side::Lower,
-        SymmetricOrdering::Custom(PermRef::new_checked(&perm, &iperm, n)),
-        Default::default(),
-    )?;
+    let nd = custom(&perm, &iperm)?;
     Ok(if nd.len_val() < amd.len_val() {
         nd
     } else {
@@ -152,46 +191,22 @@ fn symbolic_cholesky_least_fill(
     })
 }
 
-/// From this size on, [`nested_dissection`] finds the top-level vertex separator first and
-/// orders the two halves at once (two METIS calls on two threads; METIS keeps its state
-/// per thread), which is what METIS's own recursion does next, so the ordering is as good.
-const SPLIT_DISSECTION_MIN_N: usize = 200_000;
-
 type Idx = metis_sys::idx_t;
 
 /// The adjacency graph (CSR without the diagonal, METIS's `xadj`, `adjncy`) of a
 /// lower-triangular pattern; `None` if it does not fit METIS's index type.
 fn metis_graph(pattern: &SymbolicSparseColMat<usize>) -> Option<(Vec<Idx>, Vec<Idx>)> {
-    let n = pattern.nrows();
-    let col_ptr = pattern.col_ptr();
-    let row_idx = pattern.row_idx();
-    let mut degree = vec![0usize; n];
-    for j in 0..n {
-        for &i in &row_idx[col_ptr[j]..col_ptr[j + 1]] {
-            if i != j {
-                degree[i] += 1;
-                degree[j] += 1;
-            }
-        }
-    }
-    let mut xadj = Vec::with_capacity(n + 1);
-    xadj.push(0 as Idx);
-    for d in &degree {
-        let next = *xadj.last()? as usize + d;
-        xadj.push(Idx::try_from(next).ok()?);
-    }
-    let mut fill: Vec<usize> = xadj[..n].iter().map(|x| *x as usize).collect();
-    let mut adjncy = vec![0 as Idx; *xadj.last()? as usize];
-    for j in 0..n {
-        for &i in &row_idx[col_ptr[j]..col_ptr[j + 1]] {
-            if i != j {
-                adjncy[fill[i]] = j as Idx;
-                fill[i] += 1;
-                adjncy[fill[j]] = i as Idx;
-                fill[j] += 1;
-            }
-        }
-    }
+    let g = Graph::from_lower(pattern.nrows(), pattern.col_ptr(), pattern.row_idx());
+    let xadj = g
+        .xadj
+        .iter()
+        .map(|&x| Idx::try_from(x).ok())
+        .collect::<Option<Vec<_>>>()?;
+    let adjncy = g
+        .adj
+        .iter()
+        .map(|&v| Idx::try_from(v).ok())
+        .collect::<Option<Vec<_>>>()?;
     Some((xadj, adjncy))
 }
 
@@ -245,84 +260,13 @@ fn node_nd(mut xadj: Vec<Idx>, mut adjncy: Vec<Idx>) -> Option<Vec<usize>> {
     (status == metis_sys::rstatus_et_METIS_OK).then(|| perm.iter().map(|p| *p as usize).collect())
 }
 
-/// METIS's vertex separator of a graph: per vertex 0 or 1 (its half) or 2 (separator).
-fn vertex_separator(xadj: &mut [Idx], adjncy: &mut [Idx]) -> Option<Vec<Idx>> {
-    let n = xadj.len().checked_sub(1)?;
-    // What the SAFETY comment below relies on.
-    if n == 0
-        || adjncy.len() != xadj[n] as usize
-        || adjncy.iter().any(|&v| v < 0 || v as usize >= n)
-    {
-        return None;
-    }
-    let mut nvtxs = Idx::try_from(n).ok()?;
-    let mut options = default_options();
-    let mut sepsize: Idx = 0;
-    let mut part = vec![0 as Idx; n];
-    // SAFETY: xadj has n + 1 entries, adjncy 2|E| (xadj[n]), options NOPTIONS and part
-    // n, as METIS_ComputeVertexSeparator documents; all live until it returns.
-    let status = unsafe {
-        metis_sys::METIS_ComputeVertexSeparator(
-            &mut nvtxs,
-            xadj.as_mut_ptr(),
-            adjncy.as_mut_ptr(),
-            std::ptr::null_mut(),
-            options.as_mut_ptr(),
-            &mut sepsize,
-            part.as_mut_ptr(),
-        )
-    };
-    (status == metis_sys::rstatus_et_METIS_OK).then_some(part)
-}
-
-/// The subgraph induced by the vertices with `part[v] == side`, and its vertices'
-/// indices in the whole graph.
-fn induced(
-    xadj: &[Idx],
-    adjncy: &[Idx],
-    part: &[Idx],
-    side: Idx,
-) -> (Vec<Idx>, Vec<Idx>, Vec<usize>) {
-    let vertices: Vec<usize> = (0..part.len()).filter(|&v| part[v] == side).collect();
-    let mut local = vec![Idx::MAX; part.len()];
-    for (k, &v) in vertices.iter().enumerate() {
-        local[v] = k as Idx;
-    }
-    let mut sub_xadj = Vec::with_capacity(vertices.len() + 1);
-    let mut sub_adj = Vec::new();
-    sub_xadj.push(0);
-    for &v in &vertices {
-        for &w in &adjncy[xadj[v] as usize..xadj[v + 1] as usize] {
-            if part[w as usize] == side {
-                sub_adj.push(local[w as usize]);
-            }
-        }
-        sub_xadj.push(sub_adj.len() as Idx);
-    }
-    (sub_xadj, sub_adj, vertices)
-}
-
 /// METIS nested-dissection ordering of the graph of a lower-triangular pattern:
 /// `(perm, iperm)` with row `i` of the permuted matrix being row `perm[i]` of the original.
-/// `None` if METIS fails (the caller then keeps AMD). From [`SPLIT_DISSECTION_MIN_N`]
-/// unknowns on: the top-level separator, then both halves at once, the separator last.
+/// `None` if METIS fails (the caller then keeps AMD).
 fn nested_dissection(pattern: &SymbolicSparseColMat<usize>) -> Option<(Vec<usize>, Vec<usize>)> {
-    let n = pattern.nrows();
-    let (mut xadj, mut adjncy) = metis_graph(pattern)?;
-    let perm = if n < SPLIT_DISSECTION_MIN_N {
-        node_nd(xadj, adjncy)?
-    } else {
-        let part = vertex_separator(&mut xadj, &mut adjncy)?;
-        let (xa, aa, va) = induced(&xadj, &adjncy, &part, 0);
-        let (xb, ab, vb) = induced(&xadj, &adjncy, &part, 1);
-        drop((xadj, adjncy));
-        let (pa, pb) = rayon::join(|| node_nd(xa, aa), || node_nd(xb, ab));
-        let mut perm: Vec<usize> = pa?.into_iter().map(|k| va[k]).collect();
-        perm.extend(pb?.into_iter().map(|k| vb[k]));
-        perm.extend((0..n).filter(|&v| part[v] == 2));
-        perm
-    };
-    if perm.len() != n {
+    let (xadj, adjncy) = metis_graph(pattern)?;
+    let perm = node_nd(xadj, adjncy)?;
+    if perm.len() != pattern.nrows() {
         return None;
     }
     let iperm = inverse_permutation(&perm)?;
@@ -422,7 +366,7 @@ mod tests {
     #[test]
     fn solves_a_small_spd_system_and_rejects_an_indefinite_one() {
         // [4 1 0; 1 3 1; 0 1 2], lower triangle.
-        let mut s = CholeskySolver::new(3, vec![0, 2, 4, 5], vec![0, 1, 1, 2, 2]).unwrap();
+        let mut s = CholeskySolver::new(3, vec![0, 2, 4, 5], vec![0, 1, 1, 2, 2], None).unwrap();
         s.factorise(&[4.0, 1.0, 3.0, 1.0, 2.0]).unwrap();
         let x = [1.0, -2.0, 0.5];
         let mut b = [
@@ -456,58 +400,32 @@ mod tests {
         }
     }
 
-    /// The lower-triangular pattern (diagonal included) of the 5-point Laplacian on an
-    /// m × m grid.
-    fn grid_pattern(m: usize) -> SymbolicSparseColMat<usize> {
-        let n = m * m;
-        let (mut col_ptr, mut rows) = (vec![0usize], Vec::new());
-        for j in 0..n {
-            rows.push(j);
-            if j % m + 1 < m {
-                rows.push(j + 1);
-            }
-            if j + m < n {
-                rows.push(j + m);
-            }
-            col_ptr.push(rows.len());
-        }
-        SymbolicSparseColMat::new_checked(n, n, col_ptr, None, rows)
-    }
-
     #[test]
-    fn split_nested_dissection_is_a_permutation_with_the_fill_of_metis_alone() {
-        // 460 × 460 = 211 600 unknowns: the split path (separator, then both halves).
-        let pattern = grid_pattern(460);
-        let n = pattern.nrows();
-        assert!(n >= SPLIT_DISSECTION_MIN_N);
-        let (perm, iperm) = nested_dissection(&pattern).expect("METIS");
-        let mut seen = vec![false; n];
-        for (i, &p) in perm.iter().enumerate() {
-            assert!(!seen[p] && iperm[p] == i);
-            seen[p] = true;
-        }
-        let fill = |perm: &[usize], iperm: &[usize]| {
+    fn geometric_dissection_has_about_the_fill_of_metis_and_less_than_amd() {
+        // A Q4 grid of 461² = 212 521 nodes (the geometric path), also with its nodes
+        // moved off the lines (the coordinate cuts then follow no grid line).
+        let (n, col_ptr, row_idx, coords) = crate::ordering::tests::q4_grid(460);
+        assert!(n >= GEOMETRIC_DISSECTION_MIN_N);
+        let pattern = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
+        let mut state = 7u64;
+        let mut jitter = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let moved: Vec<f64> = coords.iter().map(|c| c + 0.6 * jitter()).collect();
+        let metis = {
+            let (perm, iperm) = nested_dissection(&pattern).expect("METIS");
             factorize_symbolic_cholesky(
                 pattern.as_ref(),
                 Side::Lower,
-                SymmetricOrdering::Custom(PermRef::new_checked(perm, iperm, n)),
+                SymmetricOrdering::Custom(PermRef::new_checked(&perm, &iperm, n)),
                 Default::default(),
             )
             .unwrap()
             .len_val()
         };
-        let split = fill(&perm, &iperm);
-        // METIS's own recursion on the whole graph.
-        let (xadj, adjncy) = metis_graph(&pattern).unwrap();
-        let whole = node_nd(xadj, adjncy).unwrap();
-        let whole_inv = inverse_permutation(&whole).unwrap();
-        let alone = fill(&whole, &whole_inv);
-        let ratio = split as f64 / alone as f64;
-        assert!(
-            ratio < 1.05,
-            "split fill {split} against {alone} ({ratio:.3})"
-        );
-        // And far below AMD's on a 2D grid.
         let amd = factorize_symbolic_cholesky(
             pattern.as_ref(),
             Side::Lower,
@@ -516,6 +434,14 @@ mod tests {
         )
         .unwrap()
         .len_val();
-        assert!(split < amd, "split {split}, AMD {amd}");
+        for (x, name) in [(&coords, "grid"), (&moved, "moved nodes")] {
+            let fill = symbolic_cholesky_least_fill(&pattern, Some((2, x)))
+                .unwrap()
+                .len_val();
+            let ratio = fill as f64 / metis as f64;
+            eprintln!("{name}: fill {fill}, METIS {metis} ({ratio:.3}), AMD {amd}");
+            assert!(ratio < 1.05, "{name}: fill {fill} against METIS {metis}");
+            assert!(fill < amd, "{name}: fill {fill} against AMD {amd}");
+        }
     }
 }

@@ -140,6 +140,11 @@ impl PointLocator {
     }
 
     /// Cell containing `p` and the shape-function weights `(node, N_node(p))` there.
+    /// Dimension of the located points.
+    pub fn dim(&self) -> usize {
+        self.dim
+    }
+
     pub fn interpolation_weights(&self, p: &[f64]) -> Option<(usize, Vec<(u32, f64)>)> {
         let (c, xi) = self.locate(p)?;
         let npc = self.kind.nodes_per_cell();

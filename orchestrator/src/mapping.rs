@@ -77,10 +77,39 @@ impl SparseRows {
     }
 }
 
-/// FE nodal field → particles (shape-function interpolation).
 /// Points per rayon task at least when locating particles.
 const LOCATE_CHUNK: usize = 4096;
 
+/// The cell and reference coordinates of every particle (`None` outside the mesh): the
+/// point location both mappings of a run share, done once.
+#[derive(Debug, Clone)]
+pub struct Located(Vec<Option<(usize, [f64; 3])>>);
+
+impl Located {
+    /// Locates `positions` (`locator.dim()` coordinates per point), in parallel, in
+    /// point order.
+    pub fn new(locator: &PointLocator, positions: &[f64]) -> Located {
+        Located(
+            positions
+                .par_chunks_exact(locator.dim())
+                .with_min_len(LOCATE_CHUNK)
+                .map(|p| locator.locate(p))
+                .collect(),
+        )
+    }
+
+    /// Number of points.
+    pub fn len(&self) -> usize {
+        self.0.len()
+    }
+
+    /// True without points.
+    pub fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
+}
+
+/// FE nodal field → particles (shape-function interpolation).
 #[derive(Debug, Clone)]
 pub struct NodalToParticles {
     rows: SparseRows,
@@ -89,26 +118,24 @@ pub struct NodalToParticles {
 }
 
 impl NodalToParticles {
-    /// `positions`: `mesh.dim` coordinates per particle. Particles outside the
-    /// mesh get `outside_value`.
-    pub fn build(
-        mesh: &Mesh,
-        locator: &PointLocator,
-        positions: &[f64],
-        outside_value: f64,
-    ) -> Self {
-        let dim = mesh.dim;
-        // Point location is the cost: in parallel, in particle order.
-        let located: Vec<Option<Vec<(u32, f64)>>> = positions
-            .par_chunks_exact(dim)
-            .with_min_len(LOCATE_CHUNK)
-            .map(|p| locator.interpolation_weights(p).map(|(_, w)| w))
-            .collect();
+    /// From the particles' locations in `mesh`. Particles outside the mesh get
+    /// `outside_value`.
+    pub fn build(mesh: &Mesh, located: &Located, outside_value: f64) -> Self {
+        let npc = mesh.kind.nodes_per_cell();
         let mut rows = SparseRows::new();
         let mut outside = 0;
-        for l in located {
+        let mut n = [0.0; mesh::MAX_NODES_PER_CELL];
+        for l in &located.0 {
             match l {
-                Some(weights) => rows.push_row(weights),
+                Some((c, xi)) => {
+                    mesh::shape::values(mesh.kind, xi, &mut n);
+                    rows.push_row(
+                        mesh.cell_nodes(*c)
+                            .iter()
+                            .zip(&n[..npc])
+                            .map(|(&v, &w)| (v, w)),
+                    );
+                }
                 None => {
                     outside += 1;
                     rows.push_row([]);
@@ -148,9 +175,10 @@ pub struct CellsFromParticles {
 }
 
 impl CellsFromParticles {
+    /// From the particles' locations in `mesh`, their positions and volumes.
     pub fn build(
         mesh: &Mesh,
-        locator: &PointLocator,
+        located: &Located,
         positions: &[f64],
         volumes: &[f64],
     ) -> Result<Self, MappingError> {
@@ -168,10 +196,17 @@ impl CellsFromParticles {
         let cells = mesh.num_cells();
         // The cell of each particle (in parallel), then the particles of each cell in
         // ascending order (a counting sort).
-        let cell_of: Vec<u32> = positions
-            .par_chunks_exact(dim)
-            .with_min_len(LOCATE_CHUNK)
-            .map(|p| locator.locate(p).map_or(u32::MAX, |(c, _)| c as u32))
+        if located.len() != volumes.len() {
+            return Err(MappingError::Inconsistent {
+                positions: located.len() * dim,
+                volumes: volumes.len(),
+                dim,
+            });
+        }
+        let cell_of: Vec<u32> = located
+            .0
+            .iter()
+            .map(|l| l.map_or(u32::MAX, |(c, _)| c as u32))
             .collect();
         let mut start = vec![0usize; cells + 1];
         for &c in &cell_of {
@@ -315,7 +350,7 @@ mod tests {
             let mesh = generate::rectangle([0.0, 2.0], [-1.0, 0.5], 7, 5, kind).unwrap();
             let locator = PointLocator::new(&mesh);
             let (pos, _) = lattice([0.0, 2.0], [-1.0, 0.5], 23, 17);
-            let map = NodalToParticles::build(&mesh, &locator, &pos, -99.0);
+            let map = NodalToParticles::build(&mesh, &Located::new(&locator, &pos), -99.0);
             assert_eq!(map.outside_count(), 0);
             let f = |p: &[f64]| 3.0 - 2.0 * p[0] + 5.5 * p[1];
             let nodal: Vec<f64> = (0..mesh.num_nodes()).map(|i| f(mesh.point(i))).collect();
@@ -363,7 +398,7 @@ mod tests {
         for (kind, mesh) in boxes() {
             let locator = PointLocator::new(&mesh);
             let (pos, _) = lattice_3d([[0.0, 1.0], [0.0, 0.6], [-0.2, 0.2]], [13, 7, 5]);
-            let map = NodalToParticles::build(&mesh, &locator, &pos, -99.0);
+            let map = NodalToParticles::build(&mesh, &Located::new(&locator, &pos), -99.0);
             assert_eq!(map.outside_count(), 0, "{kind:?}");
             let f = |p: &[f64]| 1.0 + 2.0 * p[0] - 3.0 * p[1] + 4.0 * p[2];
             let nodal: Vec<f64> = (0..mesh.num_nodes()).map(|i| f(mesh.point(i))).collect();
@@ -383,7 +418,7 @@ mod tests {
         };
         let error = |mesh: &Mesh, pos: &[f64]| -> f64 {
             let locator = PointLocator::new(mesh);
-            let map = NodalToParticles::build(mesh, &locator, pos, f64::NAN);
+            let map = NodalToParticles::build(mesh, &Located::new(&locator, pos), f64::NAN);
             let nodal: Vec<f64> = (0..mesh.num_nodes()).map(|i| f(mesh.point(i))).collect();
             let mapped = map.apply(&nodal);
             pos.chunks_exact(mesh.dim)
@@ -443,7 +478,7 @@ mod tests {
     ) -> CellsFromParticles {
         let kind = mesh.kind;
         let locator = PointLocator::new(mesh);
-        let map = CellsFromParticles::build(mesh, &locator, pos, vol).unwrap();
+        let map = CellsFromParticles::build(mesh, &Located::new(&locator, pos), pos, vol).unwrap();
         assert_eq!(map.targets(), mesh.num_cells());
         let constant = map.apply(&vec![0.37; vol.len()]);
         assert!(
@@ -469,7 +504,8 @@ mod tests {
     fn particles_outside_the_mesh_take_the_outside_value() {
         let mesh = generate::rectangle([0.0, 1.0], [0.0, 1.0], 2, 2, CellKind::Quad4).unwrap();
         let locator = PointLocator::new(&mesh);
-        let map = NodalToParticles::build(&mesh, &locator, &[0.5, 0.5, 2.0, 0.5], 7.0);
+        let map =
+            NodalToParticles::build(&mesh, &Located::new(&locator, &[0.5, 0.5, 2.0, 0.5]), 7.0);
         assert_eq!(map.outside_count(), 1);
         let v = map.apply(&vec![1.0; mesh.num_nodes()]);
         assert!((v[0] - 1.0).abs() < 1e-14);
@@ -507,7 +543,9 @@ mod tests {
         let locator = PointLocator::new(&mesh);
         // particles only in the first and last cell
         let pos = [0.5, 0.5, 2.5, 0.5, 2.9, 0.5];
-        let map = CellsFromParticles::build(&mesh, &locator, &pos, &[1.0, 1.0, 1.0]).unwrap();
+        let map =
+            CellsFromParticles::build(&mesh, &Located::new(&locator, &pos), &pos, &[1.0, 1.0, 1.0])
+                .unwrap();
         let max: Vec<f64> = (0..map.targets())
             .map(|c| map.reduced(CellReduction::Max, &[1.0, 5.0, 3.0], c))
             .collect();

@@ -21,7 +21,7 @@
 //! positions and the bond rule only. A bond id is `slot·LANES + lane`, with the irregular
 //! slots numbered after all regular ones; ids of empty lanes are never handed out.
 
-use crate::neighbors::CellGrid;
+use crate::neighbors::{dist2, CellGrid};
 use rayon::prelude::*;
 
 /// Particles per block (vector lanes of one slot).
@@ -328,6 +328,12 @@ where
 }
 
 /// The slots of one block while building.
+/// A block's bonds while it is built: sort words, then (base, lane, j, r0).
+type BlockBuffers = (Vec<u64>, Vec<(i64, u8, u32, f32)>);
+
+// The sort words keep the lane in 3 bits.
+const _: () = assert!(LANES == 8);
+
 #[derive(Default)]
 struct BuiltBlock {
     reg: Vec<(i32, f32, u8)>,
@@ -349,20 +355,30 @@ pub fn build_bond_list(
     let nblocks = n.div_ceil(LANES);
     let blocks: Vec<BuiltBlock> = (0..nblocks)
         .into_par_iter()
-        .map_init(Vec::new, |pairs: &mut Vec<(i64, u8, u32, f32)>, b| {
-            pairs.clear();
+        .map_init(Default::default, |(keys, pairs): &mut BlockBuffers, b| {
+            // Each bond as one sortable word: (base j − l, lane) with base + LANES ≥ 0;
+            // sorting words is several times faster than sorting tuples by a key.
+            keys.clear();
             for l in 0..LANES {
                 let i = b * LANES + l;
                 if i >= n {
                     break;
                 }
-                grid.for_each_neighbor(i, |j, d2| {
+                grid.for_each_neighbor(i, |j, _| {
                     if keep(i, j) {
-                        pairs.push((j as i64 - l as i64, l as u8, j as u32, d2.sqrt() as f32));
+                        keys.push((((j + LANES - l) as u64) << 3) | l as u64);
                     }
                 });
             }
-            pairs.sort_unstable_by_key(|&(base, l, _, _)| (base, l));
+            keys.sort_unstable();
+            // Back to (base, lane, j, r0): the length as the cell search computed it.
+            pairs.clear();
+            pairs.extend(keys.iter().map(|&key| {
+                let l = (key & 7) as usize;
+                let j = (key >> 3) as usize + l - LANES;
+                let r0 = dist2(dim, positions, b * LANES + l, j).sqrt() as f32;
+                (j as i64 - l as i64, l as u8, j as u32, r0)
+            }));
             let mut out = BuiltBlock::default();
             let mut left: [Vec<(u32, f32)>; LANES] = Default::default();
             let mut k = 0;

@@ -43,7 +43,7 @@ impl Bonds {
 
 /// Squared distance between particles `i` and `j`, summed in component order.
 #[inline]
-fn dist2(dim: usize, x: &[f64], i: usize, j: usize) -> f64 {
+pub(crate) fn dist2(dim: usize, x: &[f64], i: usize, j: usize) -> f64 {
     let mut s = 0.0;
     for k in 0..dim {
         let d = x[j * dim + k] - x[i * dim + k];

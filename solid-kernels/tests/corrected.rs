@@ -165,10 +165,34 @@ fn uniform_slots_move_the_corrected_passes_by_rounding_only_and_do_not_depend_on
                 .num_threads(threads)
                 .build()
                 .unwrap()
-                .install(|| UniformSlots::build(D, &x, &bonds, &general, wf))
+                .install(|| UniformSlots::build(D, &x, &bonds, &general, wf, None))
         };
         let slots = slots_on(1);
         assert_eq!(slots, slots_on(2), "the table depends on the thread count");
+        // With classes of bit-identical weights the table is the same as without them,
+        // also where one class holds the jittered part (equal weights, bond vectors not).
+        let class: Vec<u32> = (0..n)
+            .map(|i| {
+                let parity = |c: usize| x[i * D + c] as u32 % 2;
+                if x[i * D] > 8.5 {
+                    4
+                } else {
+                    parity(1) + 2 * parity(D - 1)
+                }
+            })
+            .collect();
+        let first: Vec<usize> = (0..n)
+            .map(|i| (0..n).find(|&k| class[k] == class[i]).unwrap())
+            .collect();
+        let exact = WeightTable::from_particles(
+            D,
+            &(0..n).map(|i| general.get(first[i])).collect::<Vec<_>>(),
+        );
+        assert_eq!(
+            UniformSlots::build(D, &x, &bonds, &exact, wf, Some(&class)),
+            UniformSlots::build(D, &x, &bonds, &exact, wf, None),
+            "the classes change the table"
+        );
         let share = slots.uniform_share();
         assert!(share > 0.3 && share < 0.95, "uniform share {share}");
         let uniform_count = (share * slots.len() as f64) as usize;

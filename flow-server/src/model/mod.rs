@@ -400,10 +400,16 @@ impl FlowModel {
         let reduced = Reduced::new(&pattern, &is_dirichlet);
         let n_free = reduced.free_nodes.len();
         let solver = if factorise && n_free > 0 && coupled.is_none() {
+            let coords: Vec<f64> = reduced
+                .free_nodes
+                .iter()
+                .flat_map(|&node| mesh.point(node)[..dim].to_vec())
+                .collect();
             Some(CholeskySolver::new(
                 n_free,
                 reduced.col_ptr.clone(),
                 reduced.row_idx.clone(),
+                Some((dim, &coords)),
             )?)
         } else {
             None

@@ -24,7 +24,7 @@ use proto::{
 
 use crate::config::{Scheme, ValidatedConfig};
 use crate::launch::Servers;
-use crate::mapping::{CellsFromParticles, NodalToParticles};
+use crate::mapping::{CellsFromParticles, Located, NodalToParticles};
 use crate::output::QoiCsv;
 use crate::plan::{CouplingPlan, Mapper, MappingKind};
 use crate::progress::Progress;
@@ -66,6 +66,8 @@ struct Particles {
 struct Discretizations {
     mesh: Option<mesh::Mesh>,
     particles: Option<Particles>,
+    /// The particles' locations in the mesh (built by the first mapping).
+    located: std::sync::OnceLock<Located>,
 }
 
 impl Discretizations {
@@ -111,7 +113,11 @@ impl Discretizations {
                     .map_err(|e| anyhow!("the flow-server's mesh is invalid: {e}"))
             })
             .transpose()?;
-        Ok(Discretizations { mesh, particles })
+        Ok(Discretizations {
+            mesh,
+            particles,
+            located: std::sync::OnceLock::new(),
+        })
     }
 
     fn nodes(&self) -> usize {
@@ -132,24 +138,22 @@ impl Discretizations {
         }
     }
 
-    /// The mapping of exchange `e` (which needs both discretizations).
+    /// The mapping of exchange `e` (which needs both discretizations). The particles'
+    /// locations in the mesh are found once, for every mapping.
     fn mapper(&self, e: &crate::plan::Exchange, cfg: &ValidatedConfig) -> Result<Mapper> {
         let (Some(mesh), Some(p)) = (&self.mesh, &self.particles) else {
             bail!("an exchange needs both servers' discretizations");
         };
-        let locator = mesh::PointLocator::new(mesh);
+        let located = self
+            .located
+            .get_or_init(|| Located::new(&mesh::PointLocator::new(mesh), &p.positions));
         Ok(match e.mapping {
             MappingKind::NodesToParticles => {
                 let outside = match e.source {
                     FieldId::Temperature => cfg.config.mapping.outside_temperature,
                     _ => Some(cfg.config.mapping.outside_pressure),
                 };
-                let m = NodalToParticles::build(
-                    mesh,
-                    &locator,
-                    &p.positions,
-                    outside.unwrap_or(f64::NAN),
-                );
+                let m = NodalToParticles::build(mesh, located, outside.unwrap_or(f64::NAN));
                 if outside.is_none() && m.outside_count() > 0 {
                     bail!(
                         "`mapping.outside_temperature`: {} particles lie outside the flow mesh and the `{}` exchange needs a value for them",
@@ -160,7 +164,7 @@ impl Discretizations {
                 Mapper::NodesToParticles(m)
             }
             MappingKind::ParticlesToCells(how) => Mapper::ParticlesToCells(
-                CellsFromParticles::build(mesh, &locator, &p.positions, &p.volumes)?,
+                CellsFromParticles::build(mesh, located, &p.positions, &p.volumes)?,
                 how,
             ),
         })
@@ -384,6 +388,8 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
         let source_len = disc.entities(e.source.location());
         check_output(giver, e.from, e.source, source_len)?;
         let target_len = disc.entities(e.target.location());
+        let mapper = disc.mapper(e, cfg)?;
+        let writer = fields[&e.target].writer(target_len, 1)?;
         routes.push(Route {
             from: e.from,
             to: e.to,
@@ -391,8 +397,8 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
             // the plan gives each source one exchange
             reader: sources.remove(&e.source).expect("a reader per source"),
             source_len,
-            mapper: disc.mapper(e, cfg)?,
-            writer: fields[&e.target].writer(target_len, 1)?,
+            mapper,
+            writer,
             target_len,
         });
     }

@@ -42,16 +42,25 @@ impl UniformSlots {
     /// The classes of `bonds`' regular slots for the frozen weights `pw`, from the
     /// reference positions (`dim` per particle) and the weight settings, evaluated with
     /// the arithmetic of the kernels.
+    ///
+    /// `same`: when given, a class per particle such that particles of one class have
+    /// bit-identical weights in `pw`; a lane whose two ends are in the classes of the
+    /// slot's first lane and whose bond vector has the same bits then has the same four
+    /// weights and is not evaluated again. The result is the same as without it.
     pub fn build(
         dim: usize,
         positions: &[f64],
         bonds: &BondList,
         pw: &WeightTable,
         weight: WeightFn,
+        same: Option<&[u32]>,
     ) -> UniformSlots {
+        if let Some(c) = same {
+            assert_eq!(c.len(), bonds.num_particles(), "classes of another store");
+        }
         match dim {
-            2 => build_d::<2>(positions, bonds, pw, weight),
-            3 => build_d::<3>(positions, bonds, pw, weight),
+            2 => build_d::<2>(positions, bonds, pw, weight, same),
+            3 => build_d::<3>(positions, bonds, pw, weight, same),
             d => panic!("unsupported dimension {d}"),
         }
     }
@@ -115,6 +124,7 @@ fn build_d<const D: usize>(
     bonds: &BondList,
     pw: &WeightTable,
     weight: WeightFn,
+    same: Option<&[u32]>,
 ) -> UniformSlots {
     let n = bonds.num_particles();
     assert_eq!(x.len(), n * D, "positions of another store");
@@ -133,7 +143,7 @@ fn build_d<const D: usize>(
             .map(|b| {
                 let (k0, k1) = (bonds.reg_start[b] as usize, bonds.reg_start[b + 1] as usize);
                 (k0..k1)
-                    .map(|k| slot_weights::<D>(x, bonds, pw, weight, b, k))
+                    .map(|k| slot_weights::<D>(x, bonds, pw, weight, same, b, k))
                     .collect()
             })
             .collect();
@@ -164,6 +174,7 @@ fn slot_weights<const D: usize>(
     bonds: &BondList,
     pw: &WeightTable,
     weight: WeightFn,
+    same: Option<&[u32]>,
     b: usize,
     k: usize,
 ) -> Option<[f64; 4]> {
@@ -175,6 +186,8 @@ fn slot_weights<const D: usize>(
     let inv = 1.0 / (r0 * r0);
     // (values, their scales: the plain parts u ωr0 and b ωr0 r0/r0²) of the first lane.
     let mut first: Option<([f64; 4], [f64; 4])> = None;
+    // The first lane's classes and bond vector (with `same`).
+    let mut first_key: Option<([u32; 2], [u64; D])> = None;
     for l in 0..LANES {
         if present & (1 << l) == 0 {
             continue;
@@ -183,6 +196,14 @@ fn slot_weights<const D: usize>(
         let mut xi = [0.0; D];
         for c in 0..D {
             xi[c] = x[j * D + c] - x[i * D + c];
+        }
+        if let Some(cls) = same {
+            let key = ([cls[i], cls[j]], xi.map(f64::to_bits));
+            match first_key {
+                None => first_key = Some(key),
+                Some(f) if f == key => continue,
+                Some(_) => {}
+            }
         }
         let (phi, nb) = basis::<D>(&xi, r0);
         let (wi, wj) = (pw.get(i), pw.get(j));

@@ -28,13 +28,19 @@
 //!    per particle instead of two per bond. Nothing is recomputed when bonds break.
 //!
 //! Rank-deficient systems (families that do not span the quadratic forms) are solved in
-//! the least-squares sense (SVD, singular values below 1e-12 of the largest dropped), as
-//! the note's script does. The private `stable` module scales the stable-step estimate with the corrected
-//! weights.
+//! the least-squares sense (SVD, singular values below 1e-6 of the largest dropped), as
+//! the note's script does. The cut-off sits above the f32 rounding of the stored r0
+//! (about 1e-7): in 2D the deviatoric probes e_x⊗e_x and e_y⊗e_y have the same ε̃² up
+//! to that rounding, so with a finer cut-off the multipliers fit the rounding (two
+//! particles of the same family shape then got bond weights 0.4 % apart); with it, they
+//! agree to 1e-9. Particles with equal families share one computation
+//! (`family_classes`). The private `stable` module scales the stable-step estimate with
+//! the corrected weights.
 
 // Small systems and bond components are walked by index.
 #![allow(clippy::needless_range_loop)]
 
+pub(crate) mod classes;
 pub mod measure;
 pub(crate) mod stable;
 
@@ -47,14 +53,16 @@ use crate::bond_list::BondList;
 use crate::kernel::{
     basis_len, BlockMaterial, ParticleWeights, UniformSlots, WeightFn, WeightTable,
 };
+pub(crate) use classes::Classes;
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 
 /// Floor of the deviatoric weights relative to plain LPS (the guard of step 4).
 pub const DEVIATORIC_FLOOR: f64 = 0.1;
 
-/// Relative cut-off of the singular values in the least-squares solves.
-const RCOND: f64 = 1.0e-12;
+/// Relative cut-off of the singular values in the least-squares solves (module docs: above
+/// the f32 rounding of r0).
+const RCOND: f64 = 1.0e-6;
 
 /// What the setup reads: the model's reference configuration.
 #[derive(Clone, Copy)]
@@ -154,14 +162,15 @@ pub(crate) fn plain_weights(dim: usize, m: f64, mu: f64) -> ParticleWeights {
     }
 }
 
-/// Builds the correction of `site` (one independent computation per particle: the result
-/// does not depend on the thread count).
+/// Builds the correction of `site`: one computation per class of equal families
+/// ([`family_classes`]), so the result does not depend on the thread count.
 pub fn build(site: &Site) -> PositionAware {
-    let n = site.bonds.num_particles();
-    let per: Vec<(ParticleWeights, f64)> = (0..n)
-        .into_par_iter()
-        .with_min_len(64)
-        .map(|i| {
+    let classes = family_classes(site);
+    let per_class: Vec<(ParticleWeights, f64)> = classes
+        .reps
+        .par_iter()
+        .with_min_len(16)
+        .map(|&i| {
             let mu = site.materials[site.block[i] as usize].mu;
             match site.dim {
                 2 => particle::<2, 3>(&family::<2>(site, i), mu),
@@ -170,8 +179,9 @@ pub fn build(site: &Site) -> PositionAware {
             }
         })
         .collect();
-    let (weights, guard): (Vec<_>, Vec<_>) = per.into_iter().unzip();
-    let stiffness_ratio = stable::stiffness_ratio(site, &weights);
+    let (class_weights, class_guard): (Vec<_>, Vec<_>) = per_class.into_iter().unzip();
+    let weights = classes.expand(&class_weights);
+    let stiffness_ratio = stable::stiffness_ratio(site, &classes, &class_weights);
     let mut table = WeightTable::from_particles(site.dim, &weights);
     table.set_uniform_slots(UniformSlots::build(
         site.dim,
@@ -179,11 +189,48 @@ pub fn build(site: &Site) -> PositionAware {
         site.bonds,
         &table,
         site.weight,
+        Some(&classes.of),
     ));
     PositionAware {
         weights: table,
-        guard,
+        guard: classes.expand(&class_guard),
         stiffness_ratio,
+    }
+}
+
+/// Bond vectors of two families that agree to this fraction of the horizon count as
+/// equal: far above the rounding of x_j − x_i on a lattice, far below anything that
+/// moves the weights beyond rounding (the weights change by about this fraction).
+const FAMILY_QUANTUM: f64 = 1.0 / (1u64 << 30) as f64;
+
+/// Classes of particles with equal setup families ([`classes`]): the same block and own
+/// volume, and bond for bond (intact, in store order) the same bond vector to
+/// [`FAMILY_QUANTUM`] of the horizon, the same stored length and neighbour volume.
+/// Everything [`particle`] and the stiffness bound's family terms read is then equal.
+pub(crate) fn family_classes(site: &Site) -> Classes {
+    fn go<const D: usize>(site: &Site) -> Classes {
+        let inv_q = 1.0 / (site.weight.horizon * FAMILY_QUANTUM);
+        let x = site.positions;
+        Classes::build(site.bonds.num_particles(), |i, out| {
+            out.push(u64::from(site.block[i]));
+            out.push(site.volumes[i].to_bits());
+            site.bonds.for_each(i, |b| {
+                if !b.intact {
+                    return;
+                }
+                for k in 0..D {
+                    // Truncation (one instruction; `round` is a library call here).
+                    out.push(((x[b.j * D + k] - x[i * D + k]) * inv_q) as i64 as u64);
+                }
+                out.push(b.r0.to_bits());
+                out.push(site.volumes[b.j].to_bits());
+            });
+        })
+    }
+    match site.dim {
+        2 => go::<2>(site),
+        3 => go::<3>(site),
+        d => panic!("unsupported dimension {d}"),
     }
 }
 
@@ -235,7 +282,7 @@ fn lstsq<const N: usize>(a: [[f64; N]; N], b: [f64; N]) -> [f64; N] {
 }
 
 /// Pivots below this fraction of the largest one send [`lstsq`] to the SVD.
-const PIVOT_RTOL: f64 = 1.0e-9;
+const PIVOT_RTOL: f64 = 1.0e-6;
 
 fn gauss<const N: usize>(mut a: [[f64; N]; N], mut b: [f64; N]) -> Option<[f64; N]> {
     let scale = a.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
@@ -266,7 +313,10 @@ fn gauss<const N: usize>(mut a: [[f64; N]; N], mut b: [f64; N]) -> Option<[f64; 
 }
 
 /// The weights and guard factor of one particle (family `fam`, shear modulus `mu`).
-fn particle<const D: usize, const N: usize>(fam: &[FamBond<D>], mu: f64) -> (ParticleWeights, f64) {
+pub(super) fn particle<const D: usize, const N: usize>(
+    fam: &[FamBond<D>],
+    mu: f64,
+) -> (ParticleWeights, f64) {
     debug_assert_eq!(N, basis_len(D));
     let m = weighted_volume(fam);
     if fam.is_empty() || m <= 0.0 {

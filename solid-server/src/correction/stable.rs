@@ -21,7 +21,7 @@
 //!
 //! The second sum is gathered from k's own bonds (families are symmetric at setup).
 
-use super::{family, plain_weights, weighted_volume, FamBond, Site};
+use super::{family, plain_weights, weighted_volume, Classes, FamBond, Site};
 use crate::kernel::{basis, bond_weights, ParticleWeights};
 use rayon::prelude::*;
 
@@ -82,32 +82,55 @@ fn family_terms<const D: usize>(
 
 /// r_k = max(1, R_k(corrected)/R_k(plain)) per particle (module docs), both bounds from
 /// one walk of each family per pass: pass 1 the family terms of both weight sets (and
-/// the plain weights), pass 2 each particle's row from its own and its neighbours'.
-pub(crate) fn stiffness_ratio(site: &Site, corrected: &[ParticleWeights]) -> Vec<f64> {
-    fn go<const D: usize>(site: &Site, corrected: &[ParticleWeights]) -> Vec<f64> {
-        let n = site.bonds.num_particles();
+/// the plain weights), once per class of equal families (`classes`, whose corrected
+/// weights are `corrected`); pass 2 each particle's row from its own and its
+/// neighbours' terms, once per class of particles whose family class and whose
+/// neighbours' classes, bond for bond, are equal.
+pub(crate) fn stiffness_ratio(
+    site: &Site,
+    classes: &Classes,
+    corrected: &[ParticleWeights],
+) -> Vec<f64> {
+    fn go<const D: usize>(
+        site: &Site,
+        classes: &Classes,
+        corrected: &[ParticleWeights],
+    ) -> Vec<f64> {
         let kappa = |i: usize| site.materials[site.block[i] as usize].kappa;
-        // Per particle: its plain weights, and the family terms of [corrected, plain].
-        let per: Vec<(ParticleWeights, [FamilyTerms; 2])> = (0..n)
-            .into_par_iter()
-            .with_min_len(64)
-            .map(|i| {
+        // Per family class: its plain weights, and the family terms of [corrected, plain].
+        let per: Vec<(ParticleWeights, [FamilyTerms; 2])> = classes
+            .reps
+            .par_iter()
+            .with_min_len(16)
+            .zip(corrected)
+            .map(|(&i, w)| {
                 let fam = family::<D>(site, i);
                 let mu = site.materials[site.block[i] as usize].mu;
                 let plain = plain_weights(D, weighted_volume(&fam), mu);
                 let (vi, ki) = (site.volumes[i], kappa(i));
                 let terms = [
-                    family_terms(&fam, &corrected[i], vi, ki),
+                    family_terms(&fam, w, vi, ki),
                     family_terms(&fam, &plain, vi, ki),
                 ];
                 (plain, terms)
             })
             .collect();
-        (0..n)
-            .into_par_iter()
-            .with_min_len(64)
-            .map(|k| {
-                let mut r = [per[k].1[0].own, per[k].1[1].own];
+        let class = |i: usize| classes.of[i] as usize;
+        let rows = Classes::build(site.bonds.num_particles(), |k, out| {
+            out.push(classes.of[k].into());
+            site.bonds.for_each(k, |b| {
+                if b.intact {
+                    out.push(classes.of[b.j].into());
+                }
+            });
+        });
+        let per_row: Vec<f64> = rows
+            .reps
+            .par_iter()
+            .with_min_len(16)
+            .map(|&k| {
+                let own = &per[class(k)].1;
+                let mut r = [own[0].own, own[1].own];
                 // Bond k → i is the twin of i → k: the same r0 and ξ up to sign (the
                 // bases are even), the neighbour volume V_k.
                 for b in family::<D>(site, k) {
@@ -117,11 +140,11 @@ pub(crate) fn stiffness_ratio(site: &Site, corrected: &[ParticleWeights]) -> Vec
                         ..b
                     };
                     let n1 = norm1(&twin);
-                    for (set, w) in [(0, &corrected[i]), (1, &per[i].0)] {
-                        let terms = &per[i].1[set];
+                    let (plain, terms) = &per[class(i)];
+                    for (set, w) in [(0, &corrected[class(i)]), (1, plain)] {
                         let (a, s) = weights_of(w, &twin);
-                        let nb = 2.0 * n1 + twin.r0 / D as f64 * terms.gamma;
-                        r[set] += twin.vb * a.abs() * n1 * terms.zq
+                        let nb = 2.0 * n1 + twin.r0 / D as f64 * terms[set].gamma;
+                        r[set] += twin.vb * a.abs() * n1 * terms[set].zq
                             + site.volumes[i] * twin.vb * s * n1 * nb;
                     }
                 }
@@ -132,11 +155,12 @@ pub(crate) fn stiffness_ratio(site: &Site, corrected: &[ParticleWeights]) -> Vec
                     1.0
                 }
             })
-            .collect()
+            .collect();
+        rows.expand(&per_row)
     }
     match site.dim {
-        2 => go::<2>(site, corrected),
-        3 => go::<3>(site, corrected),
+        2 => go::<2>(site, classes, corrected),
+        3 => go::<3>(site, classes, corrected),
         d => panic!("unsupported dimension {d}"),
     }
 }

@@ -653,3 +653,126 @@ fn mesh_particles_get_exact_dilatation_and_conserve_momentum() {
     eprintln!("tri3 mesh: worst |θ − tr ε|/|tr ε| = {worst:.1e}, |Σf|/Σ|f| = {fs:.1e}");
     assert!(worst < 1e-9 && fs < 1e-14, "{worst:e} {fs:e}");
 }
+
+/// The correction's site of a model built with it.
+fn site_of(m: &SolidModel) -> super::Site<'_> {
+    let p = &m.params;
+    super::Site {
+        dim: p.dim,
+        positions: &p.positions,
+        volumes: &p.volumes,
+        bonds: &m.bonds,
+        weight: p.weight,
+        block: &p.block_ids,
+        materials: &p.materials,
+    }
+}
+
+#[test]
+fn classes_of_equal_families_give_every_particle_its_own_weights_and_stiffness_ratio() {
+    // A notched plane-strain plate (two materials) and a 3D block: the weights and the
+    // stiffness ratio computed once per class agree with computing them particle by
+    // particle to rounding, and the classes are few.
+    let plate = config(
+        &Body {
+            case: "strain",
+            cells: [40, 24, 0],
+            m: 3.015,
+            influence: "one",
+            pv: "lammps",
+            correction: "position_aware",
+        },
+        "[[notch]]\nfrom = [0.02, 0.0]\nto = [0.02, 0.008]\n\
+         [[block]]\nname = \"soft\"\nregion = { x = [0.0, 0.01], y = [0.0, 0.024] }\n\
+         [block.material]\ndensity = 2000.0\nbulk_modulus = 1.0e9\nshear_modulus = 5.0e8\n\
+         critical_stretch = inf\n",
+    );
+    let block = config(
+        &Body {
+            case: "3d",
+            cells: [14, 13, 12],
+            m: 3.0,
+            influence: "one",
+            pv: "lammps",
+            correction: "position_aware",
+        },
+        "",
+    );
+    for (cfg, name) in [(plate, "plate"), (block, "block")] {
+        let m = model(&cfg).expect(name);
+        let site = site_of(&m);
+        let n = m.num_particles();
+        let classes = super::family_classes(&site);
+        assert!(
+            classes.reps.len() * 2 < n,
+            "{name}: {} classes of {n}",
+            classes.reps.len()
+        );
+        let own: Vec<(crate::kernel::ParticleWeights, f64)> = (0..n)
+            .map(|i| {
+                let mu = site.materials[site.block[i] as usize].mu;
+                match site.dim {
+                    2 => super::particle::<2, 3>(&super::family::<2>(&site, i), mu),
+                    _ => super::particle::<3, 6>(&super::family::<3>(&site, i), mu),
+                }
+            })
+            .collect();
+        let corr = m.params.correction.as_ref().expect("corrected");
+        // What the kernels use: the two weights of every bond, from the member's own
+        // bond and the class's multipliers, against its own multipliers.
+        for (i, (w, guard)) in own.iter().enumerate() {
+            let got = corr.weights.get(i);
+            let mut worst = 0.0f64;
+            let mut scale = [0.0f64; 2];
+            let each = |f: &mut dyn FnMut([f64; 2], [f64; 2])| match site.dim {
+                2 => bond_pairs::<2>(&site, i, &got, w, f),
+                _ => bond_pairs::<3>(&site, i, &got, w, f),
+            };
+            each(&mut |_, o| {
+                scale[0] = scale[0].max(o[0].abs());
+                scale[1] = scale[1].max(o[1].abs());
+            });
+            each(&mut |g, o| {
+                worst = worst.max((g[0] - o[0]).abs() / scale[0]);
+                worst = worst.max((g[1] - o[1]).abs() / scale[1]);
+            });
+            assert!(
+                worst < 1e-9,
+                "{name} particle {i}: bond weights differ by {worst:e}"
+            );
+            assert!((corr.guard[i] - guard).abs() < 1e-9, "{name} {i} guard");
+        }
+        // The stiffness ratio with one class per particle.
+        let single = super::Classes {
+            of: (0..n as u32).collect(),
+            reps: (0..n).collect(),
+        };
+        let weights: Vec<_> = own.iter().map(|(w, _)| *w).collect();
+        let ratio = super::stable::stiffness_ratio(&site, &single, &weights);
+        for (i, (a, b)) in ratio.iter().zip(&corr.stiffness_ratio).enumerate() {
+            assert!(
+                (a - b).abs() < 1e-9 * a,
+                "{name} {i}: ratio {a} against {b}"
+            );
+        }
+    }
+}
+
+/// `f(got, own)`: the (dilatation, deviatoric) weights of each setup bond of `i` under
+/// the multipliers `got` and `own`.
+fn bond_pairs<const D: usize>(
+    site: &super::Site,
+    i: usize,
+    got: &crate::kernel::ParticleWeights,
+    own: &crate::kernel::ParticleWeights,
+    f: &mut dyn FnMut([f64; 2], [f64; 2]),
+) {
+    use crate::kernel::{basis, bond_weights};
+    for b in super::family::<D>(site, i) {
+        let (phi, n) = basis::<D>(&b.xi, b.r0);
+        let inv = 1.0 / (b.r0 * b.r0);
+        let g = bond_weights::<D>(got, b.wr, b.r0, inv, &phi, &n);
+        let o = bond_weights::<D>(own, b.wr, b.r0, inv, &phi, &n);
+        f([g.0, g.1], [o.0, o.1]);
+    }
+}

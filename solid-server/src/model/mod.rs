@@ -57,7 +57,7 @@ pub struct SolidStepStats {
 #[derive(Debug, Clone)]
 pub struct SolidModel {
     pub(crate) params: Params,
-    bonds: BondList,
+    pub(crate) bonds: BondList,
     state: SolidState,
     cache: Caches,
 }
