@@ -178,6 +178,51 @@ pub(super) fn restore(s: &mut Session, window: u64, timeout: Duration) -> Result
     )
 }
 
+/// What a server was asked before a step without waiting for its answer (the control
+/// channel keeps the order, so the answer comes before the step's): the server's commit
+/// or restore then overlaps with the other server's work and with the orchestrator's.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Pending {
+    /// `Commit`: answered `Committed` with the window before.
+    Committed,
+    /// `Restore(Committed)`: answered `Restored` with the window before.
+    Restored,
+}
+
+impl Pending {
+    /// Sends the request to every server of the run.
+    fn request(self, s: &mut Session) -> Result<()> {
+        let msg = match self {
+            Pending::Committed => ToServer::Commit,
+            Pending::Restored => ToServer::Restore(proto::RestoreFrom::Committed),
+        };
+        for role in s.roles() {
+            s.send(role, &msg)?;
+        }
+        Ok(())
+    }
+
+    /// `role`'s answer to the request for `window`.
+    fn answer(self, s: &mut Session, role: Role, window: u64, timeout: Duration) -> Result<()> {
+        let doing = match self {
+            Pending::Committed => format!("committing the start of window {window}"),
+            Pending::Restored => format!("restoring the start of window {window}"),
+        };
+        match (
+            self,
+            s.receive(role, timeout, &doing, "coupling.step_timeout")?,
+        ) {
+            (Pending::Committed, ToOrchestrator::Committed { window: w })
+            | (Pending::Restored, ToOrchestrator::Restored { window: w })
+                if w == window - 1 =>
+            {
+                Ok(())
+            }
+            (_, other) => bail!("{role} sent {other:?} while {doing}"),
+        }
+    }
+}
+
 pub(super) fn qois_and_compute(msg: ToOrchestrator, role: Role, window: u64) -> Result<StepResult> {
     match msg {
         ToOrchestrator::StepDone(r) if r.window == window => Ok(r),
@@ -198,17 +243,21 @@ impl Span {
         }
     }
 
-    /// Steps `role` through this span as `iteration`.
+    /// Steps `role` through this span as `iteration` (`pending`: what it was asked
+    /// before, whose answer comes first).
+    #[allow(clippy::too_many_arguments)]
     fn step(
         &self,
         s: &mut Session,
         role: Role,
         iteration: u32,
+        pending: Pending,
         timing: &mut Timing,
         compute_wall: &mut f64,
     ) -> Result<StepResult> {
         let t = Instant::now();
         s.send(role, &ToServer::Step(self.command(iteration)))?;
+        pending.answer(s, role, self.window, self.step_timeout)?;
         let window = self.window;
         let doing = format!("stepping window {window} (iteration {iteration})");
         let result = self.finish(s, role, &doing, t, timing)?;
@@ -303,7 +352,6 @@ impl Span {
         let (k, imp) = (self.window, section);
         let into_flow: Vec<&Route> = routes.iter().filter(|r| r.to == Role::Flow).collect();
         let into_solid: Vec<&Route> = routes.iter().filter(|r| r.to == Role::Solid).collect();
-        commit(s, k, self.step_timeout)?;
         let mut x: Vec<Vec<f64>> = match first_guess {
             Some(g) => g.iter().map(|(v, _, _)| v.clone()).collect(),
             None => into_flow
@@ -315,22 +363,26 @@ impl Span {
         let mut residuals = vec![f64::INFINITY; into_flow.len()];
         for pass in 0..imp.max_iterations {
             let it = self.first_iteration + pass;
-            if pass > 0 {
-                restore(s, k, self.step_timeout)?;
-            }
+            // The first pass commits the window's start, the next ones restore it.
+            let pending = if pass == 0 {
+                Pending::Committed
+            } else {
+                Pending::Restored
+            };
+            pending.request(s)?;
             for (r, v) in into_flow.iter().zip(&x) {
                 // The state the values describe: the end of this window.
                 let time = self.end_tick as f64 * self.tick_seconds;
                 r.publish(v, k, it, self.end_tick, time)?;
             }
-            let flow = self.step(s, Role::Flow, it, timing, compute_wall)?;
+            let flow = self.step(s, Role::Flow, it, pending, timing, compute_wall)?;
             for r in &into_solid {
                 let (v, tick, time) = r
                     .mapped(k, it)
                     .with_context(|| format!("while feeding solid-server for window {k}"))?;
                 r.publish(&v, k, it, tick, time)?;
             }
-            let solid = self.step(s, Role::Solid, it, timing, compute_wall)?;
+            let solid = self.step(s, Role::Solid, it, pending, timing, compute_wall)?;
             let new: Vec<RouteValues> = into_flow
                 .iter()
                 .map(|r| r.mapped(k, it))
