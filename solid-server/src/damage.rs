@@ -183,15 +183,31 @@ pub fn apply_notch_list(
     to: [f64; 2],
 ) -> u64 {
     let pt = |i: usize| [positions[2 * i], positions[2 * i + 1]];
-    let mut cut = Vec::new();
-    for i in 0..bonds.num_particles() {
-        bonds.for_each(i, |b| {
-            let (lo, hi) = if i < b.j { (i, b.j) } else { (b.j, i) };
-            if b.intact && segments_intersect(pt(lo), pt(hi), from, to) {
-                cut.push(b.id);
-            }
-        });
-    }
+    // A bond whose box misses the notch's box does not cross it (the cheap test first).
+    let (lo_x, hi_x) = (from[0].min(to[0]), from[0].max(to[0]));
+    let (lo_y, hi_y) = (from[1].min(to[1]), from[1].max(to[1]));
+    let boxes_meet = |a: [f64; 2], b: [f64; 2]| {
+        a[0].max(b[0]) >= lo_x
+            && a[0].min(b[0]) <= hi_x
+            && a[1].max(b[1]) >= lo_y
+            && a[1].min(b[1]) <= hi_y
+    };
+    let store = &*bonds;
+    let cut: Vec<usize> = (0..store.num_particles())
+        .into_par_iter()
+        .with_min_len(1024)
+        .flat_map_iter(|i| {
+            let mut ids = Vec::new();
+            store.for_each(i, |b| {
+                let (lo, hi) = if i < b.j { (i, b.j) } else { (b.j, i) };
+                let (p, q) = (pt(lo), pt(hi));
+                if b.intact && boxes_meet(p, q) && segments_intersect(p, q, from, to) {
+                    ids.push(b.id);
+                }
+            });
+            ids
+        })
+        .collect();
     for &id in &cut {
         bonds.break_bond(id);
     }
