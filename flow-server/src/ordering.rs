@@ -2,8 +2,9 @@
 //! coordinates (recursive coordinate bisection with vertex separators; George 1973 for
 //! grids, Gilbert, Miller & Teng 1998 for well-shaped meshes).
 //!
-//! A set of vertices is cut at the median coordinate of its bounding box's longest
-//! side; the separator is the vertices of one side with a neighbour on the other (of
+//! A set of vertices is cut across its bounding box's longest side, at the widest gap
+//! between consecutive coordinates near the median (so the cut falls between two mesh
+//! lines); the separator is the vertices of one side with a neighbour on the other (of
 //! the side where they are fewer), and they are ordered after both sides, each ordered the same way. Sets of at
 //! most `leaf_size` vertices (leaves) are ordered by the caller's leaf ordering on their
 //! induced subgraph (the solver gives METIS's, which ends in minimum degree), or keep
@@ -79,21 +80,11 @@ pub(crate) fn geometric_dissection(
     assert_eq!(coords.len(), n * dim, "coordinates of another graph");
     assert!(n < u32::MAX as usize, "too many unknowns");
     let labels: Vec<AtomicU64> = (0..n).map(|_| AtomicU64::new(1)).collect();
-    let mut reach = [0.0f64; 3];
-    for v in 0..n {
-        for &w in graph.neighbours(v as u32) {
-            for k in 0..dim {
-                let d = (coords[v * dim + k] - coords[w as usize * dim + k]).abs();
-                reach[k] = reach[k].max(d);
-            }
-        }
-    }
     let cx = Cut {
         graph,
         dim,
         coords,
         labels: &labels,
-        reach,
         leaf_size: leaf_size.max(1),
         leaf,
     };
@@ -110,8 +101,6 @@ struct Cut<'a> {
     /// Per vertex: the id of the set it was last put in (sets are numbered as a heap:
     /// the sides of set `id` are `2 id` and `2 id + 1`, so no two sets share an id).
     labels: &'a [AtomicU64],
-    /// Per axis, the longest extent of an edge along it.
-    reach: [f64; 3],
     leaf_size: usize,
     leaf: LeafOrder<'a>,
 }
@@ -127,7 +116,7 @@ impl Cut<'_> {
         if verts.len() <= self.leaf_size || id >= 1 << 62 {
             return self.order_leaf(verts, id);
         }
-        let Some((axis, cut, lower, upper)) = self.split(&verts) else {
+        let Some((lower, upper)) = self.split(&verts) else {
             return self.order_leaf(verts, id);
         };
         let (lo_id, up_id) = (2 * id, 2 * id + 1);
@@ -139,15 +128,11 @@ impl Cut<'_> {
         }
         // The separator: the vertices of one side with a neighbour on the other, of the
         // side where they are fewer.
-        // Only vertices within the longest edge's reach of the cut can have a neighbour
-        // across it.
         let touches = |v: u32, other: u64| {
-            (self.coord(v, axis) - cut).abs() <= self.reach[axis]
-                && self
-                    .graph
-                    .neighbours(v)
-                    .iter()
-                    .any(|&w| self.labels[w as usize].load(Ordering::Relaxed) == other)
+            self.graph
+                .neighbours(v)
+                .iter()
+                .any(|&w| self.labels[w as usize].load(Ordering::Relaxed) == other)
         };
         let on_lower = lower.iter().filter(|&&v| touches(v, up_id)).count();
         let on_upper = upper.iter().filter(|&&v| touches(v, lo_id)).count();
@@ -196,10 +181,9 @@ impl Cut<'_> {
         }
     }
 
-    /// The axis and coordinate of the cut of `verts` and their two sides, below and from
-    /// it (`None` if all coincide along the longest side of their bounding box).
-    #[allow(clippy::type_complexity)]
-    fn split(&self, verts: &[u32]) -> Option<(usize, f64, Vec<u32>, Vec<u32>)> {
+    /// The two sides of `verts`, below and from the cut along the longest side of their
+    /// bounding box (`None` if all coincide there).
+    fn split(&self, verts: &[u32]) -> Option<(Vec<u32>, Vec<u32>)> {
         let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
         for &v in verts {
             for k in 0..self.dim {
@@ -229,13 +213,12 @@ impl Cut<'_> {
                 (cut, widest, off) = (w[1], gap.max(widest), d);
             }
         }
-        let median = cut;
         let (mut lower, mut upper): (Vec<u32>, Vec<u32>) =
-            verts.iter().partition(|&&v| self.coord(v, axis) < median);
+            verts.iter().partition(|&&v| self.coord(v, axis) < cut);
         if lower.is_empty() {
-            (lower, upper) = verts.iter().partition(|&&v| self.coord(v, axis) <= median);
+            (lower, upper) = verts.iter().partition(|&&v| self.coord(v, axis) <= cut);
         }
-        (!lower.is_empty() && !upper.is_empty()).then_some((axis, median, lower, upper))
+        (!lower.is_empty() && !upper.is_empty()).then_some((lower, upper))
     }
 }
 

@@ -230,6 +230,11 @@ fn inverse_permutation(perm: &[usize]) -> Option<Vec<usize>> {
     Some(inv)
 }
 
+/// One METIS call at a time: the vendored METIS keeps its random-number state in a
+/// global (it reseeds it at every call), so two calls at once on two threads change each
+/// other's orderings, and the factorisation's rounding with them.
+static METIS_CALL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 /// METIS_NodeND of a graph: the vertices in elimination order (`perm`).
 fn node_nd(mut xadj: Vec<Idx>, mut adjncy: Vec<Idx>) -> Option<Vec<usize>> {
     let n = xadj.len().checked_sub(1)?;
@@ -243,6 +248,7 @@ fn node_nd(mut xadj: Vec<Idx>, mut adjncy: Vec<Idx>) -> Option<Vec<usize>> {
     let mut nvtxs = Idx::try_from(n).ok()?;
     let mut options = default_options();
     let mut perm = vec![0 as Idx; n];
+    let _one_at_a_time = METIS_CALL.lock().unwrap_or_else(|e| e.into_inner());
     let mut iperm = vec![0 as Idx; n];
     // SAFETY: every array has the length METIS_NodeND documents (n + 1, 2|E|, NOPTIONS,
     // n, n), and they live until the call returns; METIS keeps no pointer.
@@ -438,6 +444,18 @@ mod tests {
             let fill = symbolic_cholesky_least_fill(&pattern, Some((2, x)))
                 .unwrap()
                 .len_val();
+            // The leaves' METIS calls run on several threads: the same fill on one.
+            let one = rayon::ThreadPoolBuilder::new()
+                .num_threads(1)
+                .build()
+                .unwrap()
+                .install(|| symbolic_cholesky_least_fill(&pattern, Some((2, x))))
+                .unwrap()
+                .len_val();
+            assert_eq!(
+                fill, one,
+                "{name}: the ordering depends on the thread count"
+            );
             let ratio = fill as f64 / metis as f64;
             eprintln!("{name}: fill {fill}, METIS {metis} ({ratio:.3}), AMD {amd}");
             assert!(ratio < 1.05, "{name}: fill {fill} against METIS {metis}");

@@ -673,31 +673,22 @@ fn classes_of_equal_families_give_every_particle_its_own_weights_and_stiffness_r
     // A notched plane-strain plate (two materials) and a 3D block: the weights and the
     // stiffness ratio computed once per class agree with computing them particle by
     // particle to rounding, and the classes are few.
+    let body = |case, cells, m| Body {
+        case,
+        cells,
+        m,
+        influence: "one",
+        pv: "lammps",
+        correction: "position_aware",
+    };
     let plate = config(
-        &Body {
-            case: "strain",
-            cells: [40, 24, 0],
-            m: 3.015,
-            influence: "one",
-            pv: "lammps",
-            correction: "position_aware",
-        },
+        &body("strain", [40, 24, 0], 3.015),
         "[[notch]]\nfrom = [0.02, 0.0]\nto = [0.02, 0.008]\n\
          [[block]]\nname = \"soft\"\nregion = { x = [0.0, 0.01], y = [0.0, 0.024] }\n\
          [block.material]\ndensity = 2000.0\nbulk_modulus = 1.0e9\nshear_modulus = 5.0e8\n\
          critical_stretch = inf\n",
     );
-    let block = config(
-        &Body {
-            case: "3d",
-            cells: [14, 13, 12],
-            m: 3.0,
-            influence: "one",
-            pv: "lammps",
-            correction: "position_aware",
-        },
-        "",
-    );
+    let block = config(&body("3d", [14, 13, 12], 3.0), "");
     for (cfg, name) in [(plate, "plate"), (block, "block")] {
         let m = model(&cfg).expect(name);
         let site = site_of(&m);
