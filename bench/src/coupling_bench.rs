@@ -19,7 +19,7 @@
 //!    300 cells: about the same work each), under `staggered` and `parallel`, wall time
 //!    of the coupling loop; the balanced one also with one rayon thread per server.
 //! 4. **Set-up at scale**: the caprock plate with a 1000 × 1000 FE mesh (1.0e6 nodes)
-//!    and a 1600 × 800 lattice (1.28e6 particles): `orchestrator check` (both servers
+//!    and a 1420 × 710 lattice (1.01e6 particles, the issue's 10^6): `orchestrator check` (both servers
 //!    build their models to judge their tables) and the run's set-up until its first
 //!    window (`timing.setup_seconds`), with the servers' and the mappings' steps from the
 //!    log.
@@ -212,8 +212,13 @@ fn timing(s: &serde_json::Value, key: &str) -> f64 {
 
 fn examples(dir: &Path) -> Result<()> {
     println!("\n## Examples: the coupling's share of the wall time\n");
-    println!("| config | windows | coupling loop s | servers' compute s | exchange s | exchange / loop |");
-    println!("|---|---:|---:|---:|---:|---:|");
+    println!(
+        "Exchange / run: against the run's wall time (start to exit: what a user waits for, \
+         the target's measure); exchange / loop: against the coupling loop alone (stricter: \
+         a run of one short window is mostly its wake-ups).\n"
+    );
+    println!("| config | windows | run wall s | coupling loop s | servers' compute s | exchange s | exchange / run | exchange / loop |");
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|");
     let mut configs: Vec<PathBuf> = std::fs::read_dir(workspace().join("configs"))?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.extension().is_some_and(|x| x == "toml"))
@@ -223,15 +228,16 @@ fn examples(dir: &Path) -> Result<()> {
     for path in configs {
         let name = path.file_stem().unwrap().to_string_lossy().to_string();
         let text = std::fs::read_to_string(&path)?;
-        let (s, _) = run(&name, &text, dir)?;
+        let (s, wall) = run(&name, &text, dir)?;
         let (loop_s, exchange) = (
             timing(&s, "coupling_seconds"),
             timing(&s, "exchange_seconds"),
         );
         println!(
-            "| {name} | {} | {loop_s:.3} | {:.3} | {exchange:.4} | {:.2} % |",
+            "| {name} | {} | {wall:.3} | {loop_s:.3} | {:.3} | {exchange:.4} | {:.2} % | {:.2} % |",
             s["windows_completed"],
             loop_s - exchange,
+            100.0 * exchange / wall,
             100.0 * exchange / loop_s
         );
     }
@@ -294,11 +300,11 @@ fn schemes(dir: &Path) -> Result<()> {
 }
 
 fn setup_at_scale(dir: &Path) -> Result<()> {
-    println!("\n## Set-up at scale: 1.0e6 FE nodes, 1.28e6 particles (2D plate)\n");
+    println!("\n## Set-up at scale: 1.0e6 FE nodes, 1.01e6 particles (2D plate)\n");
     let text = caprock()?
         .replace("nx = 40\nny = 20", "nx = 1000\nny = 1000")
-        .replace("spacing = 1.0e-3 ", "spacing = 6.25e-5 ")
-        .replace("horizon = 3.015e-3 ", "horizon = 1.884375e-4 ")
+        .replace("spacing = 1.0e-3 ", "spacing = 7.042253521126761e-5 ")
+        .replace("horizon = 3.015e-3 ", "horizon = 2.1232394366197183e-4 ")
         .replace("windows = 24", "windows = 1")
         .replace("window = 5.0e-5 ", "window = 1.0e-8 ");
     let config = workspace().join("configs/.bench-scale.toml");

@@ -5,6 +5,7 @@
 //! lower triangle of the free–free block, filled from the full values by a precomputed map.
 
 use mesh::{shape, CellKind, Mesh, MAX_DIM, MAX_NODES_PER_CELL};
+use rayon::prelude::*;
 
 /// Error from an element kernel: the cell's Jacobian is not positive at a quadrature point.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -155,40 +156,83 @@ pub(crate) struct Pattern {
     pub(crate) scatter: Vec<usize>,
 }
 
+/// Columns per parallel task of [`Pattern::new`].
+const PATTERN_CHUNK: usize = 4096;
+
 impl Pattern {
+    /// The pattern of `mesh`: column j holds the nodes of the cells around node j, sorted.
+    /// Built from the node → cells adjacency, columns in parallel (each column's rows
+    /// depend only on the mesh, so the result does not depend on the thread count).
     pub(crate) fn new(mesh: &Mesh) -> Pattern {
         let n = mesh.num_nodes();
+        let nc = mesh.num_cells();
         let npc = mesh.kind.nodes_per_cell();
-        let mut cols: Vec<Vec<usize>> = vec![Vec::new(); n];
-        for c in 0..mesh.num_cells() {
-            let nodes = mesh.cell_nodes(c);
-            for &j in nodes {
-                for &i in nodes {
-                    cols[j as usize].push(i as usize);
-                }
+        // Node → cells (CSR, cells ascending).
+        let mut cell_start = vec![0usize; n + 1];
+        for &v in &mesh.cells {
+            cell_start[v as usize + 1] += 1;
+        }
+        for j in 0..n {
+            cell_start[j + 1] += cell_start[j];
+        }
+        let mut fill = cell_start[..n].to_vec();
+        let mut cells_of = vec![0u32; cell_start[n]];
+        for c in 0..nc {
+            for &v in mesh.cell_nodes(c) {
+                cells_of[fill[v as usize]] = c as u32;
+                fill[v as usize] += 1;
             }
         }
+        // Columns in chunks: each chunk's rows and column lengths, then joined in order.
+        let chunks: Vec<(Vec<usize>, Vec<usize>)> = (0..n.div_ceil(PATTERN_CHUNK))
+            .into_par_iter()
+            .map(|k| {
+                let (lo, hi) = (k * PATTERN_CHUNK, ((k + 1) * PATTERN_CHUNK).min(n));
+                let mut rows = Vec::with_capacity((hi - lo) * 3 * npc);
+                let mut lens = Vec::with_capacity(hi - lo);
+                for j in lo..hi {
+                    let first = rows.len();
+                    for &c in &cells_of[cell_start[j]..cell_start[j + 1]] {
+                        rows.extend(mesh.cell_nodes(c as usize).iter().map(|&i| i as usize));
+                    }
+                    rows[first..].sort_unstable();
+                    let mut kept = first;
+                    for r in first..rows.len() {
+                        if kept == first || rows[r] != rows[kept - 1] {
+                            rows[kept] = rows[r];
+                            kept += 1;
+                        }
+                    }
+                    rows.truncate(kept);
+                    lens.push(kept - first);
+                }
+                (rows, lens)
+            })
+            .collect();
         let mut col_ptr = Vec::with_capacity(n + 1);
-        let mut row_idx = Vec::new();
         col_ptr.push(0);
-        for col in &mut cols {
-            col.sort_unstable();
-            col.dedup();
-            row_idx.extend_from_slice(col);
-            col_ptr.push(row_idx.len());
-        }
-        let mut scatter = Vec::with_capacity(mesh.num_cells() * npc * npc);
-        for c in 0..mesh.num_cells() {
-            let nodes = mesh.cell_nodes(c);
-            for &i in nodes {
-                for &j in nodes {
-                    let (s, e) = (col_ptr[j as usize], col_ptr[j as usize + 1]);
-                    // Present by construction.
-                    let k = row_idx[s..e].binary_search(&(i as usize)).unwrap_or(0);
-                    scatter.push(s + k);
-                }
+        let mut row_idx = Vec::with_capacity(chunks.iter().map(|c| c.0.len()).sum());
+        for (rows, lens) in &chunks {
+            row_idx.extend_from_slice(rows);
+            for &l in lens {
+                col_ptr.push(col_ptr.last().copied().unwrap_or(0) + l);
             }
         }
+        let mut scatter = vec![0usize; nc * npc * npc];
+        scatter
+            .par_chunks_mut(npc * npc)
+            .enumerate()
+            .for_each(|(c, out)| {
+                let nodes = mesh.cell_nodes(c);
+                for (a, &i) in nodes.iter().enumerate() {
+                    for (b, &j) in nodes.iter().enumerate() {
+                        let (s, e) = (col_ptr[j as usize], col_ptr[j as usize + 1]);
+                        // Present by construction.
+                        let k = row_idx[s..e].binary_search(&(i as usize)).unwrap_or(0);
+                        out[a * npc + b] = s + k;
+                    }
+                }
+            });
         Pattern {
             col_ptr,
             row_idx,

@@ -3,7 +3,7 @@
 //! the message loop and the channels are `proto::server`'s.
 
 use flow_server::{FlowConfig, FlowError, FlowModel};
-use proto::server::{field_spec, Built, ServerTable, Solver, StepReport};
+use proto::server::{field_spec, Built, Discretized, ServerTable, Solver, StepReport};
 use proto::{FieldId, Geometry, Role, CAPABILITY_CHECKPOINT};
 
 #[derive(Default)]
@@ -37,22 +37,19 @@ fn parse(table: &ServerTable) -> Result<(FlowConfig, mesh::Mesh), String> {
     Ok((cfg, mesh))
 }
 
-/// Parses, validates and builds the model of the `[flow]` table.
-fn build(table: &ServerTable) -> Result<FlowModel, String> {
-    let (cfg, mesh) = parse(table)?;
-    FlowModel::new(&cfg, mesh).map_err(named)
-}
-
-/// What a run's discretization announces: the mesh and the fields on it.
+/// The fields a run's discretization announces (on the mesh it published).
 fn built(mesh: &mesh::Mesh) -> Built {
     Built {
-        geometry: Geometry::Mesh(mesh::wire::to_geometry(mesh)),
         outputs: vec![
             field_spec(FieldId::Pressure, mesh.num_nodes(), 1),
             field_spec(FieldId::Temperature, mesh.num_nodes(), 1),
         ],
         derived: Vec::new(),
     }
+}
+
+fn geometry(mesh: &mesh::Mesh) -> Geometry {
+    Geometry::Mesh(mesh::wire::to_geometry(mesh))
 }
 
 impl Solver for FlowSolver {
@@ -75,13 +72,18 @@ impl Solver for FlowSolver {
             proto::CAPABILITY_RECORD.to_string(),
         ]
     }
-    fn check(&mut self, table: &ServerTable) -> Result<Built, String> {
+    fn check(&mut self, table: &ServerTable, discretized: Discretized) -> Result<Built, String> {
         let (cfg, mesh) = parse(table)?;
         let mesh = FlowModel::check(&cfg, mesh).map_err(named)?;
+        discretized(geometry(&mesh))?;
         Ok(built(&mesh))
     }
-    fn setup(&mut self, table: &ServerTable) -> Result<Built, String> {
-        let model = build(table)?;
+    fn setup(&mut self, table: &ServerTable, discretized: Discretized) -> Result<Built, String> {
+        // The mesh is published before the model is built: the orchestrator maps it
+        // meanwhile (a table the model refuses still fails the set-up after it).
+        let (cfg, mesh) = parse(table)?;
+        discretized(geometry(&mesh))?;
+        let model = FlowModel::new(&cfg, mesh).map_err(named)?;
         let mesh = model.mesh();
         let built = built(mesh);
         tracing::info!(

@@ -157,22 +157,11 @@ fn symbolic_cholesky_least_fill(
     };
     if let Some((dim, x)) = coords.filter(|_| n >= GEOMETRIC_DISSECTION_MIN_N) {
         let graph = Graph::from_lower(n, pattern.col_ptr(), pattern.row_idx());
-        // Leaves by METIS (its own dissection, then minimum degree on the smallest parts).
-        let leaf = |xadj: &[usize], adj: &[u32]| {
-            let xadj = xadj
-                .iter()
-                .map(|&v| Idx::try_from(v).ok())
-                .collect::<Option<_>>()?;
-            let adj = adj
-                .iter()
-                .map(|&v| Idx::try_from(v).ok())
-                .collect::<Option<_>>()?;
-            node_nd(xadj, adj)
-        };
+        let leaves = MetisLeaves::default();
+        let leaf = |xadj: &[usize], adj: &[u32]| leaves.order(xadj, adj);
         let perm = geometric_dissection(&graph, dim, x, GEOMETRIC_LEAF, &leaf);
         let iperm = inverse_permutation(&perm).expect("a permutation");
-        let r = custom(&perm, &iperm);
-        return r;
+        return custom(&perm, &iperm);
     }
     if n < NESTED_DISSECTION_MIN_N {
         return amd();
@@ -234,6 +223,41 @@ fn inverse_permutation(perm: &[usize]) -> Option<Vec<usize>> {
 /// global (it reseeds it at every call), so two calls at once on two threads change each
 /// other's orderings, and the factorisation's rounding with them.
 static METIS_CALL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// The leaf ordering of the geometric dissection: METIS_NodeND of each leaf's induced
+/// subgraph, computed once per distinct subgraph. On a structured mesh most leaves are
+/// the same subgraph (the same box of the same grid, numbered alike), so a 10^6-node grid
+/// needs a few dozen METIS calls instead of thousands. An ordering depends only on its
+/// subgraph (METIS reseeds its random state at every call), so which leaf computes it
+/// first does not matter.
+#[derive(Default)]
+struct MetisLeaves {
+    known: std::sync::Mutex<std::collections::HashMap<Subgraph, Option<Vec<usize>>>>,
+}
+
+/// A leaf's induced subgraph (`xadj`, `adj`, local indices).
+type Subgraph = (Vec<usize>, Vec<u32>);
+
+impl MetisLeaves {
+    fn order(&self, xadj: &[usize], adj: &[u32]) -> Option<Vec<usize>> {
+        let lock = || self.known.lock().unwrap_or_else(|e| e.into_inner());
+        let key = (xadj.to_vec(), adj.to_vec());
+        if let Some(perm) = lock().get(&key) {
+            return perm.clone();
+        }
+        let to_idx = |v: usize| Idx::try_from(v).ok();
+        let perm = (|| {
+            let x = xadj.iter().map(|&v| to_idx(v)).collect::<Option<_>>()?;
+            let a = adj
+                .iter()
+                .map(|&v| to_idx(v as usize))
+                .collect::<Option<_>>()?;
+            node_nd(x, a)
+        })();
+        lock().insert(key, perm.clone());
+        perm
+    }
+}
 
 /// METIS_NodeND of a graph: the vertices in elimination order (`perm`).
 fn node_nd(mut xadj: Vec<Idx>, mut adjncy: Vec<Idx>) -> Option<Vec<usize>> {
@@ -404,6 +428,27 @@ mod tests {
         for i in 0..3 {
             assert!((b[i] - x[i]).abs() < 1e-14);
         }
+    }
+
+    /// The leaf cache changes nothing: the ordering is the one METIS on every leaf
+    /// gives, and a structured grid needs few distinct leaves.
+    #[test]
+    fn cached_leaf_orderings_are_those_of_every_leaf() {
+        let (n, col_ptr, row_idx, coords) = crate::ordering::tests::q4_grid(300);
+        let graph = Graph::from_lower(n, &col_ptr, &row_idx);
+        let every = |xadj: &[usize], adj: &[u32]| {
+            node_nd(
+                xadj.iter().map(|&v| v as Idx).collect(),
+                adj.iter().map(|&v| v as Idx).collect(),
+            )
+        };
+        let leaves = MetisLeaves::default();
+        let cached = |xadj: &[usize], adj: &[u32]| leaves.order(xadj, adj);
+        let a = geometric_dissection(&graph, 2, &coords, GEOMETRIC_LEAF, &every);
+        let b = geometric_dissection(&graph, 2, &coords, GEOMETRIC_LEAF, &cached);
+        assert_eq!(a, b);
+        let distinct = leaves.known.lock().unwrap().len();
+        assert!(distinct < 100, "{distinct} distinct leaves on a grid");
     }
 
     #[test]

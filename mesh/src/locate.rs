@@ -9,6 +9,10 @@ use crate::{shape, CellKind, Mesh, MAX_NODES_PER_CELL};
 const REF_TOL: f64 = 1e-10;
 /// Absolute geometric tolerance relative to the mesh bounding-box diagonal.
 const GEOM_TOL: f64 = 1e-10;
+/// How far inside its hint cell (in reference coordinates) a point must lie for
+/// [`PointLocator::locate_near`] to skip the search: far above [`REF_TOL`], so the
+/// tolerance band of no neighbouring cell reaches it.
+pub const HINT_MARGIN: f64 = 1e-6;
 
 /// Finds the cell containing a point and the reference coordinates there.
 ///
@@ -137,6 +141,38 @@ impl PointLocator {
             let xi = self.reference_coords(c as usize, p)?;
             Some((c as usize, xi))
         })
+    }
+
+    /// [`PointLocator::locate`] that first tries cell `hint` (for instance the cell of
+    /// the previous point of a sequence of nearby points): when `p` lies inside it by
+    /// more than [`HINT_MARGIN`] in reference coordinates, no other cell of a valid
+    /// mesh contains it within the tolerance, so that is the answer `locate` gives, with
+    /// the same reference coordinates; otherwise the full search runs.
+    pub fn locate_near(&self, p: &[f64], hint: Option<usize>) -> Option<(usize, [f64; 3])> {
+        if let Some(c) = hint.filter(|&c| c < self.cells.len() / self.kind.nodes_per_cell()) {
+            if p.len() >= self.dim && p[..self.dim].iter().all(|x| x.is_finite()) {
+                if let Some(xi) = self.reference_coords(c, p) {
+                    if self.well_inside(&xi) {
+                        return Some((c, xi));
+                    }
+                }
+            }
+        }
+        self.locate(p)
+    }
+
+    /// Reference coordinates at least [`HINT_MARGIN`] inside the reference element.
+    fn well_inside(&self, xi: &[f64; 3]) -> bool {
+        let d = self.dim;
+        match self.kind {
+            CellKind::Tri3 | CellKind::Tet4 => {
+                xi[..d].iter().all(|&v| v >= HINT_MARGIN)
+                    && xi[..d].iter().sum::<f64>() <= 1.0 - HINT_MARGIN
+            }
+            CellKind::Quad4 | CellKind::Hex8 => {
+                xi[..d].iter().all(|&v| v.abs() <= 1.0 - HINT_MARGIN)
+            }
+        }
     }
 
     /// Cell containing `p` and the shape-function weights `(node, N_node(p))` there.
@@ -357,6 +393,54 @@ mod tests {
                     assert!((v - f(&p)).abs() < 1e-12, "{p:?}");
                 }
             }
+        }
+    }
+
+    /// A hint gives the answer of the full search (cell and reference coordinates, bit
+    /// for bit), whatever the hint: the right cell, a neighbour, a far cell, none.
+    #[test]
+    fn locate_near_gives_the_full_search_answer() {
+        for m in meshes() {
+            let loc = PointLocator::new(&m);
+            let mut state = 11u64;
+            let mut next = || {
+                state = state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                (state >> 11) as f64 / (1u64 << 53) as f64
+            };
+            let (w, h) = if m.points.iter().step_by(2).any(|&x| x > 1.5) {
+                (3.0, 2.0)
+            } else {
+                (1.0, 0.5)
+            };
+            let mut hinted = 0;
+            for k in 0..400 {
+                // Random points, some on the mesh lines, some outside.
+                let mut p = [next() * w * 1.1 - 0.05 * w, next() * h * 1.1 - 0.05 * h];
+                if k % 5 == 0 {
+                    p[0] = (p[0] * 7.0 / w).round() * w / 7.0;
+                }
+                let full = loc.locate(&p);
+                let nc = m.num_cells();
+                for hint in [
+                    None,
+                    full.map(|(c, _)| c),
+                    Some(0),
+                    Some(nc / 2),
+                    Some(nc - 1),
+                    Some(nc + 5),
+                ] {
+                    let near = loc.locate_near(&p, hint);
+                    assert_eq!(
+                        near.map(|(c, xi)| (c, xi.map(f64::to_bits))),
+                        full.map(|(c, xi)| (c, xi.map(f64::to_bits))),
+                        "point {p:?}, hint {hint:?}"
+                    );
+                }
+                hinted += usize::from(full.is_some_and(|(_, xi)| loc.well_inside(&xi)));
+            }
+            assert!(hinted > 100, "the hint path is exercised ({hinted})");
         }
     }
 }

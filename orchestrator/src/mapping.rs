@@ -77,7 +77,7 @@ impl SparseRows {
     }
 }
 
-/// Points per rayon task at least when locating particles.
+/// Points per rayon task when locating particles (each task walks its points in order).
 const LOCATE_CHUNK: usize = 4096;
 
 /// The cell and reference coordinates of every particle (`None` outside the mesh): the
@@ -87,13 +87,23 @@ pub struct Located(Vec<Option<(usize, [f64; 3])>>);
 
 impl Located {
     /// Locates `positions` (`locator.dim()` coordinates per point), in parallel, in
-    /// point order.
+    /// point order. Consecutive particles are mostly neighbours (a lattice in raster
+    /// order, mesh particles in locality order), so each point is first tried in the
+    /// previous point's cell ([`PointLocator::locate_near`]: the same answer as a full
+    /// search). Tasks are fixed chunks, so the result does not depend on the threads.
     pub fn new(locator: &PointLocator, positions: &[f64]) -> Located {
+        let dim = locator.dim();
         Located(
             positions
-                .par_chunks_exact(locator.dim())
-                .with_min_len(LOCATE_CHUNK)
-                .map(|p| locator.locate(p))
+                .par_chunks(LOCATE_CHUNK * dim)
+                .flat_map_iter(|chunk| {
+                    let mut previous = None;
+                    chunk.chunks_exact(dim).map(move |p| {
+                        let found = locator.locate_near(p, previous);
+                        previous = found.map(|(c, _)| c);
+                        found
+                    })
+                })
                 .collect(),
         )
     }

@@ -77,6 +77,9 @@ pub struct Checkpoint {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum ToOrchestrator {
     Hello(Hello),
+    /// The server's geometry is published; its set-up goes on (the orchestrator maps the
+    /// geometry meanwhile). `Ready` or `Error` follows.
+    Discretized,
     Ready(Ready),
     StepDone(StepResult),
     /// The state of the end of `window` is now the in-memory checkpoint.

@@ -30,7 +30,7 @@ pub use record::*;
 
 /// Version of the wire protocol (control messages and field layout). Bump it on
 /// any change to a type in this crate.
-pub const PROTOCOL_VERSION: u32 = 6;
+pub const PROTOCOL_VERSION: u32 = 7;
 
 /// A build id for the handshake: crate name, crate version and git revision.
 pub fn build_id(crate_name: &str, crate_version: &str) -> String {

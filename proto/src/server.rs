@@ -65,15 +65,20 @@ impl ServerTable<'_> {
     }
 }
 
-/// What [`Solver::setup`] built.
+/// What [`Solver::setup`] built besides its geometry (which it hands to its
+/// [`Discretized`] as soon as it is known).
 #[derive(Debug, Clone)]
 pub struct Built {
-    pub geometry: Geometry,
     /// Entities and components of every field the solver publishes.
     pub outputs: Vec<FieldSpec>,
     /// Parameters derived from the table, reported in the run's summary.
     pub derived: Vec<crate::DerivedValue>,
 }
+
+/// Where a solver's set-up hands its discretization, once, as soon as it is known and
+/// before the rest of the set-up (the orchestrator maps it meanwhile). An error (the
+/// geometry could not be published) ends the set-up with that message.
+pub type Discretized<'a> = &'a mut dyn FnMut(Geometry) -> Result<(), String>;
 
 /// What the loop needs from a solver.
 pub trait Solver {
@@ -88,16 +93,17 @@ pub trait Solver {
     fn capabilities(&self) -> Vec<String> {
         Vec::new()
     }
-    /// Parses and fully checks the server's table and builds the discretization. Errors
-    /// name the full key (`` `flow.rock.permeability`: must be positive ``). `check` mode
-    /// calls this too, so everything a run would refuse at setup is refused by `check`.
-    fn setup(&mut self, table: &ServerTable) -> Result<Built, String>;
+    /// Parses and fully checks the server's table and builds the discretization, handing
+    /// its geometry to `discretized` as soon as it is known. Errors name the full key
+    /// (`` `flow.rock.permeability`: must be positive ``). `check` mode calls this too,
+    /// so everything a run would refuse at setup is refused by `check`.
+    fn setup(&mut self, table: &ServerTable, discretized: Discretized) -> Result<Built, String>;
     /// What `SERVER check CONFIG` runs: refuses everything [`Solver::setup`] refuses and
     /// describes the same discretization, but may skip work that cannot fail on a valid
     /// table (the flow skips its factorisation's ordering, the solid its position-aware
     /// correction weights). Default: `setup`.
-    fn check(&mut self, table: &ServerTable) -> Result<Built, String> {
-        self.setup(table)
+    fn check(&mut self, table: &ServerTable, discretized: Discretized) -> Result<Built, String> {
+        self.setup(table, discretized)
     }
     /// Advances over `[t_start, t_end]` (s) with this window's input fields, one per
     /// [`Solver::inputs`] entry: `None` for a field the run does not feed (no partner
@@ -260,17 +266,30 @@ pub fn run<S: Solver>(
                     base_dir: Path::new(&setup.base_dir),
                 };
                 let file = setup.config_file.clone();
-                solver
-                    .setup(&table)
-                    .map_err(|e| format!("{file}: {e}"))
-                    .and_then(|built| {
-                        let derived = built.derived.clone();
-                        let r = start(&node, &names, role, solver, built, &setup)
-                            .map_err(|e| e.to_string())?;
-                        let outputs = r.specs.clone();
-                        running = Some(r);
-                        Ok(ToOrchestrator::Ready(Ready { outputs, derived }))
-                    })
+                // The geometry is published (and said so) mid-set-up, once.
+                let mut geometry: Option<GeometryPublisher> = None;
+                let built = solver.setup(&table, &mut |g| {
+                    if geometry.is_some() {
+                        return Err("the set-up gave its geometry twice".to_string());
+                    }
+                    let publisher = GeometryChannel::open(&node, &names, role)
+                        .and_then(|c| c.publish(&g))
+                        .map_err(|e| format!("cannot publish the geometry: {e}"))?;
+                    geometry = Some(publisher);
+                    link.tx
+                        .send(&ToOrchestrator::Discretized)
+                        .map_err(|e| format!("cannot announce the geometry: {e}"))
+                });
+                built.map_err(|e| format!("{file}: {e}")).and_then(|built| {
+                    let geometry =
+                        geometry.ok_or_else(|| "the set-up gave no geometry".to_string())?;
+                    let derived = built.derived.clone();
+                    let r = start(&node, &names, solver, built, geometry, &setup)
+                        .map_err(|e| e.to_string())?;
+                    let outputs = r.specs.clone();
+                    running = Some(r);
+                    Ok(ToOrchestrator::Ready(Ready { outputs, derived }))
+                })
             }
             (ToServer::Setup(_), Some(_)) => Err("a second setup command came".to_string()),
             (_, None) => Err("a command came before setup".to_string()),
@@ -306,18 +325,18 @@ pub fn run<S: Solver>(
     }
 }
 
-/// Opens the output writers and input readers, publishes the geometry and the initial
-/// state (window 0, tick 0) before `Ready`, so the orchestrator can map it for window 1.
+/// Opens the output writers and input readers and publishes the initial state (window
+/// 0, tick 0) before `Ready`, so the orchestrator can map it for window 1 (the geometry
+/// is published already).
 fn start<S: Solver>(
     node: &iceoryx2::node::Node<channel::Svc>,
     names: &ServiceNames,
-    role: Role,
     solver: &S,
     built: Built,
+    geometry: GeometryPublisher,
     setup: &crate::Setup,
 ) -> Result<Running, ProtoError> {
     let tick_seconds = setup.tick_seconds;
-    let geometry = GeometryChannel::open(node, names, role)?.publish(&built.geometry)?;
     let mut writers = Vec::new();
     for spec in &built.outputs {
         let len = (spec.entities as usize) * (spec.components as usize);
@@ -571,14 +590,22 @@ fn check<S: Solver>(
     };
     let table_text = toml::to_string(table).map_err(|e| format!("{file}: `{key}`: {e}"))?;
     let base_dir = config.parent().unwrap_or(Path::new("."));
-    let built = solver
-        .check(&ServerTable {
-            toml: &table_text,
-            config_file: config,
-            base_dir,
-        })
+    let mut geometry = None;
+    solver
+        .check(
+            &ServerTable {
+                toml: &table_text,
+                config_file: config,
+                base_dir,
+            },
+            &mut |g| {
+                geometry = Some(g);
+                Ok(())
+            },
+        )
         .map_err(|e| format!("{file}: {e}"))?;
-    let entities = match &built.geometry {
+    let geometry = geometry.ok_or_else(|| format!("{file}: the set-up gave no geometry"))?;
+    let entities = match &geometry {
         Geometry::Mesh(m) => m.points.len() as u64 / u64::from(m.dim.max(1)),
         Geometry::Particles(p) => p.volumes.len() as u64,
     };
@@ -586,7 +613,7 @@ fn check<S: Solver>(
         server: role.process_name().to_string(),
         build_id,
         protocol_version: crate::PROTOCOL_VERSION,
-        dim: built.geometry.dim(),
+        dim: geometry.dim(),
         entities,
         gives: solver.gives(),
         takes: solver.inputs(),

@@ -21,7 +21,7 @@
 //! positions and the bond rule only. A bond id is `slot·LANES + lane`, with the irregular
 //! slots numbered after all regular ones; ids of empty lanes are never handed out.
 
-use crate::neighbors::{dist2, CellGrid};
+use crate::neighbors::{dist2, CellGrid, LatticeStencil, NeighborSearch};
 use rayon::prelude::*;
 
 /// Particles per block (vector lanes of one slot).
@@ -238,6 +238,15 @@ impl BondList {
         v
     }
 
+    /// The lanes of block `b` whose particle has a broken bond (bit l for lane l).
+    pub fn lanes_with_broken_bonds(&self, b: usize) -> u8 {
+        let (r0, r1) = (self.reg_start[b] as usize, self.reg_start[b + 1] as usize);
+        let (i0, i1) = (self.irr_start[b] as usize, self.irr_start[b + 1] as usize);
+        let broken = |p: &[u8], k: &[u8]| p.iter().zip(k).fold(0u8, |m, (p, k)| m | (p & !k));
+        broken(&self.reg_present[r0..r1], &self.reg_intact[r0..r1])
+            | broken(&self.irr_present[i0..i1], &self.irr_intact[i0..i1])
+    }
+
     /// Broken directed bonds.
     pub fn count_broken(&self) -> u64 {
         let broken = |p: &[u8], k: &[u8]| -> u64 {
@@ -349,9 +358,35 @@ pub fn build_bond_list(
     horizon: f64,
     keep: &(dyn Fn(usize, usize) -> bool + Sync),
 ) -> BondList {
+    let grid = CellGrid::new(dim, positions, horizon);
+    bond_list_from(dim, positions, keep, &grid)
+}
+
+/// [`build_bond_list`] of a full lattice: `counts` sites per axis (1 for the unused
+/// axes) at `spacing`, every site present, in raster order (x fastest). The same bonds
+/// as [`build_bond_list`] gives for these positions, found from the lattice's offsets
+/// instead of a cell list (several times fewer candidates).
+pub fn build_lattice_bond_list(
+    dim: usize,
+    positions: &[f64],
+    counts: [usize; 3],
+    spacing: f64,
+    horizon: f64,
+    keep: &(dyn Fn(usize, usize) -> bool + Sync),
+) -> BondList {
+    let stencil = LatticeStencil::new(dim, positions, counts, spacing, horizon);
+    bond_list_from(dim, positions, keep, &stencil)
+}
+
+/// The bonds of `positions` whose neighbours `search` finds.
+fn bond_list_from(
+    dim: usize,
+    positions: &[f64],
+    keep: &(dyn Fn(usize, usize) -> bool + Sync),
+    search: &impl NeighborSearch,
+) -> BondList {
     let n = positions.len() / dim;
     assert!(n < i32::MAX as usize, "particle count must be below 2^31");
-    let grid = CellGrid::new(dim, positions, horizon);
     let nblocks = n.div_ceil(LANES);
     let blocks: Vec<BuiltBlock> = (0..nblocks)
         .into_par_iter()
@@ -364,7 +399,7 @@ pub fn build_bond_list(
                 if i >= n {
                     break;
                 }
-                grid.for_each_neighbor(i, |j, _| {
+                search.for_each_neighbor(i, |j, _| {
                     if keep(i, j) {
                         keys.push((((j + LANES - l) as u64) << 3) | l as u64);
                     }

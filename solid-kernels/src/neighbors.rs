@@ -171,6 +171,12 @@ pub fn build_bonds(dim: usize, positions: &[f64], horizon: f64) -> Bonds {
     }
 }
 
+/// A search for the neighbours of a particle within the horizon.
+pub(crate) trait NeighborSearch: Sync {
+    /// Calls `f(j, |X_j − X_i|²)` for every j ≠ i within the horizon (in any order).
+    fn for_each_neighbor(&self, i: usize, f: impl FnMut(usize, f64));
+}
+
 /// Cell list over particle positions (cells of side ≥ the cut-off), for O(N) searches.
 pub(crate) struct CellGrid<'a> {
     dim: usize,
@@ -252,9 +258,11 @@ impl<'a> CellGrid<'a> {
     fn cell_index(&self, c: &[usize; 3]) -> usize {
         c[0] + self.ncell[0] * (c[1] + self.ncell[1] * c[2])
     }
+}
 
-    /// Calls `f(j, |X_j − X_i|²)` for every j ≠ i within the horizon (cell order).
-    pub(crate) fn for_each_neighbor(&self, i: usize, mut f: impl FnMut(usize, f64)) {
+impl NeighborSearch for CellGrid<'_> {
+    /// Cell order.
+    fn for_each_neighbor(&self, i: usize, mut f: impl FnMut(usize, f64)) {
         let d = self.dim;
         let p = &self.positions[i * d..(i + 1) * d];
         let h = self.home(p);
@@ -280,6 +288,80 @@ impl<'a> CellGrid<'a> {
                         }
                     }
                 }
+            }
+        }
+    }
+}
+
+/// The neighbour search of a full lattice in raster order (x fastest, every site
+/// present): the candidates of site i are the sites at the integer offsets whose
+/// length in spacings is within the horizon (plus a margin far above rounding), so no
+/// cell list is built and no candidate outside the ball is visited. A candidate is
+/// kept by the same test as [`CellGrid`]'s, on the stored positions, so both searches
+/// give the same neighbours.
+pub(crate) struct LatticeStencil<'a> {
+    dim: usize,
+    positions: &'a [f64],
+    counts: [usize; 3],
+    /// Offsets `[ox, oy, oz]` of the stencil.
+    offsets: Vec<[i64; 3]>,
+    cut2: f64,
+}
+
+impl<'a> LatticeStencil<'a> {
+    /// `counts` sites per axis (1 for the unused axes), `spacing` between sites;
+    /// `positions` holds `counts[0]·counts[1]·counts[2]` sites in raster order.
+    pub(crate) fn new(
+        dim: usize,
+        positions: &'a [f64],
+        counts: [usize; 3],
+        spacing: f64,
+        horizon: f64,
+    ) -> Self {
+        let n: usize = counts.iter().product();
+        assert_eq!(positions.len(), n * dim, "positions of another lattice");
+        assert!(spacing > 0.0, "lattice spacing must be positive");
+        let cut = horizon * (1.0 + HORIZON_REL_TOL);
+        // Offsets with (|o| spacing)² up to the cut-off and a margin of 1e-6.
+        let reach = (cut / spacing).floor() as i64 + 1;
+        let span = |k: usize| if k < dim { reach } else { 0 };
+        let limit = (cut / spacing).powi(2) * (1.0 + 1.0e-6);
+        let mut offsets = Vec::new();
+        for oz in -span(2)..=span(2) {
+            for oy in -span(1)..=span(1) {
+                for ox in -span(0)..=span(0) {
+                    let r2 = (ox * ox + oy * oy + oz * oz) as f64;
+                    if r2 > 0.0 && r2 <= limit {
+                        offsets.push([ox, oy, oz]);
+                    }
+                }
+            }
+        }
+        LatticeStencil {
+            dim,
+            positions,
+            counts,
+            offsets,
+            cut2: cut * cut,
+        }
+    }
+}
+
+impl NeighborSearch for LatticeStencil<'_> {
+    /// Stencil order.
+    fn for_each_neighbor(&self, i: usize, mut f: impl FnMut(usize, f64)) {
+        let [nx, ny, nz] = self.counts.map(|c| c as i64);
+        let i64_ = i as i64;
+        let (ix, iy, iz) = (i64_ % nx, (i64_ / nx) % ny, i64_ / (nx * ny));
+        for o in &self.offsets {
+            let (jx, jy, jz) = (ix + o[0], iy + o[1], iz + o[2]);
+            if jx < 0 || jx >= nx || jy < 0 || jy >= ny || jz < 0 || jz >= nz {
+                continue;
+            }
+            let j = (jx + nx * (jy + ny * jz)) as usize;
+            let d2 = dist2(self.dim, self.positions, i, j);
+            if d2 <= self.cut2 {
+                f(j, d2);
             }
         }
     }

@@ -174,3 +174,43 @@ fn par_blocks_visits_every_block_once() {
     assert_eq!(total as usize, 1000usize.div_ceil(LANES));
     assert!(out.iter().enumerate().all(|(i, v)| *v == i as f64));
 }
+
+/// The lattice stencil finds the same bonds as the cell list, bit for bit, in 2D and 3D,
+/// for horizons on and off lattice distances, at an offset origin (positions that are
+/// not multiples of the spacing), and with a bond rule (two blocks, no bonds across).
+#[test]
+fn lattice_stencil_gives_the_cell_list_bonds() {
+    let cases: [([usize; 3], usize, f64, f64); 6] = [
+        ([23, 17, 1], 2, 3.015, 0.0),
+        ([23, 17, 1], 2, 2.0, 0.0),
+        ([40, 3, 1], 2, 4.5, 0.031),
+        ([1, 30, 1], 2, 1.5, 0.0),
+        ([9, 8, 7], 3, 3.015, 0.0),
+        ([6, 5, 11], 3, 2.0, 0.017),
+    ];
+    for (counts, dim, horizon_in_spacings, origin) in cases {
+        let h = 7.0e-5;
+        let mut pos = Vec::new();
+        for iz in 0..counts[2] {
+            for iy in 0..counts[1] {
+                for ix in 0..counts[0] {
+                    let x = [ix, iy, iz].map(|i| origin + (i as f64 + 0.5) * h);
+                    pos.extend_from_slice(&x[..dim]);
+                }
+            }
+        }
+        let horizon = horizon_in_spacings * h;
+        let left = |i: usize| pos[i * dim] < origin + 0.4 * counts[0] as f64 * h;
+        let rules: [&(dyn Fn(usize, usize) -> bool + Sync); 2] =
+            [&|_, _| true, &|i, j| left(i) == left(j)];
+        for keep in rules {
+            let cells = build_bond_list(dim, &pos, horizon, keep);
+            let stencil = build_lattice_bond_list(dim, &pos, counts, h, horizon, keep);
+            assert!(cells.num_directed() > 0);
+            assert_eq!(
+                stencil, cells,
+                "{counts:?} in {dim}D, horizon {horizon_in_spacings} h"
+            );
+        }
+    }
+}

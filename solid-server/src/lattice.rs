@@ -16,6 +16,10 @@ pub struct Particles {
     pub volumes: Vec<f64>,
     /// Mesh region of each particle (0 for a lattice).
     pub regions: Vec<u32>,
+    /// Sites per axis (1 for the unused axes) when the particles are a full lattice in
+    /// raster order, every site present: the bond search then uses the lattice's
+    /// offsets. `None` otherwise.
+    pub raster: Option<[usize; 3]>,
 }
 
 impl Particles {
@@ -66,6 +70,7 @@ pub fn lattice(cfg: &LatticeConfig) -> Particles {
         positions,
         volumes: vec![h.powi(dim as i32); n],
         regions: vec![0; n],
+        raster: (n == nx * ny * nz).then_some([nx, ny, nz]),
     }
 }
 
@@ -92,6 +97,7 @@ pub fn mesh_particles(m: &mesh::Mesh) -> Particles {
         positions,
         volumes,
         regions,
+        raster: None,
     }
 }
 
@@ -158,6 +164,7 @@ impl Particles {
         self.positions = pos;
         self.volumes = order.iter().map(|&o| self.volumes[o as usize]).collect();
         self.regions = order.iter().map(|&o| self.regions[o as usize]).collect();
+        self.raster = None;
     }
 }
 

@@ -63,7 +63,7 @@ pub use config::{ConfigError, SolidConfig};
 pub use damage::break_bonds;
 pub use error::SolidError;
 pub use lps::{dilatation, force_density, force_density_and_break, LpsParams, Reference};
-pub use model::{SolidModel, SolidState, SolidStepStats};
+pub use model::{KnownParticles, SolidModel, SolidState, SolidStepStats};
 pub use neighbors::Bonds;
 pub use proto::QoiValue;
 

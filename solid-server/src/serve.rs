@@ -2,10 +2,10 @@
 //! `solid-server-pmb`, bond-based): it only converts between the library and the wire
 //! types; the command line, the message loop and the channels are `proto::server`'s.
 
-use proto::server::{field_spec, Built, ServerTable, Solver, StepReport};
+use proto::server::{field_spec, Built, Discretized, ServerTable, Solver, StepReport};
 use proto::{FieldId, Geometry, ParticleGeometry, Role, CAPABILITY_CHECKPOINT};
 use solid_server::kernel::ForceModel;
-use solid_server::{SolidConfig, SolidError, SolidModel};
+use solid_server::{KnownParticles, SolidConfig, SolidError, SolidModel};
 
 struct SolidSolver {
     force_model: ForceModel,
@@ -37,11 +37,13 @@ fn named(e: SolidError) -> String {
 }
 
 /// Parses, validates and builds the model of the `[solid]` table (`for_check`: the
-/// lighter model of [`SolidModel::check_with_force_model`]).
+/// lighter model of [`SolidModel::check_with_force_model`]), handing its particles to
+/// `discretized` as soon as they are known (a run) or once built (a check).
 fn build(
     table: &ServerTable,
     force_model: ForceModel,
     for_check: bool,
+    discretized: Discretized,
 ) -> Result<SolidModel, String> {
     let cfg: SolidConfig = table.parse("solid")?;
     cfg.validate().map_err(|e| e.within("solid").to_string())?;
@@ -53,10 +55,34 @@ fn build(
         None => None,
     };
     if for_check {
-        SolidModel::check_with_force_model(&cfg, mesh, force_model).map_err(named)
+        let model = SolidModel::check_with_force_model(&cfg, mesh, force_model).map_err(named)?;
+        discretized(geometry(KnownParticles {
+            dim: model.dim(),
+            positions: model.positions(),
+            volumes: model.volumes(),
+            block_ids: model.block_ids(),
+            block_names: model.block_names(),
+        }))?;
+        Ok(model)
     } else {
-        SolidModel::with_force_model(&cfg, mesh, force_model).map_err(named)
+        let mut published = Ok(());
+        let model = SolidModel::with_force_model_announcing(&cfg, mesh, force_model, &mut |p| {
+            published = discretized(geometry(p));
+        })
+        .map_err(named)?;
+        published?;
+        Ok(model)
     }
+}
+
+fn geometry(p: KnownParticles<'_>) -> Geometry {
+    Geometry::Particles(ParticleGeometry {
+        dim: p.dim as u32,
+        positions: p.positions.to_vec(),
+        volumes: p.volumes.to_vec(),
+        block_ids: p.block_ids.to_vec(),
+        block_names: p.block_names.to_vec(),
+    })
 }
 
 impl SolidSolver {
@@ -64,13 +90,6 @@ impl SolidSolver {
     fn built(&mut self, model: SolidModel) -> Result<Built, String> {
         let n = model.num_particles();
         let built = Built {
-            geometry: Geometry::Particles(ParticleGeometry {
-                dim: model.dim() as u32,
-                positions: model.positions().to_vec(),
-                volumes: model.volumes().to_vec(),
-                block_ids: model.block_ids().to_vec(),
-                block_names: model.block_names().to_vec(),
-            }),
             outputs: vec![
                 field_spec(FieldId::Damage, n, 1),
                 field_spec(FieldId::Displacement, n, model.dim() as u32),
@@ -115,11 +134,11 @@ impl Solver for SolidSolver {
             proto::CAPABILITY_RECORD.to_string(),
         ]
     }
-    fn setup(&mut self, table: &ServerTable) -> Result<Built, String> {
-        self.built(build(table, self.force_model, false)?)
+    fn setup(&mut self, table: &ServerTable, discretized: Discretized) -> Result<Built, String> {
+        self.built(build(table, self.force_model, false, discretized)?)
     }
-    fn check(&mut self, table: &ServerTable) -> Result<Built, String> {
-        self.built(build(table, self.force_model, true)?)
+    fn check(&mut self, table: &ServerTable, discretized: Discretized) -> Result<Built, String> {
+        self.built(build(table, self.force_model, true, discretized)?)
     }
     fn step(
         &mut self,

@@ -149,6 +149,9 @@ impl Driven {
             tick_seconds: TICK,
             fed: vec![input_id],
         }));
+        let ToOrchestrator::Discretized = d.receive("setting up") else {
+            panic!("no geometry announced");
+        };
         let ToOrchestrator::Ready(_) = d.receive("setting up") else {
             panic!("not ready");
         };

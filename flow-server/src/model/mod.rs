@@ -19,7 +19,11 @@ use crate::qoi::{self, QoiPlan};
 use crate::solver::CholeskySolver;
 use crate::{ConfigError, FlowError};
 use mesh::{Mesh, MAX_DIM, MAX_NODES_PER_CELL};
+use rayon::prelude::*;
 use std::collections::BTreeMap;
+
+/// Cells per parallel batch of element matrices in [`FlowModel::new`].
+const ASSEMBLY_CHUNK: usize = 1 << 14;
 
 mod post;
 mod pressure;
@@ -207,9 +211,14 @@ impl FlowModel {
         let nc = mesh.num_cells();
 
         // Per-cell properties with region overrides.
+        let overrides: Vec<_> = mesh
+            .region_names
+            .iter()
+            .map(|n| cfg.regions.get(n))
+            .collect();
         let region_of = |c: usize| {
             let r = mesh.cell_regions.get(c).copied().unwrap_or(0) as usize;
-            mesh.region_names.get(r).and_then(|n| cfg.regions.get(n))
+            overrides.get(r).copied().flatten()
         };
         let rock = &cfg.rock;
         let th = cfg.thermal.as_ref();
@@ -282,47 +291,70 @@ impl FlowModel {
         let mut source_weights = vec![vec![0.0; nn]; source_values.len()];
         let mut f_src = vec![0.0; nn];
         let cell_volume: Vec<f64> = (0..nc).map(|c| mesh.cell_volume(c)).collect();
-        let mut coords = [0.0; MAX_NODES_PER_CELL * MAX_DIM];
-        let mut mass = [0.0; MAX_NODES_PER_CELL * MAX_NODES_PER_CELL];
-        let mut grad = [0.0; MAX_NODES_PER_CELL * MAX_DIM];
-        for c in 0..nc {
-            mesh.cell_coords(c, &mut coords);
-            let ke = &mut elem_stiff[c * npc * npc..(c + 1) * npc * npc];
-            element_matrices(kind, &coords, ke, &mut mass, &mut grad).map_err(|e| {
-                mesh::MeshError::InvalidCell {
-                    cell: c,
+        // Element matrices in parallel, a chunk of cells at a time; then scattered in
+        // cell order, so every sum is taken in the same order whatever the thread count.
+        let chunk = ASSEMBLY_CHUNK.min(nc.max(1));
+        let mut mass_chunk = vec![0.0; chunk * npc * npc];
+        let mut grad_chunk = vec![0.0; chunk * npc * dim];
+        for c0 in (0..nc).step_by(chunk) {
+            let c1 = (c0 + chunk).min(nc);
+            let bad = elem_stiff[c0 * npc * npc..c1 * npc * npc]
+                .par_chunks_mut(npc * npc)
+                .zip(mass_chunk.par_chunks_mut(npc * npc))
+                .zip(grad_chunk.par_chunks_mut(npc * dim))
+                .enumerate()
+                .filter_map(|(k, ((ke, mass), grad))| {
+                    let mut coords = [0.0; MAX_NODES_PER_CELL * MAX_DIM];
+                    mesh.cell_coords(c0 + k, &mut coords);
+                    let mut m = [0.0; MAX_NODES_PER_CELL * MAX_NODES_PER_CELL];
+                    let mut g = [0.0; MAX_NODES_PER_CELL * MAX_DIM];
+                    let r = element_matrices(kind, &coords, ke, &mut m, &mut g);
+                    mass.copy_from_slice(&m[..npc * npc]);
+                    grad.copy_from_slice(&g[..npc * dim]);
+                    r.err().map(|e| (c0 + k, e.det))
+                })
+                .min_by_key(|&(c, _)| c);
+            if let Some((cell, det)) = bad {
+                return Err(mesh::MeshError::InvalidCell {
+                    cell,
                     corner: 0,
-                    signed_area: e.det,
+                    signed_area: det,
                     tolerance: 0.0,
                 }
-            })?;
-            let nodes = mesh.cell_nodes(c);
-            let scatter = &pattern.scatter[c * npc * npc..(c + 1) * npc * npc];
-            for (k, &pos) in scatter.iter().enumerate() {
-                m_full[pos] += ss[c] * mass[k];
-                if th.is_some() {
-                    kt_full[pos] += kappa[c] * ke[k];
-                }
+                .into());
             }
-            for (a, &n) in nodes.iter().enumerate() {
-                let nint: f64 = mass[a * npc..(a + 1) * npc].iter().sum();
-                lumped[n as usize] += nint;
-                f_src[n as usize] += src[c] * nint;
-                if th.is_some() {
-                    rho_lumped[n as usize] += rho[c] * nint;
-                    cap_lumped[n as usize] += rho_cp[c] * nint;
+            for c in c0..c1 {
+                let ke = &elem_stiff[c * npc * npc..(c + 1) * npc * npc];
+                let mass = &mass_chunk[(c - c0) * npc * npc..(c - c0 + 1) * npc * npc];
+                let grad = &grad_chunk[(c - c0) * npc * dim..(c - c0 + 1) * npc * dim];
+                let nodes = mesh.cell_nodes(c);
+                let scatter = &pattern.scatter[c * npc * npc..(c + 1) * npc * npc];
+                for (k, &pos) in scatter.iter().enumerate() {
+                    m_full[pos] += ss[c] * mass[k];
+                    if th.is_some() {
+                        kt_full[pos] += kappa[c] * ke[k];
+                    }
                 }
-                if let Some(g) = source_group[c] {
-                    source_weights[g][n as usize] += nint;
-                }
-                if gravity_on {
-                    elem_grav[c * npc + a] = cfg.fluid.density
-                        * (0..dim)
-                            .map(|d| cfg.fluid.gravity[d] * grad[a * dim + d])
-                            .sum::<f64>();
-                }
-                if biot > 0.0 {
-                    elem_nint[c * npc + a] = nint;
+                for (a, &n) in nodes.iter().enumerate() {
+                    let nint: f64 = mass[a * npc..(a + 1) * npc].iter().sum();
+                    lumped[n as usize] += nint;
+                    f_src[n as usize] += src[c] * nint;
+                    if th.is_some() {
+                        rho_lumped[n as usize] += rho[c] * nint;
+                        cap_lumped[n as usize] += rho_cp[c] * nint;
+                    }
+                    if let Some(g) = source_group[c] {
+                        source_weights[g][n as usize] += nint;
+                    }
+                    if gravity_on {
+                        elem_grav[c * npc + a] = cfg.fluid.density
+                            * (0..dim)
+                                .map(|d| cfg.fluid.gravity[d] * grad[a * dim + d])
+                                .sum::<f64>();
+                    }
+                    if biot > 0.0 {
+                        elem_nint[c * npc + a] = nint;
+                    }
                 }
             }
         }

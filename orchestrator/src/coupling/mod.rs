@@ -276,7 +276,8 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
             role: role.process_name().to_string(),
             executable: cfg.executable(role).display().to_string(),
             build_id: hello.build_id.clone(),
-            sha256: crate::summary::file_sha256(cfg.executable(role)),
+            // Hashed while the servers set up (below).
+            sha256: String::new(),
             protocol_version: hello.protocol_version,
             pid: hello.pid,
         });
@@ -354,6 +355,35 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
             }),
         )?;
     }
+    // The executables' hashes for the summary, while the servers set up.
+    for info in &mut summary.servers {
+        if let Some(&role) = roles.iter().find(|r| r.process_name() == info.role) {
+            info.sha256 = crate::summary::file_sha256(cfg.executable(role));
+        }
+    }
+    // Each server publishes its geometry early in its set-up; the mappings are built
+    // while the servers finish theirs.
+    for &role in &roles {
+        match s.receive(role, setup_timeout, "setting up", "coupling.setup_timeout")? {
+            ToOrchestrator::Discretized => {}
+            other => bail!("{role} sent {other:?} instead of announcing its geometry"),
+        }
+    }
+    let mut geometries = [None, None];
+    for (role, reader) in geometry_readers.iter().filter(|(r, _)| roles.contains(r)) {
+        let g = reader
+            .receive(setup_timeout)?
+            .ok_or_else(|| anyhow!("{role} announced its geometry but it did not arrive"))?;
+        geometries[role.wire() as usize] = Some(g);
+    }
+    let [flow_geometry, solid_geometry] = geometries;
+    let map_geometry = (flow_geometry.clone(), solid_geometry.clone());
+    let disc = Discretizations::from(flow_geometry, solid_geometry)?;
+    let mappers = plan
+        .exchanges
+        .iter()
+        .map(|e| disc.mapper(e, cfg))
+        .collect::<Result<Vec<_>>>()?;
     let mut ready = Vec::new();
     for &role in &roles {
         match s.receive(role, setup_timeout, "setting up", "coupling.setup_timeout")? {
@@ -361,16 +391,6 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
             other => bail!("{role} sent {other:?} instead of being ready"),
         }
     }
-    let mut geometries = [None, None];
-    for (role, reader) in geometry_readers.iter().filter(|(r, _)| roles.contains(r)) {
-        let g = reader
-            .receive(setup_timeout)?
-            .ok_or_else(|| anyhow!("{role} was ready but its geometry did not arrive"))?;
-        geometries[role.wire() as usize] = Some(g);
-    }
-    let [flow_geometry, solid_geometry] = geometries;
-    let map_geometry = (flow_geometry.clone(), solid_geometry.clone());
-    let disc = Discretizations::from(flow_geometry, solid_geometry)?;
     for (role, r) in &ready {
         for d in &r.derived {
             summary.derived.insert(
@@ -380,7 +400,7 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
         }
     }
     let mut routes = Vec::new();
-    for e in &plan.exchanges {
+    for (e, mapper) in plan.exchanges.iter().zip(mappers) {
         let (_, giver) = ready
             .iter()
             .find(|(r, _)| *r == e.from)
@@ -388,7 +408,6 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
         let source_len = disc.entities(e.source.location());
         check_output(giver, e.from, e.source, source_len)?;
         let target_len = disc.entities(e.target.location());
-        let mapper = disc.mapper(e, cfg)?;
         let writer = fields[&e.target].writer(target_len, 1)?;
         routes.push(Route {
             from: e.from,
@@ -462,6 +481,25 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
         Scheme::Staggered | Scheme::Implicit => roles.iter().map(|&r| vec![r]).collect(),
         Scheme::Parallel => vec![roles.clone()],
     };
+    // A run of one server with no exchange, fixed windows and an explicit scheme is
+    // pipelined: the steps of the next two windows are sent ahead (unless the recording
+    // talks to the server after a window), so the server always has its next command
+    // waiting and goes on while the orchestrator writes a window's row. A recorder that
+    // attaches meanwhile is served from the first window not yet sent.
+    let pipelined = roles.len() == 1
+        && routes.is_empty()
+        && cfg.adaptive.is_none()
+        && coupling.scheme != Scheme::Implicit;
+    let mut sent_ahead: std::collections::VecDeque<(proto::StepCommand, Instant)> =
+        Default::default();
+    let span_of = |window: u64, start_tick: u64| window::Span {
+        window,
+        start_tick,
+        end_tick: start_tick + cfg.ticks_per_window,
+        tick_seconds: tick,
+        step_timeout,
+        first_iteration: 0,
+    };
     while state.tick < total_ticks {
         let window = state.window + 1;
         let start_tick = state.tick;
@@ -513,6 +551,7 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
                     outputs,
                     &mut timing,
                     &mut compute_wall_seconds,
+                    sent_ahead.pop_front(),
                 )?;
                 first_iteration += 1;
                 (Some(st), None)
@@ -547,6 +586,22 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
                 (Verdict::Accept, None, None) => unreachable!("an attempt either steps or fails"),
             }
         };
+        let last = end_tick == total_ticks;
+        if pipelined {
+            // Window w + 1 is sent when nothing is to be recorded after w.
+            let mut newest = (window, end_tick);
+            if let Some((c, _)) = sent_ahead.back() {
+                newest = (c.window, c.end_tick);
+            }
+            while sent_ahead.len() < 2
+                && newest.1 < total_ticks
+                && !recording.talks_after(newest.0, false)?
+            {
+                let next = span_of(newest.0 + 1, newest.1);
+                sent_ahead.push_back(next.send_ahead(&mut s, &roles)?);
+                newest = (next.window, next.end_tick);
+            }
+        }
         let window::Stepped {
             results,
             mut diagnostics,
@@ -598,15 +653,10 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
             }
         }
         summary.counters = state.counters.clone();
-        recording.after_window(
-            &mut s,
-            &info,
-            &state,
-            end_tick,
-            time,
-            false,
-            end_tick == total_ticks,
-        )?;
+        // The next window sent ahead: the recording was found to have nothing to ask.
+        if sent_ahead.is_empty() {
+            recording.after_window(&mut s, &info, &state, end_tick, time, false, last)?;
+        }
         progress.window_done(
             end_tick / cfg.ticks_per_window,
             &crate::output::tick_time(end_tick, tick),

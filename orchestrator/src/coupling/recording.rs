@@ -308,6 +308,18 @@ impl Recording {
         Ok(())
     }
 
+    /// Whether [`Recording::after_window`] of `window` will ask the servers for anything
+    /// (a recorder is attached and a record or a checkpoint is due); looks for newly
+    /// attached recorders first. `last`: the run ends after this window.
+    pub fn talks_after(&mut self, window: u64, last: bool) -> Result<bool> {
+        self.poll()?;
+        let every = self.section.every.max(1);
+        let record_due = last || window.is_multiple_of(every);
+        let checkpoint_due = self.section.checkpoint_every > 0
+            && window.is_multiple_of(self.section.checkpoint_every);
+        Ok(!self.recorders.is_empty() && (record_due || checkpoint_due))
+    }
+
     /// Records the state at the end of `state.window` if a recorder is attached and a
     /// record or a checkpoint is due. `first`: the state the run starts from (the initial
     /// or the restored one), always recorded and never checkpointed again; `last`: the

@@ -280,11 +280,24 @@ impl Span {
         Ok(result)
     }
 
+    /// Sends this span's first explicit pass to `roles` ahead of [`Span::explicit`] (the
+    /// pipeline of a run whose servers need nothing from the orchestrator between
+    /// windows); returns what `explicit` then takes as `sent_ahead`.
+    pub fn send_ahead(&self, s: &mut Session, roles: &[Role]) -> Result<(StepCommand, Instant)> {
+        let command = self.command(self.first_iteration);
+        let t = Instant::now();
+        for &role in roles {
+            s.send(role, &ToServer::Step(command))?;
+        }
+        Ok((command, t))
+    }
+
     /// One explicit pass: each group of servers in turn is fed and stepped (staggered: one
     /// server per group, the solid after the flow with the flow's fields of this window;
     /// parallel: one group, both on the last window's fields, both cores at work).
     /// `outputs`: the (window, iteration) stamp of each server's newest outputs, by
-    /// [`Role::wire`].
+    /// [`Role::wire`]. `sent_ahead`: the steps [`Span::send_ahead`] sent (one group, no
+    /// route), which are then only waited for.
     #[allow(clippy::too_many_arguments)]
     pub fn explicit(
         &self,
@@ -294,8 +307,14 @@ impl Span {
         mut outputs: [(u64, u32); 2],
         timing: &mut Timing,
         compute_wall: &mut f64,
+        sent_ahead: Option<(StepCommand, Instant)>,
     ) -> Result<Stepped> {
         let (window, it) = (self.window, self.first_iteration);
+        if let Some((command, _)) = &sent_ahead {
+            if groups.len() != 1 || !routes.is_empty() || *command != self.command(it) {
+                bail!("window {window}: a step sent ahead does not match the window's pass");
+            }
+        }
         let mut results = Vec::with_capacity(2);
         for group in groups {
             let t = Instant::now();
@@ -307,10 +326,16 @@ impl Span {
                 }
             }
             timing.mapping_seconds += t.elapsed().as_secs_f64();
-            let t = Instant::now();
-            for &role in group {
-                s.send(role, &ToServer::Step(self.command(it)))?;
-            }
+            let t = match &sent_ahead {
+                Some((_, t)) => *t,
+                None => {
+                    let t = Instant::now();
+                    for &role in group {
+                        s.send(role, &ToServer::Step(self.command(it)))?;
+                    }
+                    t
+                }
+            };
             let doing = format!("stepping window {window}");
             for &role in group {
                 let result = self.finish(s, role, &doing, t, timing)?;

@@ -3,7 +3,7 @@
 //! [`SolidError::Config`] naming the key relative to `[solid]`.
 
 use super::{Caches, Params, SolidModel, SolidState};
-use crate::bond_list::build_bond_list;
+use crate::bond_list::{build_bond_list, build_lattice_bond_list};
 use crate::boundary::build_constraints;
 use crate::config::{Correction, Interface, MaterialConfig, PartialVolume, Plane, SolidConfig};
 use crate::damage::apply_notch_list;
@@ -60,6 +60,20 @@ fn block_material(
     }
 }
 
+/// A model's particles as its set-up knows them before the bonds
+/// ([`SolidModel::with_force_model_announcing`]).
+#[derive(Debug, Clone, Copy)]
+pub struct KnownParticles<'a> {
+    pub dim: usize,
+    /// `dim` per particle, m.
+    pub positions: &'a [f64],
+    /// m^dim.
+    pub volumes: &'a [f64],
+    /// Block of each particle (0 = `[material]`, k = `block[k − 1]`).
+    pub block_ids: &'a [u32],
+    pub block_names: &'a [String],
+}
+
 impl SolidModel {
     /// Validates `cfg`, builds particles, families, pre-notches, boundary sets and the
     /// initial state.
@@ -88,7 +102,20 @@ impl SolidModel {
         mesh: Option<mesh::Mesh>,
         force_model: ForceModel,
     ) -> Result<SolidModel, SolidError> {
-        Self::build(cfg, mesh, force_model, true)
+        Self::build(cfg, mesh, force_model, true, &mut |_| {})
+    }
+
+    /// [`SolidModel::with_force_model`] that hands the particles to `particles_known`
+    /// as soon as they are placed, assigned to blocks and ordered (before the bonds,
+    /// the correction and everything else), so a caller can publish them while the
+    /// rest is built. They are the model's particles, in its order.
+    pub fn with_force_model_announcing(
+        cfg: &SolidConfig,
+        mesh: Option<mesh::Mesh>,
+        force_model: ForceModel,
+        particles_known: &mut dyn FnMut(KnownParticles<'_>),
+    ) -> Result<SolidModel, SolidError> {
+        Self::build(cfg, mesh, force_model, true, particles_known)
     }
 
     /// Everything [`SolidModel::with_force_model`] refuses, for `solid-server check`: the
@@ -103,7 +130,7 @@ impl SolidModel {
     ) -> Result<SolidModel, SolidError> {
         let judged_step = cfg.integrator.kind == crate::config::IntegratorKind::Verlet
             && cfg.integrator.time_step.is_some();
-        Self::build(cfg, mesh, force_model, judged_step)
+        Self::build(cfg, mesh, force_model, judged_step, &mut |_| {})
     }
 
     fn build(
@@ -111,6 +138,7 @@ impl SolidModel {
         mesh: Option<mesh::Mesh>,
         force_model: ForceModel,
         with_correction: bool,
+        particles_known: &mut dyn FnMut(KnownParticles<'_>),
     ) -> Result<SolidModel, SolidError> {
         cfg.validate()?;
         // Particles and their mesh regions.
@@ -219,13 +247,30 @@ impl SolidModel {
             particles.permute(&order);
         }
         let block_ids = std::mem::take(&mut particles.regions);
+        particles_known(KnownParticles {
+            dim,
+            positions: &particles.positions,
+            volumes: &particles.volumes,
+            block_ids: &block_ids,
+            block_names: &block_names,
+        });
         let keep_all = |_: usize, _: usize| true;
         let same_block = |i: usize, j: usize| block_ids[i] == block_ids[j];
         let keep: &(dyn Fn(usize, usize) -> bool + Sync) = match cfg.model.interface {
             Interface::None => &same_block,
             _ => &keep_all,
         };
-        let mut bonds = build_bond_list(dim, &particles.positions, cfg.model.horizon, keep);
+        let mut bonds = match (particles.raster, &cfg.lattice) {
+            (Some(counts), Some(l)) => build_lattice_bond_list(
+                dim,
+                &particles.positions,
+                counts,
+                l.spacing,
+                cfg.model.horizon,
+                keep,
+            ),
+            _ => build_bond_list(dim, &particles.positions, cfg.model.horizon, keep),
+        };
         let mut notch_broken = 0;
         for notch in &cfg.notch {
             notch_broken +=

@@ -8,6 +8,7 @@
 //! restore), `record` (the fields of a record, [`SolidModel::record_fields`]).
 
 mod build;
+pub use build::KnownParticles;
 mod record;
 mod state;
 

@@ -4,6 +4,7 @@
 //! ([`SolidModel::crack_opening`]).
 
 use super::SolidModel;
+use crate::bond_list::LANES;
 use crate::kernel::{dilatation_and_coefficients, Soa};
 use proto::{Location, RecordField};
 use rayon::prelude::*;
@@ -43,6 +44,12 @@ impl SolidModel {
             .with_min_len(256)
             .map(|i| {
                 let mut w = 0.0f64;
+                // Only particles with a broken bond have an opening (found from the
+                // block's masks, without walking the intact bonds).
+                let lane = i % LANES;
+                if self.bonds.lanes_with_broken_bonds(i / LANES) & (1 << lane) == 0 {
+                    return w;
+                }
                 self.bonds.for_each(i, |b| {
                     if !b.intact {
                         let (mut xx, mut yy) = (0.0, 0.0);
