@@ -238,11 +238,25 @@ impl PointLocator {
                 ok.then_some(xi.into())
             }
             CellKind::Quad4 => {
-                let xi = self.newton::<2>(&x, p)?;
-                Some([xi[0], xi[1], 0.0])
+                let xi = match parallelogram_coords(&x, p) {
+                    Some(xi) => xi,
+                    None => {
+                        let xi = self.newton::<2>(&x, p)?;
+                        [xi[0], xi[1]]
+                    }
+                };
+                let inside = xi.iter().all(|v| v.abs() <= 1.0 + REF_TOL);
+                (inside && self.quad_residual(&x, &xi, p) <= self.tol)
+                    .then_some([xi[0], xi[1], 0.0])
             }
             CellKind::Hex8 => self.newton::<3>(&x, p).map(Into::into),
         }
+    }
+
+    /// Largest component of x(ξ) − p in a Quad4 cell with node coordinates `x`.
+    fn quad_residual(&self, x: &[f64], xi: &[f64; 2], p: &[f64]) -> f64 {
+        let m = shape::map_point(CellKind::Quad4, x, xi);
+        (m[0] - p[0]).abs().max((m[1] - p[1]).abs())
     }
 
     /// Reference coordinates of `p` in a Quad4 (`D` = 2) or Hex8 (`D` = 3) cell with node
@@ -276,6 +290,40 @@ impl PointLocator {
         let inside = xi.iter().all(|v| v.abs() <= 1.0 + REF_TOL);
         (inside && resid <= self.tol).then_some(xi)
     }
+}
+
+/// Reference coordinates of `p` in a Quad4 cell (nodes `x`, counter-clockwise from
+/// (−1, −1)) that is a parallelogram, x0 + x2 = x1 + x3 exactly (every cell of a
+/// generated rectangle): the map is then affine, x = c + ξ a + η b, and one 2 × 2 solve
+/// gives ξ (Newton's answer, without its iterations). `None` for other cells, or a
+/// degenerate one.
+fn parallelogram_coords(x: &[f64], p: &[f64]) -> Option<[f64; 2]> {
+    let node = |k: usize| [x[2 * k], x[2 * k + 1]];
+    let (x0, x1, x2, x3) = (node(0), node(1), node(2), node(3));
+    if x0[0] + x2[0] != x1[0] + x3[0] || x0[1] + x2[1] != x1[1] + x3[1] {
+        return None;
+    }
+    let c = [
+        0.25 * (x0[0] + x1[0] + x2[0] + x3[0]),
+        0.25 * (x0[1] + x1[1] + x2[1] + x3[1]),
+    ];
+    let a = [
+        0.25 * (x1[0] - x0[0] + x2[0] - x3[0]),
+        0.25 * (x1[1] - x0[1] + x2[1] - x3[1]),
+    ];
+    let b = [
+        0.25 * (x3[0] - x0[0] + x2[0] - x1[0]),
+        0.25 * (x3[1] - x0[1] + x2[1] - x1[1]),
+    ];
+    let det = a[0] * b[1] - a[1] * b[0];
+    if det == 0.0 || !det.is_finite() {
+        return None;
+    }
+    let r = [p[0] - c[0], p[1] - c[1]];
+    Some([
+        (r[0] * b[1] - r[1] * b[0]) / det,
+        (a[0] * r[1] - a[1] * r[0]) / det,
+    ])
 }
 
 /// Calls `f` with the flat index of every bucket in the box `r` (inclusive ranges).
@@ -441,6 +489,30 @@ mod tests {
                 hinted += usize::from(full.is_some_and(|(_, xi)| loc.well_inside(&xi)));
             }
             assert!(hinted > 100, "the hint path is exercised ({hinted})");
+        }
+    }
+
+    /// On a parallelogram the closed form gives Newton's coordinates (to rounding);
+    /// other quadrilaterals take Newton.
+    #[test]
+    fn parallelogram_coordinates_match_newton() {
+        let m = rectangle([0.0, 1.0], [0.0, 1.0], 1, 1, CellKind::Quad4).unwrap();
+        let loc = PointLocator::new(&m);
+        // A sheared, stretched parallelogram and a general quadrilateral.
+        let sheared = [0.1, 0.2, 2.1, 0.5, 2.6, 1.9, 0.6, 1.6];
+        let general = [0.0, 0.0, 2.0, 0.1, 2.3, 1.7, 0.2, 1.1];
+        assert!(parallelogram_coords(&general, &[1.0, 1.0]).is_none());
+        for (xi, eta) in [(0.0, 0.0), (0.3, -0.7), (-0.99, 0.99), (1.0, -1.0)] {
+            let p = shape::map_point(CellKind::Quad4, &sheared, &[xi, eta]);
+            let closed = parallelogram_coords(&sheared, &p).unwrap();
+            let newton = loc.newton::<2>(&sheared, &p).unwrap();
+            for k in 0..2 {
+                assert!(
+                    (closed[k] - newton[k]).abs() < 1e-14,
+                    "{closed:?} {newton:?}"
+                );
+            }
+            assert!((closed[0] - xi).abs() < 1e-14 && (closed[1] - eta).abs() < 1e-14);
         }
     }
 }

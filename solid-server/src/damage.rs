@@ -176,13 +176,24 @@ pub fn apply_notch(
 }
 
 /// [`apply_notch`] on the compact [`crate::bond_list::BondList`] (setup only; 2D).
+/// `horizon`: no bond is longer, so only the particles within it of the notch's box are
+/// looked at.
 pub fn apply_notch_list(
     positions: &[f64],
     bonds: &mut crate::bond_list::BondList,
     from: [f64; 2],
     to: [f64; 2],
+    horizon: f64,
 ) -> u64 {
     let pt = |i: usize| [positions[2 * i], positions[2 * i + 1]];
+    // The margin covers the family tolerance of the bond search many times over.
+    let reach = horizon * (1.0 + 1e-6);
+    let near = |p: [f64; 2]| {
+        p[0] >= from[0].min(to[0]) - reach
+            && p[0] <= from[0].max(to[0]) + reach
+            && p[1] >= from[1].min(to[1]) - reach
+            && p[1] <= from[1].max(to[1]) + reach
+    };
     // A bond whose box misses the notch's box does not cross it (the cheap test first).
     let (lo_x, hi_x) = (from[0].min(to[0]), from[0].max(to[0]));
     let (lo_y, hi_y) = (from[1].min(to[1]), from[1].max(to[1]));
@@ -198,6 +209,9 @@ pub fn apply_notch_list(
         .with_min_len(1024)
         .flat_map_iter(|i| {
             let mut ids = Vec::new();
+            if !near(pt(i)) {
+                return ids;
+            }
             store.for_each(i, |b| {
                 let (lo, hi) = if i < b.j { (i, b.j) } else { (b.j, i) };
                 let (p, q) = (pt(lo), pt(hi));
@@ -263,6 +277,49 @@ mod tests {
         damage(&bonds, &w, &intact, &mut d);
         assert!(d[3] > 0.0 && d[7 * 8 + 3] == 0.0);
         assert_eq!(count_broken(&intact), broke);
+    }
+
+    /// The bond store's notch breaks the bonds the reference one does (notches inside,
+    /// at the edge, oblique), so the particle prefilter misses none.
+    #[test]
+    fn notch_on_the_bond_store_breaks_the_reference_bonds() {
+        let h = 1.0e-3;
+        let mut x = Vec::new();
+        for iy in 0..30 {
+            for ix in 0..40 {
+                x.push((ix as f64 + 0.5) * h);
+                x.push((iy as f64 + 0.5) * h);
+            }
+        }
+        let delta = 3.015 * h;
+        for (from, to) in [
+            ([20.0e-3, 0.0], [20.0e-3, 6.0e-3]),
+            ([5.2e-3, 10.1e-3], [13.7e-3, 17.3e-3]),
+            ([-1.0e-3, 15.0e-3], [0.6e-3, 15.0e-3]),
+        ] {
+            let reference = build_bonds(2, &x, delta);
+            let mut intact = vec![true; reference.num_directed()];
+            let broke = apply_notch(&x, &reference, from, to, &mut intact);
+            let mut store = crate::bond_list::build_bond_list(2, &x, delta, &|_, _| true);
+            let broke_store = apply_notch_list(&x, &mut store, from, to, delta);
+            assert!(broke > 0);
+            assert_eq!(broke_store, broke);
+            for i in 0..x.len() / 2 {
+                let mut cut: Vec<usize> = store
+                    .family(i)
+                    .iter()
+                    .filter(|b| !b.intact)
+                    .map(|b| b.j)
+                    .collect();
+                cut.sort_unstable();
+                let expected: Vec<usize> = reference
+                    .range(i)
+                    .filter(|&b| !intact[b])
+                    .map(|b| reference.neighbor[b] as usize)
+                    .collect();
+                assert_eq!(cut, expected, "particle {i}");
+            }
+        }
     }
 
     #[test]

@@ -225,6 +225,12 @@ fn iqn_ils_takes_fewer_passes_than_aitken_on_a_strongly_coupled_case() {
     let aitken = passes("strong-aitken", "aitken");
     let quasi_newton = passes("strong-iqn-ils", "iqn_ils");
     let total = |v: &[f64]| -> f64 { v.iter().sum() };
+    // The note's table (`-- --nocapture`): passes per window.
+    eprintln!(
+        "S = 3e-11 1/Pa, passes per window: Aitken {aitken:?} ({}), IQN-ILS {quasi_newton:?} ({})",
+        total(&aitken),
+        total(&quasi_newton)
+    );
     assert!(
         total(&quasi_newton) < total(&aitken),
         "IQN-ILS {quasi_newton:?} vs Aitken {aitken:?}"

@@ -132,6 +132,25 @@ fn implicit_coupling_matches_mandel_and_shows_the_mandel_cryer_rise() {
         // Two cells from the drained side, where the early front is least resolved.
         ("flow.p_edge [Pa]", 0.0084, 0.07),
     ];
+    // The table of the docs (`cargo test --test mandel -- --nocapture`): computed /
+    // series over p0, and the plate displacement's error.
+    eprintln!("| t c/a² | centre | x = a/2 | x = 8.4 mm | plate displacement |");
+    for w in [0usize, 1, 3, 5, 7, 9, 19, 39] {
+        let t = times[w];
+        let cells: Vec<String> = probes
+            .iter()
+            .map(|(key, x, _)| {
+                format!("{:.3} / {:.3}", q[*key][w] / k.p0, k.pressure(*x, t) / k.p0)
+            })
+            .collect();
+        let plate = q["solid.plate_displacement [m]"][w] / k.plate_displacement(t) - 1.0;
+        eprintln!(
+            "| {:.3} | {} | {:+.1} % |",
+            t * k.c / (A * A),
+            cells.join(" | "),
+            100.0 * plate
+        );
+    }
     for (key, x, tol) in probes {
         for (w, &t) in times.iter().enumerate() {
             let err = (q[key][w] - k.pressure(x, t)) / k.p0;

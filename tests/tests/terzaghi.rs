@@ -148,6 +148,20 @@ fn implicit_coupling_matches_terzaghi_converges_in_time_and_staggered_lags_and_o
     // Staggered (one pass a window): the flow sees the solid's strain one window late, so
     // the first window has no pressure at all and the second overshoots.
     let staggered = run("terzaghi-staggered", "staggered", 1);
+    // The table of the docs (`cargo test --test terzaghi -- --nocapture`).
+    eprintln!("| t (ms) | scheme | z = H/4 | z = H/2 | z = 3H/4 | z = H | settlement |");
+    for w in [0usize, 1, 4, 9, 19] {
+        for (scheme, rows) in [("implicit", &implicit), ("staggered", &staggered)] {
+            let r = &rows[w];
+            let p: Vec<String> = r.p.iter().map(|e| format!("{:+.2} %", 100.0 * e)).collect();
+            eprintln!(
+                "| {:.0} | {scheme} | {} | {:.2} % |",
+                1e3 * r.t,
+                p.join(" | "),
+                100.0 * r.u
+            );
+        }
+    }
     assert!(staggered[0].worst_p() > 0.9, "{:?}", staggered[0].p);
     assert!(staggered[1].worst_p() > 0.3, "{:?}", staggered[1].p);
     for w in 0..4 {

@@ -167,6 +167,20 @@ pub(crate) struct Caches {
     pub(crate) coupled: Option<Coupled>,
 }
 
+/// The nodes of `mesh` a Dirichlet condition on `field` fixes (boundaries the mesh
+/// lacks are skipped: the set-up refuses them when it reads the conditions).
+fn dirichlet_flags(cfg: &FlowConfig, mesh: &Mesh, field: BcField) -> Vec<bool> {
+    let mut flags = vec![false; mesh.num_nodes()];
+    for b in &cfg.boundary {
+        if b.kind == BcKind::Dirichlet && b.field == field {
+            for n in mesh.boundary_nodes(&b.tag).unwrap_or_default() {
+                flags[n as usize] = true;
+            }
+        }
+    }
+    flags
+}
+
 /// Pressure, temperature and reaction of a fixed mesh (see the crate documentation for the
 /// equations and the two solution paths).
 ///
@@ -263,6 +277,23 @@ impl FlowModel {
         }
 
         let pattern = Pattern::new(&mesh);
+        // The reduced system's ordering and symbolic factorisation need only the pattern
+        // and the pressure's Dirichlet nodes: they run on a thread of their own while the
+        // element matrices are assembled.
+        let pressure_fixed = dirichlet_flags(cfg, &mesh, BcField::Pressure);
+        let reduced = Reduced::new(&pattern, &pressure_fixed);
+        let n_free = reduced.free_nodes.len();
+        let solver_thread = (factorise && n_free > 0 && !cfg.is_coupled()).then(|| {
+            let coords: Vec<f64> = reduced
+                .free_nodes
+                .iter()
+                .flat_map(|&node| mesh.point(node)[..dim].to_vec())
+                .collect();
+            let (col_ptr, row_idx) = (reduced.col_ptr.clone(), reduced.row_idx.clone());
+            std::thread::spawn(move || {
+                CholeskySolver::new(n_free, col_ptr, row_idx, Some((dim, &coords)))
+            })
+        });
         let gravity_on = cfg.fluid.density > 0.0 && cfg.fluid.gravity.iter().any(|&g| g != 0.0);
         let mut rho_g = [0.0; 3];
         if gravity_on {
@@ -429,22 +460,10 @@ impl FlowModel {
         } else {
             None
         };
-        let reduced = Reduced::new(&pattern, &is_dirichlet);
-        let n_free = reduced.free_nodes.len();
-        let solver = if factorise && n_free > 0 && coupled.is_none() {
-            let coords: Vec<f64> = reduced
-                .free_nodes
-                .iter()
-                .flat_map(|&node| mesh.point(node)[..dim].to_vec())
-                .collect();
-            Some(CholeskySolver::new(
-                n_free,
-                reduced.col_ptr.clone(),
-                reduced.row_idx.clone(),
-                Some((dim, &coords)),
-            )?)
-        } else {
-            None
+        debug_assert_eq!(is_dirichlet, pressure_fixed);
+        let solver = match solver_thread {
+            Some(t) => Some(t.join().expect("the ordering thread panicked")?),
+            None => None,
         };
         let red_values = vec![0.0; reduced.row_idx.len()];
 

@@ -273,8 +273,13 @@ impl SolidModel {
         };
         let mut notch_broken = 0;
         for notch in &cfg.notch {
-            notch_broken +=
-                apply_notch_list(&particles.positions, &mut bonds, notch.from, notch.to);
+            notch_broken += apply_notch_list(
+                &particles.positions,
+                &mut bonds,
+                notch.from,
+                notch.to,
+                cfg.model.horizon,
+            );
         }
 
         let weight = WeightFn {

@@ -15,7 +15,18 @@ impl SolidModel {
     /// ([`dilatation_and_coefficients`]) run afresh, so unlike [`SolidModel::dilatation`]
     /// (the last force pass's cache) it is right after a restore, a `set_displacement` or
     /// the bonds a step broke. Allocates; the model is not changed.
+    ///
+    /// Without displacement every bond's elongation is exactly 0, so θ is 0 bit for bit
+    /// and the pass is skipped (the set-up's initial outputs of a large body).
     pub fn current_dilatation(&self) -> Vec<f64> {
+        if self.state.displacement.iter().all(|&u| u == 0.0) {
+            return vec![0.0; self.num_particles()];
+        }
+        self.dilatation_pass()
+    }
+
+    /// θ by the kernels' pass 1, whatever the displacement.
+    fn dilatation_pass(&self) -> Vec<f64> {
         let n = self.num_particles();
         let mut theta = vec![0.0; n];
         let mut coef = vec![[0.0; 2]; n];
@@ -163,6 +174,31 @@ correction = "none"
             center: Some(vec![0.5 * l; dim]),
         });
         cfg
+    }
+
+    /// The skipped pass would give zeros too: undeformed, notched, under pore pressure,
+    /// plain and position-aware.
+    #[test]
+    fn the_dilatation_without_displacement_is_the_kernels_zero() {
+        use crate::config::Correction;
+        for correction in [Correction::None, Correction::PositionAware] {
+            let mut cfg = body(2, 16, &[[0.0; 3]; 3], "none");
+            cfg.model.correction = correction;
+            cfg.initial = None;
+            cfg.notch = vec![NotchConfig {
+                from: [3.0e-3, 8.0e-3],
+                to: [12.0e-3, 8.0e-3],
+            }];
+            let mut m = model(&cfg).expect("model");
+            let n = m.num_particles();
+            m.set_pore_pressure(&vec![2.0e6; n]).unwrap();
+            let pass = m.dilatation_pass();
+            assert!(
+                pass.iter().all(|t| t.to_bits() == 0),
+                "{correction:?}: {pass:?}"
+            );
+            assert_eq!(m.current_dilatation(), pass);
+        }
     }
 
     #[test]
