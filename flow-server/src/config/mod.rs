@@ -95,6 +95,20 @@ pub enum PermeabilityModel {
     CubicLaw,
 }
 
+/// How the storage term S_s ∂p/∂t is integrated.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StorageMass {
+    /// The consistent mass ∫ S_s N_i N_j: second order in space, but where the
+    /// conductivity is negligible (a seal beside an injected layer) the nodal pressures
+    /// follow their neighbours' rate through the off-diagonal entries and undershoot.
+    #[default]
+    Consistent,
+    /// Row sums on the diagonal: no such undershoot (each node's storage sees its own
+    /// pressure only), first order in the storage term.
+    Lumped,
+}
+
 /// Rock properties.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -111,9 +125,16 @@ pub struct RockConfig {
     /// Volumetric fluid source q_src, 1/s (default 0).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub source: f64,
+    /// Integration of the storage term (default `consistent`).
+    #[serde(default, skip_serializing_if = "is_consistent")]
+    pub storage_mass: StorageMass,
     /// Biot coefficient α_B of the `−α_B ∂ε_v/∂t` source (default 0: off).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub biot_coefficient: f64,
+}
+
+fn is_consistent(m: &StorageMass) -> bool {
+    *m == StorageMass::Consistent
 }
 
 fn is_default_model(m: &PermeabilityModel) -> bool {

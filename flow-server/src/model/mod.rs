@@ -13,7 +13,7 @@
 
 use crate::assembly::{element_matrices, facet_integrals, Pattern, Reduced};
 use crate::bc::Value;
-use crate::config::{BcField, BcKind, FlowConfig, PermeabilityModel};
+use crate::config::{BcField, BcKind, FlowConfig, PermeabilityModel, StorageMass};
 use crate::newton::Coupled;
 use crate::qoi::{self, QoiPlan};
 use crate::solver::CholeskySolver;
@@ -361,7 +361,13 @@ impl FlowModel {
                 let nodes = mesh.cell_nodes(c);
                 let scatter = &pattern.scatter[c * npc * npc..(c + 1) * npc * npc];
                 for (k, &pos) in scatter.iter().enumerate() {
-                    m_full[pos] += ss[c] * mass[k];
+                    match cfg.rock.storage_mass {
+                        StorageMass::Consistent => m_full[pos] += ss[c] * mass[k],
+                        // Row a's sum on its diagonal entry (a, a).
+                        StorageMass::Lumped => {
+                            m_full[scatter[(k / npc) * (npc + 1)]] += ss[c] * mass[k]
+                        }
+                    }
                     if th.is_some() {
                         kt_full[pos] += kappa[c] * ke[k];
                     }

@@ -49,6 +49,7 @@ pub(crate) fn base(mesh: MeshConfig, boundary: Vec<BoundaryConfig>) -> FlowConfi
             specific_storage: 1e-9,
             permeability_model: Default::default(),
             source: 0.0,
+            storage_mass: Default::default(),
             biot_coefficient: 0.0,
         },
         regions: Default::default(),
@@ -483,4 +484,76 @@ fn mesh_dependent_config_problems_are_config_errors_at_construction() {
     cfg.qoi.clear();
     cfg.regions.insert("salt".into(), Default::default());
     assert_eq!(key(&cfg), "regions.salt");
+}
+
+/// An injected conductive layer under a seal of negligible conductivity: with the
+/// consistent storage mass the seal's nodes undershoot (they follow the layer's rate
+/// through the off-diagonal mass), with the lumped one they stay at the initial
+/// pressure; late, both give the layer the same pressures (the seal itself takes
+/// 10^9 s to reach its steady state).
+#[test]
+fn lumped_storage_keeps_a_seal_beside_an_injected_layer_from_undershooting() {
+    let text = |mass: &str| {
+        format!(
+            r#"
+[mesh]
+generator = "layered_rectangle"
+cell = "quad4"
+x = [0.0, 100.0]
+y0 = 0.0
+nx = 10
+layers = [{{ name = "aquifer", thickness = 20.0, cells = 4 }}, {{ name = "seal", thickness = 20.0, cells = 4 }}]
+
+[fluid]
+viscosity = 1.0e-3
+
+[rock]
+permeability = 1.0e-20
+fractured_permeability = 1.0e-20
+specific_storage = 1.0e-10
+storage_mass = "{mass}"
+
+[regions.aquifer]
+permeability = 1.0e-12
+source = 1.0e-7
+
+[[boundary]]
+tag = "right"
+kind = "dirichlet"
+value = 0.0
+"#
+        )
+    };
+    let seal_min = |m: &FlowModel| {
+        let mesh = m.mesh();
+        (0..mesh.num_nodes())
+            .filter(|&n| mesh.point(n)[1] > 22.0)
+            .map(|n| m.pressure()[n])
+            .fold(f64::INFINITY, f64::min)
+    };
+    let mut finals = Vec::new();
+    for mass in ["consistent", "lumped"] {
+        let cfg = FlowConfig::from_toml_str(&text(mass)).unwrap();
+        let mut m = model(&cfg).unwrap();
+        m.advance(0.0, 100.0).unwrap();
+        let p_max = m.pressure().iter().copied().fold(0.0, f64::max);
+        let low = seal_min(&m);
+        if mass == "consistent" {
+            assert!(low < -0.05 * p_max, "consistent: {low} against {p_max}");
+        } else {
+            assert!(low >= -1e-9 * p_max, "lumped: {low} against {p_max}");
+        }
+        // Late: the layer's steady state, whatever the mass.
+        m.advance(100.0, 1.0e6).unwrap();
+        let mesh = m.mesh();
+        let layer: Vec<f64> = (0..mesh.num_nodes())
+            .filter(|&n| mesh.point(n)[1] < 20.0)
+            .map(|n| m.pressure()[n])
+            .collect();
+        finals.push(layer);
+    }
+    let scale = finals[0].iter().copied().fold(0.0, f64::max);
+    for (a, b) in finals[0].iter().zip(&finals[1]) {
+        assert!((a - b).abs() < 1e-4 * scale, "{a} {b}");
+    }
 }
