@@ -254,6 +254,43 @@ pub fn crack_length(
     far.sqrt()
 }
 
+/// Number of cracks: clusters of the damaged particles (`damage ≥ threshold`) connected
+/// through the family graph (any bond, intact or broken, between two damaged
+/// particles, as in [`crack_length`]), counting those of at least `min_particles`.
+/// A pre-notch's damaged particles are one such cluster.
+pub fn crack_count(
+    threshold: f64,
+    damage: &[f64],
+    graph: &(impl FamilyGraph + ?Sized),
+    min_particles: usize,
+) -> usize {
+    let n = damage.len();
+    assert_eq!(graph.num_particles(), n, "one damage value per particle");
+    let damaged = |i: usize| damage[i] >= threshold;
+    let mut seen = vec![false; n];
+    let mut stack = Vec::new();
+    let mut count = 0;
+    for start in 0..n {
+        if seen[start] || !damaged(start) {
+            continue;
+        }
+        seen[start] = true;
+        stack.push(start);
+        let mut size = 0;
+        while let Some(i) = stack.pop() {
+            size += 1;
+            graph.visit(i, &mut |j, _| {
+                if !seen[j] && damaged(j) {
+                    seen[j] = true;
+                    stack.push(j);
+                }
+            });
+        }
+        count += usize::from(size >= min_particles);
+    }
+    count
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -384,5 +421,40 @@ mod tests {
         let exact = 26.0 * h;
         assert!((len - exact).abs() <= h, "crack length {len} vs {exact}");
         assert_eq!(crack_length(&from, 0.95, &damage, &pos, 2, &graph), 0.0);
+    }
+
+    /// Two damaged rows far apart are two cracks; a lone damaged particle and a pair
+    /// are none; rows joined by a damaged column are one; below the threshold, none.
+    #[test]
+    fn crack_count_counts_separate_damaged_clusters() {
+        let nx = 40;
+        let (pos, offsets, neighbor) = lattice(2, nx, 3.0);
+        let n = pos.len() / 2;
+        let h = 1.0 / nx as f64;
+        let at = |x: f64, y: f64| {
+            (0..n)
+                .find(|&i| (pos[2 * i] - x).abs() < 1e-9 && (pos[2 * i + 1] - y).abs() < 1e-9)
+                .unwrap()
+        };
+        let graph = Csr {
+            offsets: &offsets,
+            neighbor: &neighbor,
+            intact: |_| true,
+        };
+        let mut damage = vec![0.0; n];
+        for k in 0..10 {
+            damage[at((k as f64 + 5.5) * h, 10.5 * h)] = 0.6;
+            damage[at((k as f64 + 5.5) * h, 30.5 * h)] = 0.6;
+        }
+        damage[at(35.5 * h, 20.5 * h)] = 0.9;
+        damage[at(30.5 * h, 2.5 * h)] = 0.9;
+        damage[at(31.5 * h, 2.5 * h)] = 0.9;
+        assert_eq!(crack_count(0.5, &damage, &graph, 3), 2);
+        assert_eq!(crack_count(0.5, &damage, &graph, 1), 4);
+        assert_eq!(crack_count(0.7, &damage, &graph, 3), 0);
+        for k in 11..30 {
+            damage[at(5.5 * h, (k as f64 + 0.5) * h)] = 0.6;
+        }
+        assert_eq!(crack_count(0.5, &damage, &graph, 3), 1);
     }
 }

@@ -246,7 +246,9 @@ pub(crate) fn plan_qois(
     for (i, q) in qois.iter().enumerate() {
         let key = |k: &str| format!("qoi[{i}].{k}");
         let plan = match q.kind {
-            QoiKind::CrackLength | QoiKind::Fragments => QoiPlan::Configured(Box::new(q.clone())),
+            QoiKind::CrackLength | QoiKind::CrackCount | QoiKind::Fragments => {
+                QoiPlan::Configured(Box::new(q.clone()))
+            }
             QoiKind::Point => {
                 let field = probe_field(i, q.field.as_deref(), dim)?;
                 let p = q.point.as_deref().unwrap_or_default();
@@ -481,7 +483,8 @@ pub(crate) fn planned_qoi(m: &SolidModel, plan: &QoiPlan, theta: &[f64]) -> Vec<
 }
 
 /// Values of one configured `[[qoi]]`: `crack_length` [m] (damaged cluster reached from
-/// `from`, damage ≥ `threshold`, default 0.5), or `fragment_count` [-] (fragments of at
+/// `from`, damage ≥ `threshold`, default 0.5), `crack_count` [-] (damaged clusters of at
+/// least [`crate::config::MIN_CRACK_PARTICLES`]), or `fragment_count` [-] (fragments of at
 /// least 2 particles) and `largest_fragment_mass` [kg, kg/m in 2D]. Probes: see
 /// [`planned_qoi`].
 pub(crate) fn configured_qoi(m: &SolidModel, q: &QoiConfig) -> Vec<QoiValue> {
@@ -499,6 +502,15 @@ pub(crate) fn configured_qoi(m: &SolidModel, q: &QoiConfig) -> Vec<QoiValue> {
                 m.bonds(),
             );
             vec![QoiValue::new(name("crack_length"), "m", value)]
+        }
+        QoiKind::CrackCount => {
+            let count = crate::fragments::crack_count(
+                q.threshold.unwrap_or(0.5),
+                m.damage(),
+                m.bonds(),
+                crate::config::MIN_CRACK_PARTICLES,
+            );
+            vec![QoiValue::new(name("crack_count"), "-", count as f64)]
         }
         QoiKind::Fragments => {
             let fr = m.fragments();

@@ -100,6 +100,7 @@ fn co2_section_swells_the_aquifer_and_lifts_the_top_over_the_well() {
     // The intact seal: no damage, and no leak worth the name (the injection is 1e-3
     // m²/s per metre of section).
     assert_eq!(q["solid.max_damage [-]"][n - 1], 0.0);
+    assert_eq!(q["solid.crack_count [-]"][n - 1], 0.0);
     let leak = q["flow.leak_rate [m^2/s]"][n - 1];
     assert!(leak.abs() < 1.0e-9 * 1.0e-3, "leak {leak}");
 }

@@ -629,6 +629,9 @@ pub struct QoiConfig {
 pub enum QoiKind {
     /// Crack length from a point: extent of the damaged particles connected to it, m.
     CrackLength,
+    /// Cracks: clusters of damaged particles connected through the family graph, of
+    /// at least [`MIN_CRACK_PARTICLES`] particles, -.
+    CrackCount,
     /// Fragments (connected components over intact bonds): count and largest mass.
     Fragments,
     /// A field's value at the particle nearest to `point`, in the field's unit.
@@ -646,6 +649,7 @@ impl QoiKind {
     pub fn name(self) -> &'static str {
         match self {
             QoiKind::CrackLength => "crack_length",
+            QoiKind::CrackCount => "crack_count",
             QoiKind::Fragments => "fragments",
             QoiKind::Point => "point",
             QoiKind::Region => "region",
@@ -656,9 +660,16 @@ impl QoiKind {
 
     /// Kinds that need a `name`, unique among every QoI name of the solid.
     pub fn named(self) -> bool {
-        !matches!(self, QoiKind::CrackLength | QoiKind::Fragments)
+        !matches!(
+            self,
+            QoiKind::CrackLength | QoiKind::CrackCount | QoiKind::Fragments
+        )
     }
 }
+
+/// Fewest damaged particles that count as a crack in [`QoiKind::CrackCount`] (a lone
+/// damaged particle or pair is a flaw, not a crack).
+pub const MIN_CRACK_PARTICLES: usize = 3;
 
 pub use config_check::ProbeStat;
 
@@ -677,6 +688,7 @@ impl QoiConfig {
         let name = |default: &str| self.name.clone().unwrap_or_else(|| default.to_string());
         match self.kind {
             QoiKind::CrackLength => vec![name("crack_length")],
+            QoiKind::CrackCount => vec![name("crack_count")],
             QoiKind::Fragments => ["fragment_count", "largest_fragment_mass"]
                 .iter()
                 .map(|s| match &self.name {

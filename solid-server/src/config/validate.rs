@@ -418,6 +418,7 @@ impl SolidConfig {
             // Keys a kind does not read are refused rather than ignored.
             let allowed: &[&str] = match q.kind {
                 QoiKind::CrackLength => &["from", "threshold"],
+                QoiKind::CrackCount => &["threshold"],
                 QoiKind::Fragments => &[],
                 QoiKind::Point => &["field", "point"],
                 QoiKind::Region => &["field", "stat", "region"],
@@ -456,7 +457,7 @@ impl SolidConfig {
                         ))
                     }
                 },
-                QoiKind::Fragments => {}
+                QoiKind::CrackCount | QoiKind::Fragments => {}
                 QoiKind::Point => {
                     probe_field(i, q.field.as_deref(), dim)?;
                     match &q.point {
