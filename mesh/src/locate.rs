@@ -237,18 +237,18 @@ impl PointLocator {
                 let ok = xi.iter().all(|&v| v >= -REF_TOL) && xi.sum() <= 1.0 + REF_TOL;
                 ok.then_some(xi.into())
             }
-            CellKind::Quad4 => {
-                let xi = match parallelogram_coords(&x, p) {
-                    Some(xi) => xi,
-                    None => {
-                        let xi = self.newton::<2>(&x, p)?;
-                        [xi[0], xi[1]]
-                    }
-                };
-                let inside = xi.iter().all(|v| v.abs() <= 1.0 + REF_TOL);
-                (inside && self.quad_residual(&x, &xi, p) <= self.tol)
-                    .then_some([xi[0], xi[1], 0.0])
-            }
+            CellKind::Quad4 => match parallelogram_coords(&x, p) {
+                // The same acceptance as Newton's: inside, and the map reproduces p.
+                Some(xi) => {
+                    let inside = xi.iter().all(|v| v.abs() <= 1.0 + REF_TOL);
+                    (inside && self.quad_residual(&x, &xi, p) <= self.tol)
+                        .then_some([xi[0], xi[1], 0.0])
+                }
+                None => {
+                    let xi = self.newton::<2>(&x, p)?;
+                    Some([xi[0], xi[1], 0.0])
+                }
+            },
             CellKind::Hex8 => self.newton::<3>(&x, p).map(Into::into),
         }
     }

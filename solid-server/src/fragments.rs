@@ -239,11 +239,25 @@ pub fn crack_length(
     }
     let Some(seed) = seed else { return 0.0 };
     let mut seen = vec![false; n];
-    let mut stack = vec![seed];
-    seen[seed] = true;
     let mut far = 0.0f64;
+    damaged_cluster(graph, seed, &damaged, &mut seen, |i| far = far.max(d2(i)));
+    far.sqrt()
+}
+
+/// Visits (`each`) the damaged particles connected to `seed` through the family graph
+/// (any bond, intact or broken, between two damaged particles) that are not yet `seen`,
+/// marking them seen. `seed` must be damaged and not seen.
+fn damaged_cluster(
+    graph: &(impl FamilyGraph + ?Sized),
+    seed: usize,
+    damaged: &dyn Fn(usize) -> bool,
+    seen: &mut [bool],
+    mut each: impl FnMut(usize),
+) {
+    seen[seed] = true;
+    let mut stack = vec![seed];
     while let Some(i) = stack.pop() {
-        far = far.max(d2(i));
+        each(i);
         graph.visit(i, &mut |j, _| {
             if !seen[j] && damaged(j) {
                 seen[j] = true;
@@ -251,7 +265,6 @@ pub fn crack_length(
             }
         });
     }
-    far.sqrt()
 }
 
 /// Number of cracks: clusters of the damaged particles (`damage ≥ threshold`) connected
@@ -268,24 +281,13 @@ pub fn crack_count(
     assert_eq!(graph.num_particles(), n, "one damage value per particle");
     let damaged = |i: usize| damage[i] >= threshold;
     let mut seen = vec![false; n];
-    let mut stack = Vec::new();
     let mut count = 0;
     for start in 0..n {
         if seen[start] || !damaged(start) {
             continue;
         }
-        seen[start] = true;
-        stack.push(start);
         let mut size = 0;
-        while let Some(i) = stack.pop() {
-            size += 1;
-            graph.visit(i, &mut |j, _| {
-                if !seen[j] && damaged(j) {
-                    seen[j] = true;
-                    stack.push(j);
-                }
-            });
-        }
+        damaged_cluster(graph, start, &damaged, &mut seen, |_| size += 1);
         count += usize::from(size >= min_particles);
     }
     count

@@ -313,11 +313,18 @@ impl Recording {
     /// attached recorders first. `last`: the run ends after this window.
     pub fn talks_after(&mut self, window: u64, last: bool) -> Result<bool> {
         self.poll()?;
-        let every = self.section.every.max(1);
-        let record_due = last || window.is_multiple_of(every);
-        let checkpoint_due = self.section.checkpoint_every > 0
-            && window.is_multiple_of(self.section.checkpoint_every);
+        let (record_due, checkpoint_due) = self.due(window, false, last);
         Ok(!self.recorders.is_empty() && (record_due || checkpoint_due))
+    }
+
+    /// Whether a record and a checkpoint are due after `window` (`first`, `last`: as
+    /// [`Recording::after_window`] takes them).
+    fn due(&self, window: u64, first: bool, last: bool) -> (bool, bool) {
+        let record_due = first || last || window.is_multiple_of(self.section.every.max(1));
+        let checkpoint_due = self.section.checkpoint_every > 0
+            && !first
+            && window.is_multiple_of(self.section.checkpoint_every);
+        (record_due, checkpoint_due)
     }
 
     /// Records the state at the end of `state.window` if a recorder is attached and a
@@ -340,11 +347,7 @@ impl Recording {
             return Ok(());
         }
         let window = state.window;
-        let every = self.section.every.max(1);
-        let record_due = first || last || window.is_multiple_of(every);
-        let checkpoint_due = self.section.checkpoint_every > 0
-            && !first
-            && window.is_multiple_of(self.section.checkpoint_every);
+        let (record_due, checkpoint_due) = self.due(window, first, last);
         if !record_due && !checkpoint_due {
             return Ok(());
         }
