@@ -440,3 +440,103 @@ kind = "source_heat"
         other => panic!("{other:?}"),
     }
 }
+
+/// `regions.<name>.reactive = false`: the region's cells give no reaction heat and no
+/// gas. A node of the reactive layer reacts; a node with only inert cells around it keeps
+/// X = 1; the heat released is `q̇ ρ Σ_i (Σ_reactive ∫ N_i)(1 − X_i)`, summed over the
+/// reactive cells only; and the gas raises the pressure by β ∫_reactive (1 − X) / S_s
+/// in all (the domain is closed).
+#[test]
+fn an_inert_region_gives_no_heat_and_no_gas() {
+    let text = r#"
+[mesh]
+generator = "layered_rectangle"
+cell = "quad4"
+x = [0.0, 1.0]
+y0 = 0.0
+nx = 2
+layers = [{ name = "charge", thickness = 1.0, cells = 1 }, { name = "case", thickness = 1.0, cells = 1 }]
+
+[fluid]
+viscosity = 1.0e-3
+
+[rock]
+permeability = 1.0e-9
+fractured_permeability = 1.0e-9
+specific_storage = 1.0e-9
+
+[regions.case]
+reactive = false
+density = 2700.0
+
+[thermal]
+density = 1800.0
+heat_capacity = 1000.0
+conductivity = 1.0e-9
+
+[reaction]
+prefactor = 1.0e-3
+activation_energy = 0.0
+heat_of_reaction = 1.0e5
+gas_generation = 0.01
+
+[initial]
+temperature = 300.0
+
+[[qoi]]
+name = "E_reaction"
+kind = "reaction_heat"
+"#;
+    let cfg = FlowConfig::from_toml_str(text).unwrap();
+    let mut m = model(&cfg).unwrap();
+    m.advance(0.0, 100.0).unwrap();
+    let x = m.mass_fraction().unwrap().to_vec();
+    // Lumped ∫ N_i of a Q4 rectangle: a quarter of its area at each corner; the charge's
+    // two cells are 0.5 x 1.
+    let mut reactive_volume = vec![0.0; m.mesh().num_nodes()];
+    let mut area = 0.0f64;
+    for i in 0..m.mesh().num_nodes() {
+        let y = m.mesh().point(i)[1];
+        let corner_cells = if m.mesh().point(i)[0] == 0.5 {
+            2.0
+        } else {
+            1.0
+        };
+        if y < 1.5 {
+            reactive_volume[i] = corner_cells * 0.5 / 4.0;
+            area += reactive_volume[i];
+        }
+        if y > 1.5 {
+            assert_eq!(x[i], 1.0, "node {i} has only inert cells around it");
+        } else {
+            assert!(x[i] < 1.0, "node {i} reacts");
+        }
+    }
+    assert!((area - 1.0).abs() < 1e-12);
+    let converted: f64 = reactive_volume
+        .iter()
+        .zip(&x)
+        .map(|(v, x)| v * (1.0 - x))
+        .sum();
+    let released = m
+        .qois()
+        .iter()
+        .find(|q| q.name == "E_reaction")
+        .unwrap()
+        .value;
+    let expected = 1.0e5 * 1800.0 * converted;
+    assert!(
+        (released / expected - 1.0).abs() < 1e-9,
+        "{released} against {expected}"
+    );
+    // The gas fills the whole closed domain (2 m² of storage); it came from the charge.
+    let mean_p: f64 = m
+        .lumped_volume()
+        .iter()
+        .zip(m.pressure())
+        .map(|(v, p)| v * p)
+        .sum::<f64>()
+        / 2.0;
+    let gas = 0.01 * converted / (2.0 * 1.0e-9);
+    assert!((mean_p / gas - 1.0).abs() < 1e-6, "{mean_p} against {gas}");
+}

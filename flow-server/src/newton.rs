@@ -5,11 +5,12 @@
 //! [reaction])]`. Residuals (per node `i`, lumped volume `m_i = ∫ N_i`):
 //!
 //! ```text
-//! R_p = S_s M (p − p_old)/Δt + K_p p − f_p(t) − β m_i S_i
-//! R_T = C_i (T_i − T_old,i)/Δt + (K_κ + H_robin) T − f_T(t) − Q_i − q̇ (Σρ∫N_i) S_i
+//! R_p = S_s M (p − p_old)/Δt + K_p p − f_p(t) − β (Σ_r ∫N_i) S_i
+//! R_T = C_i (T_i − T_old,i)/Δt + (K_κ + H_robin) T − f_T(t) − Q_i − q̇ (Σ_r ρ∫N_i) S_i
 //! R_X = m_i ((X − X_old)/Δt + S_i)
 //! ```
 //!
+//! where Σ_r runs over the reactive cells around node i (a node without one has S_i = 0),
 //! with the consistent storage mass M and stiffness K of the pressure, the lumped
 //! (row-sum) heat capacity `C_i = Σ_cells ρC_p ∫ N_i`, the heat source
 //! `Q_i = Σ_cells (1/Δt) ∫_step q''' dt ∫ N_i`, and the reaction terms lumped to the nodes
@@ -73,8 +74,13 @@ pub(crate) struct Coupled {
     kt_full: Vec<f64>,
     /// Lumped heat capacity `C_i = Σ ρC_p ∫ N_i` per node, J/K (J/(K m) in 2D).
     pub(crate) cap: Vec<f64>,
-    /// `q̇ Σ ρ ∫ N_i`: reaction heat per unit rate, per node (empty without thermal).
+    /// `q̇ Σ ρ ∫ N_i` over the reactive cells: reaction heat per unit rate, per node
+    /// (empty without thermal).
     pub(crate) heat_coef: Vec<f64>,
+    /// `Σ ∫ N_i` over the reactive cells, per node (empty without reaction): the gas
+    /// source's volume; a node where it is 0 does not react.
+    reactive_lumped: Vec<f64>,
+
     /// Boundary heat loads (total flux, Robin ambient) at the step's end.
     f_t: Vec<f64>,
     /// Volumetric heat source, mean over the current step, per node (W, or W/m in 2D).
@@ -101,6 +107,7 @@ impl Coupled {
         kt_full: Vec<f64>,
         cap: Vec<f64>,
         rho_lumped: Vec<f64>,
+        reactive_lumped: Vec<f64>,
         sources: Vec<HeatSource>,
     ) -> Result<Coupled, FlowError> {
         let nn = mesh.num_nodes();
@@ -192,6 +199,7 @@ impl Coupled {
             kt_full,
             cap,
             heat_coef: rho_lumped.iter().map(|r| qdot * r).collect(),
+            reactive_lumped,
             sources,
             s_node: vec![0.0; nn],
             s_start: vec![0.0; nn],
@@ -321,13 +329,17 @@ impl Coupled {
             for i in 0..nn {
                 let t = st.map_or(self.t_fixed, |s| u_of(s)[i]);
                 let x = u_of(sx)[i];
-                let e = rate.eval(u_of(sp)[i], t, x);
+                let e = if self.reactive_lumped[i] > 0.0 {
+                    rate.eval(u_of(sp)[i], t, x)
+                } else {
+                    Default::default()
+                };
                 self.s_node[i] = e.s;
                 let m = lumped[i];
                 let d = [e.ds_dp, e.ds_dt, e.ds_dx];
                 let cols = [Some(sp), st, Some(sx)];
                 // Row p.
-                let c = self.beta * m;
+                let c = self.beta * self.reactive_lumped[i];
                 if c != 0.0 {
                     self.res[sp * nn + i] -= c * e.s;
                     for (col, dv) in cols.iter().zip(d) {

@@ -27,6 +27,10 @@ pub struct RunConfig {
     /// started; one attached from outside records every window).
     #[serde(default)]
     pub recorder: Option<RecorderSection>,
+    /// Scalars derived from the QoI time series at the end of the run, written to
+    /// `summary.json` (`[[outcome]]`).
+    #[serde(default)]
+    pub outcome: Vec<crate::outcome::OutcomeConfig>,
     /// The flow-server's table, checked by the flow-server executable. Absent: a
     /// solid-only run (no flow-server is started).
     #[serde(default)]
@@ -597,6 +601,7 @@ fn validate(path: &Path, config: RunConfig, beside: &Path) -> Result<ValidatedCo
             ));
         }
     }
+    crate::outcome::validate(&config.outcome)?;
     let roles = config.roles();
     if roles.is_empty() {
         return Err(

@@ -13,6 +13,7 @@ pub mod config;
 pub mod coupling;
 pub mod launch;
 pub mod mapping;
+pub mod outcome;
 pub mod output;
 pub mod plan;
 pub mod plot;

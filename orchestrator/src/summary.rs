@@ -48,6 +48,8 @@ pub struct Summary {
     /// `<server>.<name>`: parameters the servers derived from their tables at setup
     /// (e.g. `solid.critical_stretch`, `solid.kl_eigenvalues`).
     pub derived: BTreeMap<String, DerivedSummary>,
+    /// The config's `[[outcome]]`s, from the QoI rows of the completed windows.
+    pub outcomes: BTreeMap<String, crate::outcome::OutcomeSummary>,
 }
 
 /// One derived parameter: its unit and value (a scalar) or values (a list).

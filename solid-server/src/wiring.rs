@@ -587,19 +587,45 @@ pub(crate) fn adr_load_step(
         tolerance: p.tolerance,
         ..AdrSettings::default()
     };
-    // With external loads (body force, traction, pressure) the residual scale is at least
-    // their norm over the free dofs: a load step that changes nothing (a constant load
-    // over several windows) then converges at once instead of chasing round-off. Without
-    // them the scale is ‖F(u⁰)‖ of each round, as `relax` takes it.
-    let plate_scale =
-        (!p.plates.is_empty()).then(|| crate::plate::load_norm(p.plates, p.load_time, p.volumes));
-    let load_scale = match (p.body.map(|b| free_norm(b, &fixed)), plate_scale) {
-        (Some(b), Some(q)) => Some(b.hypot(q)),
-        (b, q) => b.or(q),
-    };
     let n = p.volumes.len();
     let mut theta = vec![0.0; n];
     let mut coef = vec![[0.0; 2]; n];
+    // With external loads (body force, traction, pressure, a plate's force, pore pressure,
+    // thermal strain) the residual scale is at least their norm over the free dofs: a
+    // load step that changes little (a slowly rising pore pressure over many windows) then
+    // converges to a fraction of the load instead of chasing round-off of its increment.
+    // Without them the scale is ‖F(u⁰)‖ of each round, as `relax` takes it. The pore
+    // pressure's and the thermal strain's share is the force they exert at u = 0.
+    let plate_scale =
+        (!p.plates.is_empty()).then(|| crate::plate::load_norm(p.plates, p.load_time, p.volumes));
+    let internal_scale = (p.pressure.iter().any(|&x| x != 0.0) || p.dtemp.is_some()).then(|| {
+        let c = Ctx {
+            dim,
+            positions: p.positions,
+            positions_soa: p.positions_soa,
+            volumes: p.volumes,
+            block: p.block_ids,
+            weight: p.weight,
+            materials: p.materials,
+            m: p.m,
+            correction: p.correction,
+        };
+        let zero = Soa::from_aos(dim, &vec![0.0; ndof]);
+        let mut f = vec![0.0; ndof];
+        dilatation_and_coefficients(
+            &c, p.bonds, &zero, p.pressure, p.dtemp, &mut theta, &mut coef,
+        );
+        kernel::force_only(&c, p.bonds, &zero, &coef, None, &mut f);
+        free_norm(&f, &fixed)
+    });
+    let load_scale = [
+        p.body.map(|b| free_norm(b, &fixed)),
+        plate_scale,
+        internal_scale,
+    ]
+    .into_iter()
+    .flatten()
+    .reduce(f64::hypot);
     let mut iterations = 0u64;
     let mut directed = 0u64;
     let mut u = std::mem::take(p.u);

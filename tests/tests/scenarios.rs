@@ -104,3 +104,123 @@ fn co2_section_swells_the_aquifer_and_lifts_the_top_over_the_well() {
     let leak = q["flow.leak_rate [m^2/s]"][n - 1];
     assert!(leak.abs() < 1.0e-9 * 1.0e-3, "leak {leak}");
 }
+
+/// A cookoff config (`configs/NAME`) with its mesh path made absolute, at a coarser
+/// particle spacing (0.5 mm, horizon 3.015 spacings), without its recorder.
+fn coarse_cookoff_seal(name: &str) -> String {
+    let text = std::fs::read_to_string(configs_dir().join(name)).unwrap();
+    let mesh = configs_dir().join("meshes/cookoff_seal.msh");
+    let coarse = [
+        (
+            "file = \"meshes/cookoff_seal.msh\"",
+            format!("file = \"{}\"", mesh.display()),
+        ),
+        ("spacing = 4.0e-4 ", "spacing = 5.0e-4 ".into()),
+        ("horizon = 1.206e-3 ", "horizon = 1.5075e-3 ".into()),
+        (
+            "region = { x = [0.0, 4.0e-4], y = [0.0, 0.02] }",
+            "region = { x = [0.0, 5.0e-4], y = [0.0, 0.02] }".into(),
+        ),
+        (
+            "region = { x = [0.0, 0.012], y = [0.0, 4.0e-4] }",
+            "region = { x = [0.0, 0.012], y = [0.0, 5.0e-4] }".into(),
+        ),
+    ];
+    let mut text = text.split(RECORDER_SECTION).next().unwrap().to_string();
+    for (from, to) in coarse {
+        assert!(text.contains(from), "{from:?} moved");
+        text = text.replace(from, &to);
+    }
+    text
+}
+
+/// The sealed cookoff (`configs/cookoff_seal.toml` and `cookoff_seal_no_breach.toml`,
+/// the report's fig. 3.11) at a coarser particle spacing: with the breach, the seal
+/// cracks and vents once the charge's gas pressure has run away, the pressure falls back
+/// to the atmosphere's and the pressure-driven reaction stalls; with the breach ignored,
+/// the pressure goes on to several times that peak and the charge converts several
+/// times more.
+#[test]
+fn cookoff_seal_breach_releases_the_pressure_and_stalls_the_reaction() {
+    let breach = Case::new("cookoff-seal");
+    let sealed = Case::new("cookoff-sealed");
+    let runs: Vec<_> = [
+        (&breach, "cookoff_seal.toml"),
+        (&sealed, "cookoff_seal_no_breach.toml"),
+    ]
+    .into_iter()
+    .map(|(case, name)| {
+        let config = case.write_config(&coarse_cookoff_seal(name));
+        std::thread::spawn({
+            let cmd = case.run_command(&config);
+            move || output_within(cmd, std::time::Duration::from_secs(600))
+        })
+    })
+    .collect();
+    for r in runs {
+        let out = r.join().unwrap();
+        assert!(out.status.success(), "{}", stderr(&out));
+    }
+    let outcome =
+        |case: &Case, name: &str| summary(&case.out())["outcomes"][name]["value"].as_f64();
+    // Both ignite in the hold (the boundary reaches 470 K at 1200 s), at the same time:
+    // until the breach the two runs are the same run.
+    let ignition = outcome(&breach, "ignition_time").expect("the breach run ignites");
+    let ignition_sealed = outcome(&sealed, "ignition_time").expect("the sealed run ignites");
+    assert!(
+        (1200.0..3600.0).contains(&ignition),
+        "ignition at {ignition} s"
+    );
+    assert!(
+        (ignition / ignition_sealed - 1.0).abs() < 0.02,
+        "{ignition} against {ignition_sealed}"
+    );
+    let breach_time = outcome(&breach, "breach_time").expect("the seal breaches");
+    assert!(breach_time > 1200.0, "breach at {breach_time} s");
+    assert_eq!(
+        outcome(&sealed, "breach_time"),
+        None,
+        "the ignored breach vents nothing"
+    );
+    // With the breach, the pressure falls from its peak to the atmosphere's and stays
+    // there: the rise stops.
+    let (_, q) = read_qoi(&breach.out());
+    let (t, p, x) = (
+        &q["time [s]"],
+        &q["flow.p_charge [Pa]"],
+        &q["flow.conversion [-]"],
+    );
+    let n = p.len();
+    let peak = outcome(&breach, "peak_pressure").unwrap();
+    let after: Vec<usize> = (0..n).filter(|&k| t[k] > breach_time + 100.0).collect();
+    assert!(after.len() > 10, "too few windows after the breach");
+    for &k in &after {
+        assert!(
+            p[k] < 0.05 * peak,
+            "window {}: {} Pa after a {peak} Pa peak",
+            k + 1,
+            p[k]
+        );
+    }
+    // The reaction rate falls: the conversion rate over the windows after the breach is
+    // a small fraction of its rate just before.
+    let b = (0..n).rfind(|&k| t[k] < breach_time).unwrap();
+    let rate_before = (x[b] - x[b - 1]) / (t[b] - t[b - 1]);
+    let (k0, k1) = (after[0], after[after.len() - 1]);
+    let rate_after = (x[k1] - x[k0]) / (t[k1] - t[k0]);
+    assert!(
+        rate_after < 0.05 * rate_before,
+        "{rate_after} against {rate_before} 1/s"
+    );
+    // The sealed run goes on: a higher peak and several times the conversion.
+    let peak_sealed = outcome(&sealed, "peak_pressure").unwrap();
+    assert!(peak_sealed > 4.0 * peak, "{peak_sealed} against {peak} Pa");
+    let (x_breach, x_sealed) = (
+        outcome(&breach, "final_conversion").unwrap(),
+        outcome(&sealed, "final_conversion").unwrap(),
+    );
+    assert!(x_sealed > 3.0 * x_breach, "{x_sealed} against {x_breach}");
+    // The seal's damage opened the mesh's mean permeability by orders of magnitude.
+    assert!(outcome(&breach, "permeability_ratio").unwrap() > 10.0);
+    assert!(outcome(&sealed, "permeability_ratio").unwrap() < 1.01);
+}

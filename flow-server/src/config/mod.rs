@@ -170,6 +170,11 @@ pub struct RegionConfig {
     /// `[[t, q], ...]` time table (t in s), replacing `thermal.heat_source` there.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub heat_source: Option<Value>,
+    /// Whether the region's cells hold the reactant (default true; needs `[reaction]`).
+    /// `false` (a metal case, a seal): no reaction heat and no gas come from them, and a
+    /// node with no reactive cell around it keeps its species fraction.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reactive: Option<bool>,
 }
 
 /// Heat conduction `ρ C_p ∂T/∂t − div(κ grad T) = ρ q̇ S + q'''` (no advection term).

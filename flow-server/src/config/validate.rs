@@ -61,6 +61,12 @@ impl FlowConfig {
             if let Some(q) = &r.heat_source {
                 q.validate(&key("heat_source"))?;
             }
+            if r.reactive.is_some() && self.reaction.is_none() {
+                return Err(ConfigError::new(
+                    key("reactive"),
+                    "given but there is no [reaction] table",
+                ));
+            }
             if self.thermal.is_none()
                 && (r.density.is_some()
                     || r.heat_capacity.is_some()

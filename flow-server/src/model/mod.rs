@@ -243,6 +243,9 @@ impl FlowModel {
         let mut kappa = Vec::with_capacity(nc);
         let mut rho = Vec::with_capacity(nc);
         let mut rho_cp = Vec::with_capacity(nc);
+        let reactive: Vec<bool> = (0..nc)
+            .map(|c| region_of(c).and_then(|r| r.reactive).unwrap_or(true))
+            .collect();
         for c in 0..nc {
             let r = region_of(c);
             let get = |f: fn(&crate::config::RegionConfig) -> Option<f64>, d: f64| {
@@ -318,6 +321,8 @@ impl FlowModel {
         let mut lumped = vec![0.0; nn];
         let mut rho_lumped = vec![0.0; if th.is_some() { nn } else { 0 }];
         let mut cap_lumped = rho_lumped.clone();
+        // Σ ∫ N_i over the reactive cells: the volume the reaction's gas comes from.
+        let mut reactive_lumped = vec![0.0; if cfg.reaction.is_some() { nn } else { 0 }];
         let (source_values, source_group) = crate::energy::source_groups(cfg, &mesh);
         let mut source_weights = vec![vec![0.0; nn]; source_values.len()];
         let mut f_src = vec![0.0; nn];
@@ -377,8 +382,13 @@ impl FlowModel {
                     lumped[n as usize] += nint;
                     f_src[n as usize] += src[c] * nint;
                     if th.is_some() {
-                        rho_lumped[n as usize] += rho[c] * nint;
+                        if reactive[c] {
+                            rho_lumped[n as usize] += rho[c] * nint;
+                        }
                         cap_lumped[n as usize] += rho_cp[c] * nint;
+                    }
+                    if cfg.reaction.is_some() && reactive[c] {
+                        reactive_lumped[n as usize] += nint;
                     }
                     if let Some(g) = source_group[c] {
                         source_weights[g][n as usize] += nint;
@@ -461,6 +471,7 @@ impl FlowModel {
                 kt_full,
                 cap_lumped,
                 rho_lumped,
+                reactive_lumped,
                 crate::energy::heat_sources(source_values, source_weights),
             )?)
         } else {

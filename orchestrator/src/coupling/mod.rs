@@ -632,6 +632,11 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
         let (columns, values) = crate::output::flatten_qois(&qois);
         csv.write_values(window, end_tick, &columns, &values)
             .with_context(|| format!("cannot write {}", csv.path().display()))?;
+        if state.qoi_rows.is_empty() {
+            // The first row names the run's columns: the outcomes' must be among them.
+            crate::outcome::check_columns(&cfg.config.outcome, &columns)
+                .map_err(|e| anyhow::anyhow!("{}: {e}", cfg.path.display()))?;
+        }
         state.window = window;
         state.tick = end_tick;
         state.qoi_columns = columns;
@@ -664,6 +669,8 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
     }
     // The coupling loop ends with its last window (the end-of-run maps below are plots).
     timing.coupling_seconds = loop_start.elapsed().as_secs_f64();
+    summary.outcomes =
+        crate::outcome::evaluate(&cfg.config.outcome, &state.qoi_columns, &state.qoi_rows);
     recording.finish(&mut s)?;
     if !recording.recorded(state.window) {
         let time = state.tick as f64 * tick;
