@@ -22,7 +22,7 @@ impl SolidSolver {
     }
     fn refresh_outputs(&mut self) {
         if let Some(m) = &self.model {
-            self.dilatation = m.current_dilatation();
+            self.dilatation = m.volumetric_strain();
             self.crack_opening = m.crack_opening();
         }
     }

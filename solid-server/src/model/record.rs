@@ -42,6 +42,51 @@ impl SolidModel {
         theta
     }
 
+    /// Volumetric strain per particle including the cracks: θ of the intact bonds (as
+    /// [`SolidModel::current_dilatation`]) plus the broken bonds' share
+    /// `(d/m_i) Σ_broken ω(|ξ|)|ξ| β(|ξ|) e_ij V_j`, with `e_ij = |Y| − |ξ|` the bond's
+    /// elongation. The second sum is the nonlocal divergence of the displacement jump: a
+    /// straight crack of opening w and length L adds w·L (w·A in 3D) to `Σ_i V_i ε_i`,
+    /// half from each side, so the Biot source of the flow sees the volume a crack takes.
+    /// Without a broken bond it is θ, bit for bit. Parallel over particles, the same bits
+    /// for any thread count.
+    pub fn volumetric_strain(&self) -> Vec<f64> {
+        let mut eps = self.current_dilatation();
+        let dim = self.params.dim;
+        let (x, u, v, m) = (
+            &self.params.positions,
+            &self.state.displacement,
+            &self.params.volumes,
+            &self.params.m,
+        );
+        let wf = self.params.weight;
+        eps.par_iter_mut()
+            .with_min_len(256)
+            .enumerate()
+            .for_each(|(i, e)| {
+                if self.bonds.lanes_with_broken_bonds(i / LANES) & (1 << (i % LANES)) == 0 {
+                    return;
+                }
+                let mut s = 0.0;
+                self.bonds.for_each(i, |b| {
+                    if !b.intact {
+                        let (mut xx, mut yy) = (0.0, 0.0);
+                        for c in 0..dim {
+                            let xi = x[b.j * dim + c] - x[i * dim + c];
+                            let y = xi + u[b.j * dim + c] - u[i * dim + c];
+                            xx += xi * xi;
+                            yy += y * y;
+                        }
+                        s += v[b.j] * wf.wr0(b.r0) * (yy.sqrt() - xx.sqrt());
+                    }
+                });
+                if m[i] > 0.0 {
+                    *e += dim as f64 / m[i] * s;
+                }
+            });
+        eps
+    }
+
     /// Crack opening per particle, m: the largest elongation |Y| − |ξ| of the particle's
     /// broken bonds (0 without any, and never below 0). A bond that crosses a crack of
     /// aperture w normal to it stretches by w plus its small elastic part, an oblique one
@@ -232,6 +277,48 @@ correction = "none"
             }
         }
         assert_eq!(at_cut, 6 * 16, "three rows on each side");
+    }
+
+    #[test]
+    fn a_crack_adds_its_opening_times_its_length_to_the_volumetric_strain() {
+        // The notched square of the crack-opening test, its halves moved apart by w: a
+        // rigid motion of each half, so θ of the intact bonds is 0 to round-off, and
+        // Σ V ε is the crack's area w · 16 mm.
+        let mut cfg = body(2, 16, &[[0.0; 3]; 3], "none");
+        cfg.initial = None;
+        cfg.notch = vec![NotchConfig {
+            from: [0.0, 8.0e-3],
+            to: [16.0e-3, 8.0e-3],
+        }];
+        let mut m = model(&cfg).expect("model");
+        let before = m.volumetric_strain();
+        assert_eq!(before, m.current_dilatation(), "no opening yet: θ itself");
+        let w = 2.0e-6;
+        let u: Vec<f64> = m
+            .positions()
+            .chunks(2)
+            .flat_map(|p| [0.0, if p[1] > 8.0e-3 { w / 2.0 } else { -w / 2.0 }])
+            .collect();
+        m.set_displacement(&u).unwrap();
+        let theta = m.current_dilatation();
+        let eps = m.volumetric_strain();
+        let v = m.params.volumes.clone();
+        let sum = |f: &[f64]| f.iter().zip(&v).map(|(a, b)| a * b).sum::<f64>();
+        assert!(sum(&theta).abs() < 1e-6 * w * 16.0e-3, "θ {}", sum(&theta));
+        let area = w * 16.0e-3;
+        // The edge particles have half families (m is theirs), so the sum is exact only
+        // in the continuum limit: within 10 % on this 16 x 16 lattice.
+        assert!(
+            (sum(&eps) / area - 1.0).abs() < 0.1,
+            "{} against {area}",
+            sum(&eps)
+        );
+        // Away from the cut the two agree bit for bit.
+        for (k, p) in m.positions().chunks(2).enumerate() {
+            if (p[1] - 8.0e-3).abs() > 3.1e-3 {
+                assert_eq!(eps[k], theta[k], "at {p:?}");
+            }
+        }
     }
 
     #[test]
