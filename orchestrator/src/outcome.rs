@@ -27,7 +27,9 @@ pub enum OutcomeKind {
     Crossing,
     /// `at` (final or max) over the value of the first row.
     Ratio,
-    /// `(max − min after the max) / max`: how far the column falls after its peak.
+    /// How far the column falls after its first peak (a breakdown):
+    /// `(y_peak − min) / y_peak`, with y_peak the first row larger than the next and
+    /// min the smallest value after it until the column regains y_peak.
     Drop,
     /// Least-squares fit of `log y = log a + b log (t − t0)` over the rows with
     /// `from ≤ t − t0 ≤ to`; t0 is the time of the outcome named by `origin` (0 without).
@@ -101,6 +103,9 @@ pub struct OutcomeSummary {
     pub time: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub note: Option<String>,
+    /// `drop`: the value at the first peak.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub peak: Option<f64>,
     /// `power_law`: t0 and the window [from, to] actually covered by rows, s.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub origin_time: Option<f64>,
@@ -313,20 +318,21 @@ pub fn evaluate(
                 }
             }
             OutcomeKind::Drop => {
-                let (peak_at, peak) =
-                    series
-                        .iter()
-                        .enumerate()
-                        .fold(
-                            (0, series[0].1),
-                            |b, (k, p)| if p.1 > b.1 { (k, p.1) } else { b },
-                        );
-                let after = series[peak_at..]
+                s.unit = "-".into();
+                let Some(peak_at) = (0..series.len() - 1).find(|&k| series[k].1 > series[k + 1].1)
+                else {
+                    s.note = Some(format!("`{}` never falls", o.column));
+                    out.insert(o.name.clone(), s);
+                    continue;
+                };
+                let peak = series[peak_at].1;
+                let after = series[peak_at + 1..]
                     .iter()
                     .map(|p| p.1)
-                    .fold(f64::MAX, f64::min);
-                s.unit = "-".into();
+                    .take_while(|&y| y < peak)
+                    .fold(peak, f64::min);
                 s.time = Some(series[peak_at].0);
+                s.peak = Some(peak);
                 if peak != 0.0 {
                     s.value = Some((peak - after) / peak);
                 } else {
@@ -494,6 +500,18 @@ mod tests {
         assert_eq!(s["down"].value, Some(1.0));
         assert_eq!(s["ratio"].value, Some(5.0));
         assert_eq!(s["drop"].value, Some((5.0 - 1.0) / 5.0));
+        assert_eq!((s["drop"].peak, s["drop"].time), (Some(5.0), Some(5.0)));
+        // A breakdown: a rise to 4, a fall to 3, a rise past 4 to 6: the drop is from
+        // the first peak, not from the largest value.
+        let times = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0];
+        let r = rows(|t| [1.0, 4.0, 3.0, 3.5, 5.0, 6.0][t as usize - 1], &times);
+        let s = evaluate(&o, &cols(&["p"]), &r);
+        assert_eq!(s["drop"].value, Some(0.25));
+        assert_eq!(s["drop"].time, Some(2.0));
+        assert_eq!(s["peak"].value, Some(6.0));
+        let r = rows(|t| t, &[1.0, 2.0]);
+        let s = evaluate(&o, &cols(&["p"]), &r);
+        assert!(s["drop"].note.as_deref().unwrap().contains("never falls"));
         assert_eq!(s["never"].value, None);
         assert!(s["never"]
             .note

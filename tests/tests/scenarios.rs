@@ -224,3 +224,55 @@ fn cookoff_seal_breach_releases_the_pressure_and_stalls_the_reaction() {
     assert!(outcome(&breach, "permeability_ratio").unwrap() > 10.0);
     assert!(outcome(&sealed, "permeability_ratio").unwrap() < 1.01);
 }
+
+/// The quarter borehole core (`configs/hydraulic_fracture.toml`, the report's figs.
+/// 3.3-3.5) until shortly after breakdown: the well's pressure rises linearly under the
+/// constant injection, peaks at a distinct breakdown pressure when the first bonds at the
+/// wall break, and drops by more than a tenth as the fracture's volume takes the water.
+#[test]
+fn hydraulic_fracture_breaks_down_at_a_distinct_pressure_and_the_pressure_drops() {
+    let text = std::fs::read_to_string(configs_dir().join("hydraulic_fracture.toml")).unwrap();
+    let mesh = configs_dir().join("meshes/hydraulic_fracture.msh");
+    let edits = [
+        (
+            "file = \"meshes/hydraulic_fracture.msh\"".to_string(),
+            format!("file = \"{}\"", mesh.display()),
+        ),
+        ("windows = 80 ".into(), "windows = 68 ".into()),
+    ];
+    let mut text = text.split(RECORDER_SECTION).next().unwrap().to_string();
+    for (from, to) in edits {
+        assert!(text.contains(&from), "{from:?} moved");
+        text = text.replace(&from, &to);
+    }
+    let case = Case::new("hydraulic-fracture");
+    let out = case.run(&case.write_config(&text));
+    assert!(out.status.success(), "{}", stderr(&out));
+    let (_, q) = read_qoi(&case.out());
+    let (t, p) = (&q["time [s]"], &q["flow.p_bore [Pa]"]);
+    let breakdown = &summary(&case.out())["outcomes"]["breakdown"];
+    let (p_b, t_b) = (
+        breakdown["peak"].as_f64().expect("a first peak"),
+        breakdown["time"].as_f64().unwrap(),
+    );
+    // Linear rise: the pressure's increments over the windows before breakdown (the
+    // first, where the well's storage fills from rest, aside) agree within 5 %.
+    let rise: Vec<f64> = (2..t.len())
+        .filter(|&k| t[k] < t_b - 1.0)
+        .map(|k| (p[k] - p[k - 1]) / (t[k] - t[k - 1]))
+        .collect();
+    assert!(rise.len() > 20, "breakdown at {t_b} s");
+    let mean = rise.iter().sum::<f64>() / rise.len() as f64;
+    for r in &rise {
+        assert!(
+            (r / mean - 1.0).abs() < 0.05,
+            "rate {r} against {mean} Pa/s"
+        );
+    }
+    // A distinct breakdown pressure: 2S + T by Hubbert-Willis is 45 MPa with the
+    // lattice's bond strength E s_c; the first bonds break a little before.
+    assert!((3.0e7..5.0e7).contains(&p_b), "breakdown at {p_b} Pa");
+    let drop = breakdown["value"].as_f64().unwrap();
+    assert!(drop > 0.1, "the pressure drops by {drop} of {p_b} Pa");
+    assert!(q["solid.broken_bonds [-]"].last().copied().unwrap() > 0.0);
+}
