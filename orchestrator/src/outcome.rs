@@ -148,27 +148,29 @@ pub fn validate(outcomes: &[OutcomeConfig]) -> Result<(), String> {
         };
         finite("above", o.above)?;
         finite("below", o.below)?;
-        let only = |k: &str, present: bool, kind: &str| {
-            if present && o.kind != kind_of(kind) {
-                Err(format!("{}: only `kind = \"{kind}\"` takes it", key(k)))
+        let only = |k: &str, present: bool, kind: OutcomeKind, kind_name: &str| {
+            if present && o.kind != kind {
+                Err(format!(
+                    "{}: only `kind = \"{kind_name}\"` takes it",
+                    key(k)
+                ))
             } else {
                 Ok(())
             }
         };
-        only("above", o.above.is_some(), "crossing")?;
-        only("below", o.below.is_some(), "crossing")?;
-        only("origin", o.origin.is_some(), "power_law")?;
-        only("from", o.from.is_some(), "power_law")?;
-        only("to", o.to.is_some(), "power_law")?;
-        only("reference", o.reference.is_some(), "power_law")?;
-        only("at", o.at != RatioAt::Final, "ratio")?;
+        use OutcomeKind::{Crossing, PowerLaw, Ratio};
+        only("above", o.above.is_some(), Crossing, "crossing")?;
+        only("below", o.below.is_some(), Crossing, "crossing")?;
+        only("origin", o.origin.is_some(), PowerLaw, "power_law")?;
+        only("from", o.from.is_some(), PowerLaw, "power_law")?;
+        only("to", o.to.is_some(), PowerLaw, "power_law")?;
+        only("reference", o.reference.is_some(), PowerLaw, "power_law")?;
+        only("at", o.at != RatioAt::Final, Ratio, "ratio")?;
         match o.kind {
-            OutcomeKind::Crossing => {
-                if o.above.is_some() == o.below.is_some() {
-                    return Err(format!(
-                        "`outcome[{i}]`: `kind = \"crossing\"` takes exactly one of `above` and `below`"
-                    ));
-                }
+            OutcomeKind::Crossing if o.above.is_some() == o.below.is_some() => {
+                return Err(format!(
+                    "`outcome[{i}]`: `kind = \"crossing\"` takes exactly one of `above` and `below`"
+                ));
             }
             OutcomeKind::PowerLaw => {
                 let (Some(from), Some(to)) = (o.from, o.to) else {
@@ -214,14 +216,6 @@ pub fn validate(outcomes: &[OutcomeConfig]) -> Result<(), String> {
         seen.insert(&o.name, o.kind);
     }
     Ok(())
-}
-
-fn kind_of(name: &str) -> OutcomeKind {
-    match name {
-        "crossing" => OutcomeKind::Crossing,
-        "power_law" => OutcomeKind::PowerLaw,
-        _ => OutcomeKind::Ratio,
-    }
 }
 
 /// Every outcome's column must be one of the run's `qoi.csv` columns.
