@@ -598,18 +598,18 @@ pub(crate) fn adr_load_step(
     // pressure's and the thermal strain's share is the force they exert at u = 0.
     let plate_scale =
         (!p.plates.is_empty()).then(|| crate::plate::load_norm(p.plates, p.load_time, p.volumes));
+    let c = Ctx {
+        dim,
+        positions: p.positions,
+        positions_soa: p.positions_soa,
+        volumes: p.volumes,
+        block: p.block_ids,
+        weight: p.weight,
+        materials: p.materials,
+        m: p.m,
+        correction: p.correction,
+    };
     let internal_scale = (p.pressure.iter().any(|&x| x != 0.0) || p.dtemp.is_some()).then(|| {
-        let c = Ctx {
-            dim,
-            positions: p.positions,
-            positions_soa: p.positions_soa,
-            volumes: p.volumes,
-            block: p.block_ids,
-            weight: p.weight,
-            materials: p.materials,
-            m: p.m,
-            correction: p.correction,
-        };
         let zero = Soa::from_aos(dim, &vec![0.0; ndof]);
         let mut f = vec![0.0; ndof];
         dilatation_and_coefficients(
@@ -634,17 +634,6 @@ pub(crate) fn adr_load_step(
     let mut u_soa = Soa::default();
     let mut settled = false;
     for _ in 0..MAX_BREAK_ROUNDS {
-        let c = Ctx {
-            dim,
-            positions: p.positions,
-            positions_soa: p.positions_soa,
-            volumes: p.volumes,
-            block: p.block_ids,
-            weight: p.weight,
-            materials: p.materials,
-            m: p.m,
-            correction: p.correction,
-        };
         let bonds = &*p.bonds;
         let (pressure, dtemp, body) = (p.pressure, p.dtemp, p.body);
         let (plates, load_time, lam) = (p.plates, p.load_time, &lam);

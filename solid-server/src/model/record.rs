@@ -42,6 +42,20 @@ impl SolidModel {
         theta
     }
 
+    /// The elongation |Y| − |ξ| of the bond from particle `i` to `j`, m.
+    fn elongation(&self, i: usize, j: usize) -> f64 {
+        let dim = self.params.dim;
+        let (x, u) = (&self.params.positions, &self.state.displacement);
+        let (mut xx, mut yy) = (0.0, 0.0);
+        for c in 0..dim {
+            let xi = x[j * dim + c] - x[i * dim + c];
+            let y = xi + u[j * dim + c] - u[i * dim + c];
+            xx += xi * xi;
+            yy += y * y;
+        }
+        yy.sqrt() - xx.sqrt()
+    }
+
     /// Volumetric strain per particle including the cracks: θ of the intact bonds (as
     /// [`SolidModel::current_dilatation`]) plus the broken bonds' share
     /// `(d/m_i) Σ_broken ω(|ξ|)|ξ| β(|ξ|) e_ij V_j`, with `e_ij = |Y| − |ξ|` the bond's
@@ -52,14 +66,8 @@ impl SolidModel {
     /// for any thread count.
     pub fn volumetric_strain(&self) -> Vec<f64> {
         let mut eps = self.current_dilatation();
-        let dim = self.params.dim;
-        let (x, u, v, m) = (
-            &self.params.positions,
-            &self.state.displacement,
-            &self.params.volumes,
-            &self.params.m,
-        );
-        let wf = self.params.weight;
+        let dim = self.params.dim as f64;
+        let (v, m, wf) = (&self.params.volumes, &self.params.m, self.params.weight);
         eps.par_iter_mut()
             .with_min_len(256)
             .enumerate()
@@ -70,18 +78,11 @@ impl SolidModel {
                 let mut s = 0.0;
                 self.bonds.for_each(i, |b| {
                     if !b.intact {
-                        let (mut xx, mut yy) = (0.0, 0.0);
-                        for c in 0..dim {
-                            let xi = x[b.j * dim + c] - x[i * dim + c];
-                            let y = xi + u[b.j * dim + c] - u[i * dim + c];
-                            xx += xi * xi;
-                            yy += y * y;
-                        }
-                        s += v[b.j] * wf.wr0(b.r0) * (yy.sqrt() - xx.sqrt());
+                        s += v[b.j] * wf.wr0(b.r0) * self.elongation(i, b.j);
                     }
                 });
                 if m[i] > 0.0 {
-                    *e += dim as f64 / m[i] * s;
+                    *e += dim / m[i] * s;
                 }
             });
         eps
@@ -93,8 +94,6 @@ impl SolidModel {
     /// by less, so the largest is the aperture at the particle. Parallel over particles,
     /// the same bits for any thread count.
     pub fn crack_opening(&self) -> Vec<f64> {
-        let dim = self.params.dim;
-        let (x, u) = (&self.params.positions, &self.state.displacement);
         (0..self.num_particles())
             .into_par_iter()
             .with_min_len(256)
@@ -108,14 +107,7 @@ impl SolidModel {
                 }
                 self.bonds.for_each(i, |b| {
                     if !b.intact {
-                        let (mut xx, mut yy) = (0.0, 0.0);
-                        for c in 0..dim {
-                            let xi = x[b.j * dim + c] - x[i * dim + c];
-                            let y = xi + u[b.j * dim + c] - u[i * dim + c];
-                            xx += xi * xi;
-                            yy += y * y;
-                        }
-                        w = w.max(yy.sqrt() - xx.sqrt());
+                        w = w.max(self.elongation(i, b.j));
                     }
                 });
                 w
