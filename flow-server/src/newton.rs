@@ -80,7 +80,6 @@ pub(crate) struct Coupled {
     /// `Σ ∫ N_i` over the reactive cells, per node (empty without reaction): the gas
     /// source's volume; a node where it is 0 does not react.
     reactive_lumped: Vec<f64>,
-
     /// Boundary heat loads (total flux, Robin ambient) at the step's end.
     f_t: Vec<f64>,
     /// Volumetric heat source, mean over the current step, per node (W, or W/m in 2D).

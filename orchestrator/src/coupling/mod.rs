@@ -635,7 +635,7 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
         if state.qoi_rows.is_empty() {
             // The first row names the run's columns: the outcomes' must be among them.
             crate::outcome::check_columns(&cfg.config.outcome, &columns)
-                .map_err(|e| anyhow::anyhow!("{}: {e}", cfg.path.display()))?;
+                .map_err(|e| anyhow!("{}: {e}", cfg.path.display()))?;
         }
         state.window = window;
         state.tick = end_tick;
