@@ -187,6 +187,26 @@ pub struct CouplingSection {
     /// Adaptive window lengths (`[coupling.adaptive]`); absent: every window is `window`.
     #[serde(default)]
     pub adaptive: Option<AdaptiveSection>,
+    /// Ends the run early, a set time after an event in the QoIs (`[coupling.stop]`);
+    /// absent: the run ends at `window · windows`.
+    #[serde(default)]
+    pub stop: Option<StopSection>,
+}
+
+/// `[coupling.stop]`: the run ends `after` seconds (rounded up to whole ticks) after the
+/// end of the first window whose QoI `column` (a `qoi.csv` column name without its unit,
+/// e.g. `solid.dynamic`) is above `above`, or at `window · windows` if that is sooner.
+/// For a slow load followed by a fast event: the run follows the event for a while and
+/// then stops instead of running the fast windows to the slow end time.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StopSection {
+    /// The QoI column watched.
+    pub column: String,
+    /// The threshold (in the column's unit); the event is the first value above it.
+    pub above: f64,
+    /// How long the run goes on after the event, s (≥ 0).
+    pub after: f64,
 }
 
 /// Adaptive windows (`[coupling.adaptive]`): a window that breaks more than
@@ -583,6 +603,17 @@ fn validate(path: &Path, config: RunConfig, beside: &Path) -> Result<ValidatedCo
         .is_none_or(|t| t > u64::MAX / 2)
     {
         return Err("`coupling.windows`: the run is longer than the tick counter can hold".into());
+    }
+    if let Some(stop) = &c.stop {
+        if !stop.above.is_finite() {
+            return Err("`coupling.stop.above`: must be finite".into());
+        }
+        if !(stop.after.is_finite() && stop.after >= 0.0) {
+            return Err("`coupling.stop.after`: must be finite and >= 0 (s)".into());
+        }
+        if stop.column.is_empty() {
+            return Err("`coupling.stop.column`: must name a QoI column".into());
+        }
     }
     if !config.mapping.outside_pressure.is_finite() {
         return Err("`mapping.outside_pressure`: must be finite".into());

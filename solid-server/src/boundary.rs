@@ -339,7 +339,7 @@ mod tests {
     fn bc(name: &str, x: [f64; 2], y: [f64; 2], kind: BoundaryKind) -> BoundaryConfig {
         BoundaryConfig {
             name: name.into(),
-            region: Some(RegionConfig { x, y, z: None }),
+            region: Some(RegionConfig { x, y, z: None, r: None }),
             block: None,
             kind,
             component: None,
@@ -348,6 +348,7 @@ mod tests {
             table: None,
             vector: None,
             normal: None,
+        pore_pressure_of: None,
         }
     }
 

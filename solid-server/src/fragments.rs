@@ -50,6 +50,26 @@ impl<F: Fn(usize) -> bool> FamilyGraph for Csr<'_, F> {
     }
 }
 
+/// A [`FamilyGraph`] restricted to the particles `keep` marks: a bond counts as intact
+/// only between two kept particles, so the others are isolated.
+pub struct Masked<'a, G: ?Sized> {
+    /// The whole graph.
+    pub graph: &'a G,
+    /// One flag per particle.
+    pub keep: &'a [bool],
+}
+
+impl<G: FamilyGraph + ?Sized> FamilyGraph for Masked<'_, G> {
+    fn num_particles(&self) -> usize {
+        self.graph.num_particles()
+    }
+    fn visit(&self, i: usize, f: &mut dyn FnMut(usize, bool)) {
+        let keep_i = self.keep[i];
+        self.graph
+            .visit(i, &mut |j, intact| f(j, intact && keep_i && self.keep[j]));
+    }
+}
+
 /// One connected body.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Fragment {

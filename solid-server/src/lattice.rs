@@ -205,6 +205,7 @@ mod tests {
                 x: [-0.5 * a, (n as f64 / 4.0 - 0.5) * a],
                 y: [(n as f64 / 2.0 - 0.5) * a, (n as f64 / 2.0 + 0.5) * a],
                 z: None,
+                r: None,
             }],
         };
         let p = lattice(&cfg);

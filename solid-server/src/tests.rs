@@ -60,7 +60,7 @@ fn bc(
 ) -> BoundaryConfig {
     BoundaryConfig {
         name: name.into(),
-        region: Some(RegionConfig { x, y, z: None }),
+        region: Some(RegionConfig { x, y, z: None, r: None }),
         block: None,
         kind,
         component: comp,
@@ -69,6 +69,7 @@ fn bc(
         table: None,
         vector: None,
         normal: None,
+        pore_pressure_of: None,
     }
 }
 

@@ -384,6 +384,7 @@ fn plane_cut_body_gives_two_fragments_of_the_right_masses() {
             x: [6.0 * a, 10.0 * a],
             y: [0.0, 4.0 * a],
             z: None,
+            r: None,
         }),
         mesh_region: None,
         material: right,

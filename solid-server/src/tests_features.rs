@@ -11,6 +11,8 @@
 //! - [`traction`]: traction and pressure boundaries (total force, bars under traction,
 //!   a thick cylinder under internal pressure), the `reaction` and `strain` QoIs;
 //! - [`plates`]: rigid plates (a block squeezed between two, the config's refusals).
+//! - [`vessel`]: a lattice cut to a cylinder, pressures from the pore pressure of a set,
+//!   the fragments of one block, ADR turning to dynamics;
 //!
 //! This file holds what they share: the test bodies' constants and configs, and small
 //! helpers on a model.
@@ -22,6 +24,7 @@ mod mesh_particles;
 mod plates;
 mod probes;
 mod traction;
+mod vessel;
 
 use crate::config::SolidConfig;
 use crate::SolidModel;

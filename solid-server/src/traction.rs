@@ -32,8 +32,16 @@
 //!   within δ of the loaded surface and no particle within δ of another free surface
 //!   (which would be loaded as well).
 //!
-//! A load's magnitude is a constant or a time table (piecewise linear, constant beyond
-//! its ends). It depends on time only: the model evaluates it at the time of each force
+//! - **surface-layer scheme** (`pressure` with `normal = "surface_layer"`, lattice only,
+//!   for a curved surface one particle layer thick, such as the inner wall of a cylinder
+//!   beside a gas-filled void): b_i = p M̂_i / a, M̂_i the unit first moment (inwards) and
+//!   a the spacing, so a layer of n particles carries p · n a² ≈ p × its area.
+//!
+//! A load's magnitude is a constant, a time table (piecewise linear, constant beyond
+//! its ends), or (`pore_pressure_of`, a pressure only) the volume-weighted mean pore
+//! pressure of the particles in a box: the gas pressure of a void (an ullage) that the
+//! particles beside it carry, which loads the void's walls. A constant or a table depends
+//! on time only: the model evaluates it at the time of each force
 //! pass and keeps that time in its state ([`crate::SolidState::load_time`]), so a restored
 //! model continues with the same bits. Loads add up where sets overlap, and add to
 //! `body_force`.
@@ -53,6 +61,16 @@ pub enum Magnitude {
     Constant(f64),
     /// Piecewise linear through `[t, value]` rows, constant beyond the ends.
     Table(Vec<[f64; 2]>),
+    /// The volume-weighted mean pore pressure of some particles (`pore_pressure_of`):
+    /// `value` = Σ w_k p_k, refreshed by [`Loads::set_pore_pressure`].
+    PoreMean {
+        /// The particles, ascending.
+        particles: Vec<u32>,
+        /// V_k / Σ V, one per particle.
+        weights: Vec<f64>,
+        /// The mean of the last pore pressure set, Pa.
+        value: f64,
+    },
 }
 
 impl Magnitude {
@@ -61,6 +79,7 @@ impl Magnitude {
         match self {
             Magnitude::Constant(v) => *v,
             Magnitude::Table(tab) => interp(tab, t).0,
+            Magnitude::PoreMean { value, .. } => *value,
         }
     }
 }
@@ -269,6 +288,25 @@ impl Loads {
         }
     }
 
+    /// Refreshes the `pore_pressure_of` magnitudes from the pore pressure `p` (Pa, one
+    /// per particle); the next [`Loads::set_time`] writes them into the body force.
+    pub fn set_pore_pressure(&mut self, p: &[f64]) {
+        for term in &mut self.terms {
+            if let Magnitude::PoreMean {
+                particles,
+                weights,
+                value,
+            } = &mut term.magnitude
+            {
+                *value = particles
+                    .iter()
+                    .zip(weights.iter())
+                    .map(|(&i, w)| w * p[i as usize])
+                    .sum();
+            }
+        }
+    }
+
     /// Total force Σ_i V_i b_i of term `k` at time `t`, N (N/m in 2D), `dim` values.
     pub fn term_force(&self, k: usize, t: f64, volumes: &[f64]) -> Vec<f64> {
         let term = &self.terms[k];
@@ -294,16 +332,61 @@ fn term(
     let dim = site.dim;
     let key = |k: &str| format!("boundary[{bi}].{k}");
     let (x, vol) = (site.positions, site.volumes);
-    let magnitude = match (&b.table, b.value, &b.vector) {
-        (Some(t), _, _) => Magnitude::Table(t.clone()),
-        (None, Some(v), _) => Magnitude::Constant(v),
-        (None, None, Some(_)) => Magnitude::Constant(1.0),
+    let magnitude = match (&b.table, b.value, &b.vector, &b.pore_pressure_of) {
+        (_, _, _, Some(region)) => {
+            let particles: Vec<u32> = (0..vol.len())
+                .filter(|&i| region.contains(&x[i * dim..(i + 1) * dim], site.tol))
+                .map(|i| i as u32)
+                .collect();
+            let total: f64 = particles.iter().map(|&i| vol[i as usize]).sum();
+            if particles.is_empty() || !(total > 0.0) {
+                return Err(ConfigError::new(
+                    key("pore_pressure_of"),
+                    "selects no particle (its mean pore pressure would be undefined)",
+                ));
+            }
+            Magnitude::PoreMean {
+                weights: particles.iter().map(|&i| vol[i as usize] / total).collect(),
+                particles,
+                value: 0.0,
+            }
+        }
+        (Some(t), _, _, None) => Magnitude::Table(t.clone()),
+        (None, Some(v), _, None) => Magnitude::Constant(v),
+        (None, None, Some(_), None) => Magnitude::Constant(1.0),
         _ => return Err(ConfigError::new(key("value"), "missing (validated before)")),
     };
     let moments: Vec<(Vec<f64>, f64)> = sel
         .iter()
         .map(|&i| first_moment(dim, x, vol, site.bonds, i))
         .collect();
+    if b.kind == BoundaryKind::Pressure && b.normal == Some(LoadNormal::SurfaceLayer) {
+        let Some(a) = site.spacing else {
+            return Err(ConfigError::new(
+                key("normal"),
+                "`surface_layer` needs a lattice (its layer is one lattice spacing thick)",
+            ));
+        };
+        let (mut particles, mut unit) = (Vec::new(), Vec::new());
+        for (&i, (m, s)) in sel.iter().zip(&moments) {
+            let norm = m.iter().map(|v| v * v).sum::<f64>().sqrt();
+            if norm > MOMENT_REL_TOL * s {
+                particles.push(i as u32);
+                unit.extend(m.iter().map(|v| v / (norm * a)));
+            }
+        }
+        if particles.is_empty() {
+            return Err(no_surface(&key, b, sel));
+        }
+        return Ok(LoadTerm {
+            boundary: bi,
+            magnitude,
+            particles,
+            unit,
+            normal: None,
+            thickness: Some(a),
+        });
+    }
     if b.kind == BoundaryKind::Pressure && b.normal.unwrap_or_default() == LoadNormal::Particle {
         let c = match site.spacing {
             Some(_) => moment_constant(dim, site.horizon, site.spacing),

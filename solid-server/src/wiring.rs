@@ -484,8 +484,9 @@ pub(crate) fn planned_qoi(m: &SolidModel, plan: &QoiPlan, theta: &[f64]) -> Vec<
 
 /// Values of one configured `[[qoi]]`: `crack_length` [m] (damaged cluster reached from
 /// `from`, damage ≥ `threshold`, default 0.5), `crack_count` [-] (damaged clusters of at
-/// least [`crate::config::MIN_CRACK_PARTICLES`]), or `fragment_count` [-] (fragments of at
-/// least 2 particles) and `largest_fragment_mass` [kg, kg/m in 2D]. Probes: see
+/// least [`crate::config::MIN_CRACK_PARTICLES`]), or [`crate::config::FRAGMENT_COLUMNS`]
+/// (count [-], largest and median mass [kg, kg/m in 2D], projectile kinetic energy [J,
+/// J/m in 2D]) of the fragments of `block` (all particles without). Probes: see
 /// [`planned_qoi`].
 pub(crate) fn configured_qoi(m: &SolidModel, q: &QoiConfig) -> Vec<QoiValue> {
     let name = |default: &str| q.name.clone().unwrap_or_else(|| default.to_string());
@@ -513,21 +514,32 @@ pub(crate) fn configured_qoi(m: &SolidModel, q: &QoiConfig) -> Vec<QoiValue> {
             vec![QoiValue::new(name("crack_count"), "-", count as f64)]
         }
         QoiKind::Fragments => {
-            let fr = m.fragments();
+            let fr = m.fragments_of_block(q.block.as_deref());
             let big = crate::fragments::significant(&fr, 2);
-            let base = q.name.clone();
-            let with = |s: &str| match &base {
-                Some(b) => format!("{b}_{s}"),
-                None => s.to_string(),
+            let (mass_unit, energy_unit) = if m.dim() == 3 {
+                ("kg", "J")
+            } else {
+                ("kg/m", "J/m")
             };
-            vec![
-                QoiValue::new(with("fragment_count"), "-", big.len() as f64),
-                QoiValue::new(
-                    with("largest_fragment_mass"),
-                    if m.dim() == 3 { "kg" } else { "kg/m" },
-                    big.first().map_or(0.0, |f| f.mass),
-                ),
-            ]
+            // Sorted by descending mass: the median is the middle one (mean of the two
+            // middle ones for an even count).
+            let median = match big.len() {
+                0 => 0.0,
+                n if n % 2 == 1 => big[n / 2].mass,
+                n => 0.5 * (big[n / 2 - 1].mass + big[n / 2].mass),
+            };
+            let projectiles: f64 = big.iter().skip(1).map(|f| f.kinetic_energy).sum();
+            let values = [
+                ("-", big.len() as f64),
+                (mass_unit, big.first().map_or(0.0, |f| f.mass)),
+                (mass_unit, median),
+                (energy_unit, projectiles),
+            ];
+            q.names()
+                .into_iter()
+                .zip(values)
+                .map(|(name, (unit, v))| QoiValue::new(name, unit, v))
+                .collect()
         }
     }
 }

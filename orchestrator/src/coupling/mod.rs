@@ -31,6 +31,7 @@ use crate::progress::Progress;
 use crate::summary::{RecordingSummary, ServerInfo, Summary, Timing};
 
 mod adaptive;
+mod stop;
 mod implicit;
 mod recording;
 mod session;
@@ -448,7 +449,17 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
     if state.length.ticks == 0 {
         state.length = adaptive::WindowLength::new(cfg.ticks_per_window);
     }
-    let total_ticks = cfg.config.coupling.windows * cfg.ticks_per_window;
+    let mut total_ticks = cfg.config.coupling.windows * cfg.ticks_per_window;
+    // `[coupling.stop]`: a restarted run may have seen its event already.
+    let mut stopping = false;
+    if let Some(stop) = &cfg.config.coupling.stop {
+        let found = stop::stop_tick(stop, &state.qoi_columns, &state.qoi_rows, &state.row_ticks, tick)
+            .map_err(|e| anyhow!("{}: {e}", cfg.path.display()))?;
+        if let Some(t) = found {
+            total_ticks = total_ticks.min(t.max(state.tick));
+            stopping = true;
+        }
+    }
     recording.after_window(
         &mut s,
         &info,
@@ -489,6 +500,7 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
     let pipelined = roles.len() == 1
         && routes.is_empty()
         && cfg.adaptive.is_none()
+        && coupling.stop.is_none()
         && coupling.scheme != Scheme::Implicit;
     let mut sent_ahead: std::collections::VecDeque<(proto::StepCommand, Instant)> =
         Default::default();
@@ -586,7 +598,6 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
                 (Verdict::Accept, None, None) => unreachable!("an attempt either steps or fails"),
             }
         };
-        let last = end_tick == total_ticks;
         if pipelined {
             // Window w + 1 is sent when nothing is to be recorded after w.
             let mut newest = (window, end_tick);
@@ -646,6 +657,27 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
             values,
         });
         state.row_ticks.push(end_tick);
+        if let (Some(stop), false) = (&coupling.stop, stopping) {
+            let found = stop::stop_tick(
+                stop,
+                &state.qoi_columns,
+                &state.qoi_rows[state.qoi_rows.len() - 1..],
+                &state.row_ticks[state.row_ticks.len() - 1..],
+                tick,
+            )
+            .map_err(|e| anyhow!("{}: {e}", cfg.path.display()))?;
+            if let Some(t) = found {
+                total_ticks = total_ticks.min(t);
+                stopping = true;
+                tracing::info!(
+                    window,
+                    column = %stop.column,
+                    end = total_ticks as f64 * tick,
+                    "stop event: the run ends at the time given"
+                );
+            }
+        }
+        let last = end_tick == total_ticks;
         summary.windows_completed = window;
         summary.final_time = time;
         summary.final_qois = results

@@ -320,6 +320,12 @@ pub struct IntegratorConfig {
     /// drops below this. Default 1e-6.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tolerance: Option<f64>,
+    /// ADR: a window shorter than this, s, and every window after it run explicit Verlet
+    /// dynamics instead (at rest from the last relaxed state; `safety_factor`, `damping`
+    /// and `time_step` apply): a slow load relaxed quasi-statically until a fast event,
+    /// such as a burst the adaptive windows resolve, is followed in time. Absent: never.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dynamic_below: Option<f64>,
 }
 
 fn default_safety() -> f64 {
@@ -335,6 +341,7 @@ impl Default for IntegratorConfig {
             time_step: None,
             max_iterations: None,
             tolerance: None,
+            dynamic_below: None,
         }
     }
 }
@@ -435,10 +442,18 @@ pub struct BoundaryConfig {
     /// values.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub vector: Option<Vec<f64>>,
-    /// `pressure`: `"face"` (default: one normal for the whole set, for a flat face) or
-    /// `"particle"` (each particle's own, from its family, for a curved surface).
+    /// `pressure`: `"face"` (default: one normal for the whole set, for a flat face),
+    /// `"particle"` (each particle's own, from its family, for a curved surface, the set
+    /// holding the whole layer within the horizon of it) or `"surface_layer"` (each
+    /// particle's own direction, p / spacing on a set one lattice layer thick).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub normal: Option<LoadNormal>,
+    /// `pressure`: instead of `value` / `table`, the volume-weighted mean pore pressure
+    /// (Pa, as the run feeds it) of the particles in this box: the gas pressure of a void
+    /// beside them (an ullage), loading the void's walls. Refreshed with every pore
+    /// pressure the solid receives.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pore_pressure_of: Option<RegionConfig>,
 }
 
 /// Normals of a `pressure` boundary (see [`BoundaryConfig`] and [`crate::traction`]).
@@ -452,9 +467,13 @@ pub enum LoadNormal {
     /// Each particle's own: p M_i / C along its family's first moment M_i (bulk particles,
     /// M_i = 0, get none).
     Particle,
+    /// Each particle's own direction M_i / |M_i|, magnitude p / a (a the lattice spacing):
+    /// a set one lattice layer thick on a curved surface.
+    SurfaceLayer,
 }
 
-/// Inclusive axis-aligned box, m (`z` ignored in 2D; absent = unbounded in 3D).
+/// Inclusive axis-aligned box, m (`z` ignored in 2D; absent = unbounded in 3D), in 3D
+/// optionally cut to an annulus about the z axis (`r`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RegionConfig {
@@ -465,15 +484,20 @@ pub struct RegionConfig {
     /// `[min, max]` along z, m.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub z: Option<[f64; 2]>,
+    /// `[min, max]` of the distance from the z axis, √(x² + y²), m (3D only): the box is
+    /// then cut to this annulus, which is how a lattice is shaped into a cylinder.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub r: Option<[f64; 2]>,
 }
 
 impl RegionConfig {
-    /// True when `p` (`dim` values) lies in the box widened by `tol`.
+    /// True when `p` (`dim` values) lies in the region widened by `tol`.
     pub fn contains(&self, p: &[f64], tol: f64) -> bool {
         let inside = |r: [f64; 2], v: f64| v >= r[0] - tol && v <= r[1] + tol;
         inside(self.x, p[0])
             && inside(self.y, p[1])
             && (p.len() < 3 || self.z.is_none_or(|z| inside(z, p[2])))
+            && (p.len() < 3 || self.r.is_none_or(|r| inside(r, p[0].hypot(p[1]))))
     }
 }
 
@@ -579,8 +603,8 @@ pub struct QoiConfig {
     /// `"crack_length"` (needs `from`), `"fragments"`, `"point"`, `"region"`, `"reaction"`
     /// or `"strain"`.
     pub kind: QoiKind,
-    /// Name of the reported value (default `crack_length` / `fragment_count` and
-    /// `largest_fragment_mass`; required for `point`, `region`, `reaction` and `strain`, and
+    /// Name of the reported value (default `crack_length`; `fragments` reports
+    /// [`FRAGMENT_COLUMNS`], prefixed `<name>_` when named; required for `point`, `region`, `reaction` and `strain`, and
     /// then unique among
     /// every QoI name of the solid, the built-in ones included).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -607,6 +631,11 @@ pub struct QoiConfig {
     /// of `[[boundary]]`); absent: every particle. A box selecting no particle is refused.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub region: Option<RegionConfig>,
+    /// fragments: only the particles of this block (a `[[block]]` name or `"default"`,
+    /// block 0) and the bonds between them, e.g. the confinement without its contents.
+    /// Absent: every particle.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub block: Option<String>,
     /// reaction: the `name` of the `[[boundary]]` whose particles are summed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub boundary: Option<String>,
@@ -673,6 +702,16 @@ pub const MIN_CRACK_PARTICLES: usize = 3;
 
 pub use config_check::ProbeStat;
 
+/// The values a `fragments` QoI reports (each prefixed `<name>_` when it has a name):
+/// fragments of at least 2 particles, their largest and median mass, and the kinetic
+/// energy of all of them but the largest (the projectiles).
+pub const FRAGMENT_COLUMNS: [&str; 4] = [
+    "fragment_count",
+    "largest_fragment_mass",
+    "median_fragment_mass",
+    "projectile_kinetic_energy",
+];
+
 /// Names of the QoIs [`crate::SolidModel::qois`] always reports first.
 pub const BUILTIN_QOIS: [&str; 5] = [
     "max_damage",
@@ -689,7 +728,7 @@ impl QoiConfig {
         match self.kind {
             QoiKind::CrackLength => vec![name("crack_length")],
             QoiKind::CrackCount => vec![name("crack_count")],
-            QoiKind::Fragments => ["fragment_count", "largest_fragment_mass"]
+            QoiKind::Fragments => FRAGMENT_COLUMNS
                 .iter()
                 .map(|s| match &self.name {
                     Some(b) => format!("{b}_{s}"),

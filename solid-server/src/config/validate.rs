@@ -16,6 +16,15 @@ fn region(key: &str, r: &RegionConfig, dim: usize) -> Result<(), ConfigError> {
         }
         interval(key, z, true)?;
     }
+    if let Some(r) = r.r {
+        if dim == 2 {
+            return Err(ConfigError::new(key, "`r` (distance from the z axis) is only allowed in 3D"));
+        }
+        interval(key, r, true)?;
+        if r[0] < 0.0 {
+            return Err(ConfigError::new(key, format!("`r` starts at {} m: a distance is ≥ 0", r[0])));
+        }
+    }
     Ok(())
 }
 
@@ -236,6 +245,15 @@ impl SolidConfig {
         if let Some(t) = it.tolerance {
             positive("integrator.tolerance", t)?;
         }
+        if let Some(w) = it.dynamic_below {
+            positive("integrator.dynamic_below", w)?;
+            if it.kind != IntegratorKind::Adr {
+                return Err(ConfigError::new(
+                    "integrator.dynamic_below",
+                    "switches ADR to dynamics: only with `kind = \"adr\"`",
+                ));
+            }
+        }
         if it.max_iterations == Some(0) {
             return Err(ConfigError::new(
                 "integrator.max_iterations",
@@ -407,6 +425,12 @@ impl SolidConfig {
             if matches!(b.kind, BoundaryKind::Traction | BoundaryKind::Pressure) {
                 load_magnitude(i, b, dim)?;
             }
+            if b.pore_pressure_of.is_some() && b.kind != BoundaryKind::Pressure {
+                return Err(ConfigError::new(
+                    key("pore_pressure_of"),
+                    "only a `pressure` boundary reads it",
+                ));
+            }
             if b.kind == BoundaryKind::RigidPlate && crate::plate::force(b).is_none() {
                 return Err(ConfigError::new(key("value"), crate::plate::MISSING_FORCE));
             }
@@ -419,7 +443,7 @@ impl SolidConfig {
             let allowed: &[&str] = match q.kind {
                 QoiKind::CrackLength => &["from", "threshold"],
                 QoiKind::CrackCount => &["threshold"],
-                QoiKind::Fragments => &[],
+                QoiKind::Fragments => &["block"],
                 QoiKind::Point => &["field", "point"],
                 QoiKind::Region => &["field", "stat", "region"],
                 QoiKind::Reaction => &["boundary", "component"],
@@ -436,6 +460,7 @@ impl SolidConfig {
                 ("component", q.component.is_some()),
                 ("region_a", q.region_a.is_some()),
                 ("region_b", q.region_b.is_some()),
+                ("block", q.block.is_some()),
             ] {
                 if present && !allowed.contains(&k) {
                     return Err(ConfigError::new(
@@ -457,7 +482,17 @@ impl SolidConfig {
                         ))
                     }
                 },
-                QoiKind::CrackCount | QoiKind::Fragments => {}
+                QoiKind::CrackCount => {}
+                QoiKind::Fragments => {
+                    if let Some(b) = &q.block {
+                        if b != "default" && !self.block.iter().any(|k| &k.name == b) {
+                            return Err(ConfigError::new(
+                                key("block"),
+                                format!("no block named `{b}` (a [[block]] name or \"default\")"),
+                            ));
+                        }
+                    }
+                }
                 QoiKind::Point => {
                     probe_field(i, q.field.as_deref(), dim)?;
                     match &q.point {
@@ -620,11 +655,18 @@ fn load_magnitude(i: usize, b: &BoundaryConfig, dim: usize) -> Result<(), Config
                 Some(_) => Ok(()),
             },
         },
-        _ if !scalar => Err(ConfigError::new(
-            key("value"),
-            "a pressure needs `value` (Pa) or `table` [[t, Pa], ...]",
+        _ if scalar && b.pore_pressure_of.is_some() => Err(ConfigError::new(
+            key("pore_pressure_of"),
+            "give either `pore_pressure_of` or `value` / `table`",
         )),
-        _ => Ok(()),
+        _ if !scalar && b.pore_pressure_of.is_none() => Err(ConfigError::new(
+            key("value"),
+            "a pressure needs `value` (Pa), `table` [[t, Pa], ...] or `pore_pressure_of`",
+        )),
+        _ => match &b.pore_pressure_of {
+            Some(r) => region(&key("pore_pressure_of"), r, dim),
+            None => Ok(()),
+        },
     }
 }
 

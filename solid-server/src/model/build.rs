@@ -506,6 +506,7 @@ impl SolidModel {
             kind: it.kind,
             adr_max_iterations: it.max_iterations.unwrap_or(100_000),
             adr_tolerance: it.tolerance.unwrap_or(1.0e-6),
+            dynamic_below: it.dynamic_below,
             qoi,
             dt_estimate,
             dt_stable,
@@ -526,6 +527,7 @@ impl SolidModel {
             pore_pressure: vec![0.0; n],
             temperature_change: None,
             load_time: 0.0,
+            dynamic: false,
         };
         let mut model = SolidModel {
             params,

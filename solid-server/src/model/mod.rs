@@ -97,6 +97,8 @@ pub(crate) struct Params {
     pub kind: IntegratorKind,
     pub adr_max_iterations: u32,
     pub adr_tolerance: f64,
+    /// ADR: windows shorter than this (s) switch the model to Verlet for good.
+    pub dynamic_below: Option<f64>,
     /// The configured `[[qoi]]`, resolved on the particles.
     pub qoi: Vec<crate::wiring::QoiPlan>,
     /// Raw stable-step estimate (no safety factor), s.
@@ -253,6 +255,7 @@ impl SolidModel {
     pub fn set_pore_pressure(&mut self, p: &[f64]) -> Result<(), SolidError> {
         check_field("pore_pressure", p, self.num_particles())?;
         self.state.pore_pressure.copy_from_slice(p);
+        self.params.loads.set_pore_pressure(p);
         self.state.force_current = false;
         Ok(())
     }
@@ -512,8 +515,15 @@ impl SolidModel {
         if window == 0.0 {
             return Ok(SolidStepStats::default());
         }
-        if self.params.kind == IntegratorKind::Adr {
-            return crate::wiring::adr_load_step(self, t_start, t_end);
+        if self.params.kind == IntegratorKind::Adr && !self.state.dynamic {
+            if !self.params.dynamic_below.is_some_and(|w| window < w) {
+                return crate::wiring::adr_load_step(self, t_start, t_end);
+            }
+            // From here on dynamics, starting at rest from the relaxed state (the ADR's
+            // velocities are fictitious).
+            self.state.dynamic = true;
+            self.state.velocity.fill(0.0);
+            self.state.force_current = false;
         }
         // The tolerance keeps a window of exactly k steps (up to round-off) at k.
         let required = if self.params.dt_stable.is_finite() {
@@ -659,6 +669,31 @@ impl SolidModel {
         )
     }
 
+    /// [`SolidModel::fragments`] of one block's particles (by name, `"default"` for block
+    /// 0; `None` or an unknown name: every particle), over the bonds between them, without
+    /// one-particle fragments (the other particles are left out).
+    pub fn fragments_of_block(&self, block: Option<&str>) -> Vec<crate::fragments::Fragment> {
+        let Some(id) = block.and_then(|b| self.params.block_names.iter().position(|n| n == b))
+        else {
+            return self.fragments();
+        };
+        let keep: Vec<bool> = self.params.block_ids.iter().map(|&b| b as usize == id).collect();
+        let graph = crate::fragments::Masked {
+            graph: &self.bonds,
+            keep: &keep,
+        };
+        let mut fr = crate::fragments::fragments(
+            &graph,
+            &self.masses(),
+            &self.state.velocity,
+            self.params.dim,
+            &self.params.positions,
+        );
+        // The left-out particles are isolated: drop every one-particle fragment.
+        fr.retain(|f| f.particles > 1);
+        fr
+    }
+
     /// Particle masses ρ_i V_i, kg (kg/m in 2D).
     pub fn masses(&self) -> Vec<f64> {
         self.params
@@ -670,7 +705,8 @@ impl SolidModel {
     }
 
     /// max_damage [-], mean_damage [-], broken_bonds [-], strain_energy [J or J/m],
-    /// kinetic_energy [J or J/m], then the configured `[[qoi]]` values in config order
+    /// kinetic_energy [J or J/m], with `integrator.dynamic_below` dynamic [-] (1 once the
+    /// ADR has switched to dynamics), then the configured `[[qoi]]` values in config order
     /// (probes in their field's unit; `dilatation` probes read θ of the current
     /// displacement, as the strain energy does).
     pub fn qois(&self) -> Vec<QoiValue> {
@@ -691,6 +727,9 @@ impl SolidModel {
             q("strain_energy", eu, self.strain_energy_with(&theta)),
             q("kinetic_energy", eu, self.kinetic_energy()),
         ];
+        if self.params.dynamic_below.is_some() {
+            out.push(q("dynamic", "-", f64::from(u8::from(self.state.dynamic))));
+        }
         out.extend(crate::wiring::planned_qois(self, &self.params.qoi, &theta));
         out
     }

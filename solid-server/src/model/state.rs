@@ -42,6 +42,8 @@ pub struct SolidState {
     /// Time at which the traction / pressure loads in the body force (and so in `force`)
     /// were evaluated, s (0 at construction; [`crate::traction`]).
     pub load_time: f64,
+    /// An ADR model has switched to Verlet dynamics (`integrator.dynamic_below`).
+    pub dynamic: bool,
 }
 
 impl SolidModel {
@@ -80,6 +82,7 @@ impl SolidModel {
         }
         self.state = state;
         let t = self.state.load_time;
+        self.params.loads.set_pore_pressure(&self.state.pore_pressure);
         self.params.loads.set_time(t, &mut self.params.body);
         self.cache.invalidate();
         Ok(())

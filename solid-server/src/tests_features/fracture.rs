@@ -49,6 +49,7 @@ fn interface_stronger_keeps_and_weaker_breaks_cross_bonds() {
                 x: [8.0e-3, 16.0e-3],
                 y: [0.0, 8.0e-3],
                 z: None,
+                r: None,
             }),
             mesh_region: None,
             material: strong,

@@ -22,6 +22,7 @@ fn point(name: &str, field: &str, p: &[f64]) -> QoiConfig {
         component: None,
         region_a: None,
         region_b: None,
+        block: None,
     }
 }
 
@@ -39,11 +40,12 @@ fn region(name: &str, field: &str, stat: &str, r: Option<RegionConfig>) -> QoiCo
         component: None,
         region_a: None,
         region_b: None,
+        block: None,
     }
 }
 
 fn bx(x: [f64; 2], y: [f64; 2], z: Option<[f64; 2]>) -> Option<RegionConfig> {
-    Some(RegionConfig { x, y, z })
+    Some(RegionConfig { x, y, z, r: None })
 }
 
 fn value(m: &SolidModel, name: &str) -> (f64, String) {

@@ -106,6 +106,7 @@ fn annulus(p: f64, extra: &str) -> (SolidConfig, f64, f64, f64) {
                 x: [c - h, c + h],
                 y: row,
                 z: None,
+                r: None,
             });
         }
         let h = (r_out * r_out - y * y).sqrt() + 1.0e-9 * A;
@@ -113,11 +114,13 @@ fn annulus(p: f64, extra: &str) -> (SolidConfig, f64, f64, f64) {
             x: [c + h, 2.0 * c],
             y: row,
             z: None,
+            r: None,
         });
         lat.remove.push(crate::config::RegionConfig {
             x: [0.0, c - h],
             y: row,
             z: None,
+            r: None,
         });
     }
     (cfg, r_in, r_out, c)
