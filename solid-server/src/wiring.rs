@@ -486,7 +486,8 @@ pub(crate) fn planned_qoi(m: &SolidModel, plan: &QoiPlan, theta: &[f64]) -> Vec<
 /// `from`, damage ≥ `threshold`, default 0.5), `crack_count` [-] (damaged clusters of at
 /// least [`crate::config::MIN_CRACK_PARTICLES`]), or [`crate::config::FRAGMENT_COLUMNS`]
 /// (count [-], largest and median mass [kg, kg/m in 2D], projectile kinetic energy [J,
-/// J/m in 2D]) of the fragments of `block` (all particles without). Probes: see
+/// J/m in 2D]) of the fragments of `block` (all particles without) with at least
+/// `min_particles` particles. Probes: see
 /// [`planned_qoi`].
 pub(crate) fn configured_qoi(m: &SolidModel, q: &QoiConfig) -> Vec<QoiValue> {
     let name = |default: &str| q.name.clone().unwrap_or_else(|| default.to_string());
@@ -515,7 +516,7 @@ pub(crate) fn configured_qoi(m: &SolidModel, q: &QoiConfig) -> Vec<QoiValue> {
         }
         QoiKind::Fragments => {
             let fr = m.fragments_of_block(q.block.as_deref());
-            let big = crate::fragments::significant(&fr, 2);
+            let big = crate::fragments::significant(&fr, q.min_particles.unwrap_or(2));
             let (mass_unit, energy_unit) = if m.dim() == 3 {
                 ("kg", "J")
             } else {

@@ -277,3 +277,82 @@ fn hydraulic_fracture_breaks_down_at_a_distinct_pressure_and_the_pressure_drops(
     assert!(drop > 0.1, "the pressure drops by {drop} of {p_b} Pa");
     assert!(q["solid.broken_bonds [-]"].last().copied().unwrap() > 0.0);
 }
+
+/// A cookoff-fragments config (`configs/NAME`) with its mesh path made absolute, at a
+/// coarser particle spacing (1.1 mm, horizon 3.015 spacings; the lattice's 22 mm extents
+/// are 20 spacings, and each pressure set is still one layer), without its recorder.
+fn coarse_cookoff_fragments(name: &str) -> String {
+    let text = std::fs::read_to_string(configs_dir().join(name)).unwrap();
+    let mesh = configs_dir().join("meshes/cookoff_can.msh");
+    let edits = [
+        (
+            "file = \"meshes/cookoff_can.msh\"".to_string(),
+            format!("file = \"{}\"", mesh.display()),
+        ),
+        ("spacing = 1.0e-3 ".into(), "spacing = 1.1e-3 ".into()),
+        ("horizon = 3.015e-3 ".into(), "horizon = 3.3165e-3 ".into()),
+        ("r = [0.008, 0.009] }".into(), "r = [0.008, 0.0091] }".into()),
+        ("z = [-0.001, 0.0],".into(), "z = [-0.0011, 0.0],".into()),
+        ("z = [0.016, 0.017],".into(), "z = [0.016, 0.0171],".into()),
+    ];
+    let mut text = text.split(RECORDER_SECTION).next().unwrap().to_string();
+    for (from, to) in edits {
+        assert!(text.contains(&from), "{from:?} moved");
+        text = text.replace(&from, &to);
+    }
+    text
+}
+
+/// The 3D cookoff fragments (`configs/cookoff_fragments.toml` and
+/// `cookoff_fragments_ullage.toml`, the report's fig. 3.12) at a coarser particle
+/// spacing: in both the thermal explosion's gas bursts the aluminium case into
+/// fragments that fly, and the can with an ullage, whose gas gap holds more of the gas
+/// at a lower pressure, breaks into a different number of fragments.
+#[test]
+fn cookoff_fragments_burst_the_case_and_the_ullage_changes_the_fragments() {
+    let full = Case::new("cookoff-fragments");
+    let ullage = Case::new("cookoff-fragments-ullage");
+    let runs: Vec<_> = [
+        (&full, "cookoff_fragments.toml"),
+        (&ullage, "cookoff_fragments_ullage.toml"),
+    ]
+    .into_iter()
+    .map(|(case, name)| {
+        let config = case.write_config(&coarse_cookoff_fragments(name));
+        std::thread::spawn({
+            let cmd = case.run_command(&config);
+            move || output_within(cmd, std::time::Duration::from_secs(900))
+        })
+    })
+    .collect();
+    for r in runs {
+        let out = r.join().unwrap();
+        assert!(out.status.success(), "{}", stderr(&out));
+    }
+    let outcome =
+        |case: &Case, name: &str| summary(&case.out())["outcomes"][name]["value"].as_f64();
+    let mut counts = Vec::new();
+    for case in [&full, &ullage] {
+        // The case bursts, within the 2 ms the run allows, and the run stops 60 us after
+        // the end of the window of the burst (the crossing lies within that window).
+        let burst = outcome(case, "burst_time").expect("the case bursts");
+        let (_, q) = read_qoi(&case.out());
+        let t_end = *q["time [s]"].last().unwrap();
+        let past = t_end - burst - 6.0e-5;
+        assert!(
+            burst < 2.0e-3 && (0.0..=5.0e-6 + 1.0e-12).contains(&past),
+            "burst at {burst} s, end at {t_end} s"
+        );
+        // Into several fragments, none of them the whole case, which fly.
+        let n = outcome(case, "fragment_count").unwrap();
+        assert!(n >= 3.0, "{n} fragments");
+        let largest = outcome(case, "largest_fragment_mass").unwrap();
+        let case_mass = 2700.0 * std::f64::consts::PI * (0.011f64.powi(2) * 0.022 - 0.008f64.powi(2) * 0.016);
+        assert!(largest < 0.5 * case_mass, "largest {largest} of {case_mass} kg");
+        assert!(outcome(case, "projectile_kinetic_energy").unwrap() > 1.0);
+        // The gas pressure reached tens of MPa and the vent opened.
+        assert!(outcome(case, "peak_pressure").unwrap() > 2.0e7);
+        counts.push(n);
+    }
+    assert_ne!(counts[0], counts[1], "the fragment counts with and without ullage");
+}

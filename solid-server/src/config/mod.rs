@@ -631,6 +631,10 @@ pub struct QoiConfig {
     /// of `[[boundary]]`); absent: every particle. A box selecting no particle is refused.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub region: Option<RegionConfig>,
+    /// fragments: the fewest particles a fragment counts with (smaller pieces are debris,
+    /// in no column). Default 2, at least 2.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_particles: Option<usize>,
     /// fragments: only the particles of this block (a `[[block]]` name or `"default"`,
     /// block 0) and the bonds between them, e.g. the confinement without its contents.
     /// Absent: every particle.
@@ -703,8 +707,8 @@ pub const MIN_CRACK_PARTICLES: usize = 3;
 pub use config_check::ProbeStat;
 
 /// The values a `fragments` QoI reports (each prefixed `<name>_` when it has a name):
-/// fragments of at least 2 particles, their largest and median mass, and the kinetic
-/// energy of all of them but the largest (the projectiles).
+/// the fragments of at least `min_particles` particles (default 2), their largest and
+/// median mass, and the kinetic energy of all of them but the largest (the projectiles).
 pub const FRAGMENT_COLUMNS: [&str; 4] = [
     "fragment_count",
     "largest_fragment_mass",

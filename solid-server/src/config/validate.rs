@@ -443,7 +443,7 @@ impl SolidConfig {
             let allowed: &[&str] = match q.kind {
                 QoiKind::CrackLength => &["from", "threshold"],
                 QoiKind::CrackCount => &["threshold"],
-                QoiKind::Fragments => &["block"],
+                QoiKind::Fragments => &["block", "min_particles"],
                 QoiKind::Point => &["field", "point"],
                 QoiKind::Region => &["field", "stat", "region"],
                 QoiKind::Reaction => &["boundary", "component"],
@@ -461,6 +461,7 @@ impl SolidConfig {
                 ("region_a", q.region_a.is_some()),
                 ("region_b", q.region_b.is_some()),
                 ("block", q.block.is_some()),
+                ("min_particles", q.min_particles.is_some()),
             ] {
                 if present && !allowed.contains(&k) {
                     return Err(ConfigError::new(
@@ -484,6 +485,12 @@ impl SolidConfig {
                 },
                 QoiKind::CrackCount => {}
                 QoiKind::Fragments => {
+                    if q.min_particles.is_some_and(|n| n < 2) {
+                        return Err(ConfigError::new(
+                            key("min_particles"),
+                            "must be at least 2 (a fragment of one particle is a loose particle)",
+                        ));
+                    }
                     if let Some(b) = &q.block {
                         if b != "default" && !self.block.iter().any(|k| &k.name == b) {
                             return Err(ConfigError::new(

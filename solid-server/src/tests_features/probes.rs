@@ -23,6 +23,7 @@ fn point(name: &str, field: &str, p: &[f64]) -> QoiConfig {
         region_a: None,
         region_b: None,
         block: None,
+        min_particles: None,
     }
 }
 
@@ -41,6 +42,7 @@ fn region(name: &str, field: &str, stat: &str, r: Option<RegionConfig>) -> QoiCo
         region_a: None,
         region_b: None,
         block: None,
+        min_particles: None,
     }
 }
 

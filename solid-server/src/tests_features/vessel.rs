@@ -166,6 +166,14 @@ fn fragments_of_a_block_leave_the_other_blocks_out() {
     assert_eq!(get("wall_fragment_count"), Some((1.0, "-".into())));
     assert_eq!(get("wall_median_fragment_mass").map(|v| v.0), Some(wall[0].mass));
     assert_eq!(get("wall_projectile_kinetic_energy"), Some((0.0, "J".into())));
+    let e = can(6, 3, 4, "[[qoi]]\nkind = \"fragments\"\nmin_particles = 1\n")
+        .validate()
+        .expect_err("min_particles 1");
+    assert!(e.to_string().contains("qoi[0].min_particles"), "{e}");
+    // With a threshold above the wall's size, nothing counts.
+    let m = model(&can(6, 3, 4, "[[qoi]]\nname = \"w\"\nkind = \"fragments\"\nblock = \"default\"\nmin_particles = 100000\n")).expect("can");
+    let q = m.qois();
+    assert_eq!(q.iter().find(|v| v.name == "w_fragment_count").map(|v| v.value), Some(0.0));
     let e = can(6, 3, 4, "[[qoi]]\nkind = \"fragments\"\nblock = \"lid\"\n")
         .validate()
         .expect_err("unknown block");
