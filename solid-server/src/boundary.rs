@@ -339,7 +339,12 @@ mod tests {
     fn bc(name: &str, x: [f64; 2], y: [f64; 2], kind: BoundaryKind) -> BoundaryConfig {
         BoundaryConfig {
             name: name.into(),
-            region: Some(RegionConfig { x, y, z: None, r: None }),
+            region: Some(RegionConfig {
+                x,
+                y,
+                z: None,
+                r: None,
+            }),
             block: None,
             kind,
             component: None,
@@ -348,7 +353,7 @@ mod tests {
             table: None,
             vector: None,
             normal: None,
-        pore_pressure_of: None,
+            pore_pressure_of: None,
         }
     }
 

@@ -60,7 +60,12 @@ fn bc(
 ) -> BoundaryConfig {
     BoundaryConfig {
         name: name.into(),
-        region: Some(RegionConfig { x, y, z: None, r: None }),
+        region: Some(RegionConfig {
+            x,
+            y,
+            z: None,
+            r: None,
+        }),
         block: None,
         kind,
         component: comp,

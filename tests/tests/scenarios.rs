@@ -105,33 +105,56 @@ fn co2_section_swells_the_aquifer_and_lifts_the_top_over_the_well() {
     assert!(leak.abs() < 1.0e-9 * 1.0e-3, "leak {leak}");
 }
 
+/// `configs/NAME` without its recorder, with `file = "meshes/MESH"` made absolute and
+/// each `(from, to)` replaced (every `from` must be there).
+fn edited_config(name: &str, mesh: &str, edits: &[(&str, &str)]) -> String {
+    let text = std::fs::read_to_string(configs_dir().join(name)).unwrap();
+    let mut text = text.split(RECORDER_SECTION).next().unwrap().to_string();
+    let path = configs_dir().join("meshes").join(mesh);
+    let file = format!("file = \"meshes/{mesh}\"");
+    assert!(text.contains(&file), "{file:?} moved");
+    text = text.replace(&file, &format!("file = \"{}\"", path.display()));
+    for (from, to) in edits {
+        assert!(text.contains(from), "{from:?} moved");
+        text = text.replace(from, to);
+    }
+    text
+}
+
+/// Runs two cases at once, each on its config text, and waits for both to succeed.
+fn run_both(runs: [(&Case, String); 2], limit: std::time::Duration) {
+    let runs: Vec<_> = runs
+        .into_iter()
+        .map(|(case, text)| {
+            let cmd = case.run_command(&case.write_config(&text));
+            std::thread::spawn(move || output_within(cmd, limit))
+        })
+        .collect();
+    for r in runs {
+        let out = r.join().unwrap();
+        assert!(out.status.success(), "{}", stderr(&out));
+    }
+}
+
 /// A cookoff config (`configs/NAME`) with its mesh path made absolute, at a coarser
 /// particle spacing (0.5 mm, horizon 3.015 spacings), without its recorder.
 fn coarse_cookoff_seal(name: &str) -> String {
-    let text = std::fs::read_to_string(configs_dir().join(name)).unwrap();
-    let mesh = configs_dir().join("meshes/cookoff_seal.msh");
-    let coarse = [
-        (
-            "file = \"meshes/cookoff_seal.msh\"",
-            format!("file = \"{}\"", mesh.display()),
-        ),
-        ("spacing = 4.0e-4 ", "spacing = 5.0e-4 ".into()),
-        ("horizon = 1.206e-3 ", "horizon = 1.5075e-3 ".into()),
-        (
-            "region = { x = [0.0, 4.0e-4], y = [0.0, 0.02] }",
-            "region = { x = [0.0, 5.0e-4], y = [0.0, 0.02] }".into(),
-        ),
-        (
-            "region = { x = [0.0, 0.012], y = [0.0, 4.0e-4] }",
-            "region = { x = [0.0, 0.012], y = [0.0, 5.0e-4] }".into(),
-        ),
-    ];
-    let mut text = text.split(RECORDER_SECTION).next().unwrap().to_string();
-    for (from, to) in coarse {
-        assert!(text.contains(from), "{from:?} moved");
-        text = text.replace(from, &to);
-    }
-    text
+    edited_config(
+        name,
+        "cookoff_seal.msh",
+        &[
+            ("spacing = 4.0e-4 ", "spacing = 5.0e-4 "),
+            ("horizon = 1.206e-3 ", "horizon = 1.5075e-3 "),
+            (
+                "region = { x = [0.0, 4.0e-4], y = [0.0, 0.02] }",
+                "region = { x = [0.0, 5.0e-4], y = [0.0, 0.02] }",
+            ),
+            (
+                "region = { x = [0.0, 0.012], y = [0.0, 4.0e-4] }",
+                "region = { x = [0.0, 0.012], y = [0.0, 5.0e-4] }",
+            ),
+        ],
+    )
 }
 
 /// The sealed cookoff (`configs/cookoff_seal.toml` and `cookoff_seal_no_breach.toml`,
@@ -144,23 +167,13 @@ fn coarse_cookoff_seal(name: &str) -> String {
 fn cookoff_seal_breach_releases_the_pressure_and_stalls_the_reaction() {
     let breach = Case::new("cookoff-seal");
     let sealed = Case::new("cookoff-sealed");
-    let runs: Vec<_> = [
-        (&breach, "cookoff_seal.toml"),
-        (&sealed, "cookoff_seal_no_breach.toml"),
-    ]
-    .into_iter()
-    .map(|(case, name)| {
-        let config = case.write_config(&coarse_cookoff_seal(name));
-        std::thread::spawn({
-            let cmd = case.run_command(&config);
-            move || output_within(cmd, std::time::Duration::from_secs(600))
-        })
-    })
-    .collect();
-    for r in runs {
-        let out = r.join().unwrap();
-        assert!(out.status.success(), "{}", stderr(&out));
-    }
+    run_both(
+        [
+            (&breach, coarse_cookoff_seal("cookoff_seal.toml")),
+            (&sealed, coarse_cookoff_seal("cookoff_seal_no_breach.toml")),
+        ],
+        std::time::Duration::from_secs(600),
+    );
     let outcome =
         |case: &Case, name: &str| summary(&case.out())["outcomes"][name]["value"].as_f64();
     // Both ignite in the hold (the boundary reaches 470 K at 1200 s), at the same time:
@@ -282,25 +295,17 @@ fn hydraulic_fracture_breaks_down_at_a_distinct_pressure_and_the_pressure_drops(
 /// coarser particle spacing (1.1 mm, horizon 3.015 spacings; the lattice's 22 mm extents
 /// are 20 spacings, and each pressure set is still one layer), without its recorder.
 fn coarse_cookoff_fragments(name: &str) -> String {
-    let text = std::fs::read_to_string(configs_dir().join(name)).unwrap();
-    let mesh = configs_dir().join("meshes/cookoff_can.msh");
-    let edits = [
-        (
-            "file = \"meshes/cookoff_can.msh\"".to_string(),
-            format!("file = \"{}\"", mesh.display()),
-        ),
-        ("spacing = 1.0e-3 ".into(), "spacing = 1.1e-3 ".into()),
-        ("horizon = 3.015e-3 ".into(), "horizon = 3.3165e-3 ".into()),
-        ("r = [0.008, 0.009] }".into(), "r = [0.008, 0.0091] }".into()),
-        ("z = [-0.001, 0.0],".into(), "z = [-0.0011, 0.0],".into()),
-        ("z = [0.016, 0.017],".into(), "z = [0.016, 0.0171],".into()),
-    ];
-    let mut text = text.split(RECORDER_SECTION).next().unwrap().to_string();
-    for (from, to) in edits {
-        assert!(text.contains(&from), "{from:?} moved");
-        text = text.replace(&from, &to);
-    }
-    text
+    edited_config(
+        name,
+        "cookoff_can.msh",
+        &[
+            ("spacing = 1.0e-3 ", "spacing = 1.1e-3 "),
+            ("horizon = 3.015e-3 ", "horizon = 3.3165e-3 "),
+            ("r = [0.008, 0.009] }", "r = [0.008, 0.0091] }"),
+            ("z = [-0.001, 0.0],", "z = [-0.0011, 0.0],"),
+            ("z = [0.016, 0.017],", "z = [0.016, 0.0171],"),
+        ],
+    )
 }
 
 /// The 3D cookoff fragments (`configs/cookoff_fragments.toml` and
@@ -312,23 +317,16 @@ fn coarse_cookoff_fragments(name: &str) -> String {
 fn cookoff_fragments_burst_the_case_and_the_ullage_changes_the_fragments() {
     let full = Case::new("cookoff-fragments");
     let ullage = Case::new("cookoff-fragments-ullage");
-    let runs: Vec<_> = [
-        (&full, "cookoff_fragments.toml"),
-        (&ullage, "cookoff_fragments_ullage.toml"),
-    ]
-    .into_iter()
-    .map(|(case, name)| {
-        let config = case.write_config(&coarse_cookoff_fragments(name));
-        std::thread::spawn({
-            let cmd = case.run_command(&config);
-            move || output_within(cmd, std::time::Duration::from_secs(900))
-        })
-    })
-    .collect();
-    for r in runs {
-        let out = r.join().unwrap();
-        assert!(out.status.success(), "{}", stderr(&out));
-    }
+    run_both(
+        [
+            (&full, coarse_cookoff_fragments("cookoff_fragments.toml")),
+            (
+                &ullage,
+                coarse_cookoff_fragments("cookoff_fragments_ullage.toml"),
+            ),
+        ],
+        std::time::Duration::from_secs(900),
+    );
     let outcome =
         |case: &Case, name: &str| summary(&case.out())["outcomes"][name]["value"].as_f64();
     let mut counts = Vec::new();
@@ -347,12 +345,19 @@ fn cookoff_fragments_burst_the_case_and_the_ullage_changes_the_fragments() {
         let n = outcome(case, "fragment_count").unwrap();
         assert!(n >= 3.0, "{n} fragments");
         let largest = outcome(case, "largest_fragment_mass").unwrap();
-        let case_mass = 2700.0 * std::f64::consts::PI * (0.011f64.powi(2) * 0.022 - 0.008f64.powi(2) * 0.016);
-        assert!(largest < 0.5 * case_mass, "largest {largest} of {case_mass} kg");
+        let case_mass =
+            2700.0 * std::f64::consts::PI * (0.011f64.powi(2) * 0.022 - 0.008f64.powi(2) * 0.016);
+        assert!(
+            largest < 0.5 * case_mass,
+            "largest {largest} of {case_mass} kg"
+        );
         assert!(outcome(case, "projectile_kinetic_energy").unwrap() > 1.0);
         // The gas pressure reached tens of MPa and the vent opened.
         assert!(outcome(case, "peak_pressure").unwrap() > 2.0e7);
         counts.push(n);
     }
-    assert_ne!(counts[0], counts[1], "the fragment counts with and without ullage");
+    assert_ne!(
+        counts[0], counts[1],
+        "the fragment counts with and without ullage"
+    );
 }

@@ -31,11 +31,11 @@ use crate::progress::Progress;
 use crate::summary::{RecordingSummary, ServerInfo, Summary, Timing};
 
 mod adaptive;
-mod stop;
 mod implicit;
 mod recording;
 mod session;
 mod state;
+mod stop;
 mod window;
 
 use adaptive::Verdict;
@@ -453,8 +453,14 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
     // `[coupling.stop]`: a restarted run may have seen its event already.
     let mut stopping = false;
     if let Some(stop) = &cfg.config.coupling.stop {
-        let found = stop::stop_tick(stop, &state.qoi_columns, &state.qoi_rows, &state.row_ticks, tick)
-            .map_err(|e| anyhow!("{}: {e}", cfg.path.display()))?;
+        let found = stop::stop_tick(
+            stop,
+            &state.qoi_columns,
+            &state.qoi_rows,
+            &state.row_ticks,
+            tick,
+        )
+        .map_err(|e| anyhow!("{}: {e}", cfg.path.display()))?;
         if let Some(t) = found {
             total_ticks = total_ticks.min(t.max(state.tick));
             stopping = true;

@@ -87,6 +87,9 @@ mod tests {
         };
         let (c, r, t) = rows(&[1.0]);
         let e = stop_tick(&stop, &c, &r, &t, 1.0).unwrap_err();
-        assert!(e.contains("coupling.stop.column") && e.contains("solid.dynamic"), "{e}");
+        assert!(
+            e.contains("coupling.stop.column") && e.contains("solid.dynamic"),
+            "{e}"
+        );
     }
 }

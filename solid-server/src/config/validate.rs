@@ -18,11 +18,17 @@ fn region(key: &str, r: &RegionConfig, dim: usize) -> Result<(), ConfigError> {
     }
     if let Some(r) = r.r {
         if dim == 2 {
-            return Err(ConfigError::new(key, "`r` (distance from the z axis) is only allowed in 3D"));
+            return Err(ConfigError::new(
+                key,
+                "`r` (distance from the z axis) is only allowed in 3D",
+            ));
         }
         interval(key, r, true)?;
         if r[0] < 0.0 {
-            return Err(ConfigError::new(key, format!("`r` starts at {} m: a distance is ≥ 0", r[0])));
+            return Err(ConfigError::new(
+                key,
+                format!("`r` starts at {} m: a distance is ≥ 0", r[0]),
+            ));
         }
     }
     Ok(())

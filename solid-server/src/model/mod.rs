@@ -677,7 +677,12 @@ impl SolidModel {
         else {
             return self.fragments();
         };
-        let keep: Vec<bool> = self.params.block_ids.iter().map(|&b| b as usize == id).collect();
+        let keep: Vec<bool> = self
+            .params
+            .block_ids
+            .iter()
+            .map(|&b| b as usize == id)
+            .collect();
         let graph = crate::fragments::Masked {
             graph: &self.bonds,
             keep: &keep,

@@ -82,7 +82,9 @@ impl SolidModel {
         }
         self.state = state;
         let t = self.state.load_time;
-        self.params.loads.set_pore_pressure(&self.state.pore_pressure);
+        self.params
+            .loads
+            .set_pore_pressure(&self.state.pore_pressure);
         self.params.loads.set_time(t, &mut self.params.body);
         self.cache.invalidate();
         Ok(())

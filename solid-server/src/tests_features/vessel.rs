@@ -55,7 +55,10 @@ fn a_lattice_cut_by_r_is_a_cylinder_of_the_right_volume() {
     assert!((total / exact - 1.0).abs() < 0.03, "{total} vs {exact}");
     let inside = m.block_ids().iter().filter(|&&b| b == 1).count() as f64;
     let exact_in = std::f64::consts::PI * 36.0 * 4.0;
-    assert!((inside / exact_in - 1.0).abs() < 0.05, "{inside} vs {exact_in}");
+    assert!(
+        (inside / exact_in - 1.0).abs() < 0.05,
+        "{inside} vs {exact_in}"
+    );
     // 2D refuses `r`.
     let e = SolidConfig::from_toml_str(
         "[lattice]\nx = [0.0, 0.004]\ny = [0.0, 0.004]\nspacing = 1.0e-3\n\
@@ -101,7 +104,10 @@ fn a_pressure_from_the_pore_pressure_of_a_set_follows_its_mean() {
         .filter(|&i| m.block_ids()[i] == 1 && x[3 * i + 2] > 7.0 * A)
         .map(|_| A * A)
         .sum();
-    assert!((top[2] / (-mean * face) - 1.0).abs() < 1e-12, "{top:?} vs {mean} × {face}");
+    assert!(
+        (top[2] / (-mean * face) - 1.0).abs() < 1e-12,
+        "{top:?} vs {mean} × {face}"
+    );
     assert!(top[0].abs() < 1e-9 * top[2].abs() && top[1].abs() < 1e-9 * top[2].abs());
     // A restored snapshot carries the same load (the mean comes back with the state).
     let snap = m.snapshot();
@@ -145,7 +151,12 @@ fn a_surface_layer_pressure_on_a_curved_wall_pushes_each_half_with_p_times_its_p
 
 #[test]
 fn fragments_of_a_block_leave_the_other_blocks_out() {
-    let cfg = can(6, 3, 4, "[[qoi]]\nname = \"wall\"\nkind = \"fragments\"\nblock = \"default\"\n");
+    let cfg = can(
+        6,
+        3,
+        4,
+        "[[qoi]]\nname = \"wall\"\nkind = \"fragments\"\nblock = \"default\"\n",
+    );
     let m = model(&cfg).expect("can");
     let all = m.fragments();
     let wall = m.fragments_of_block(Some("default"));
@@ -162,18 +173,38 @@ fn fragments_of_a_block_leave_the_other_blocks_out() {
         .sum();
     assert!((wall[0].mass - wall_mass).abs() <= 1e-12 * wall_mass);
     let q = m.qois();
-    let get = |k: &str| q.iter().find(|v| v.name == k).map(|v| (v.value, v.unit.clone()));
+    let get = |k: &str| {
+        q.iter()
+            .find(|v| v.name == k)
+            .map(|v| (v.value, v.unit.clone()))
+    };
     assert_eq!(get("wall_fragment_count"), Some((1.0, "-".into())));
-    assert_eq!(get("wall_median_fragment_mass").map(|v| v.0), Some(wall[0].mass));
-    assert_eq!(get("wall_projectile_kinetic_energy"), Some((0.0, "J".into())));
-    let e = can(6, 3, 4, "[[qoi]]\nkind = \"fragments\"\nmin_particles = 1\n")
-        .validate()
-        .expect_err("min_particles 1");
+    assert_eq!(
+        get("wall_median_fragment_mass").map(|v| v.0),
+        Some(wall[0].mass)
+    );
+    assert_eq!(
+        get("wall_projectile_kinetic_energy"),
+        Some((0.0, "J".into()))
+    );
+    let e = can(
+        6,
+        3,
+        4,
+        "[[qoi]]\nkind = \"fragments\"\nmin_particles = 1\n",
+    )
+    .validate()
+    .expect_err("min_particles 1");
     assert!(e.to_string().contains("qoi[0].min_particles"), "{e}");
     // With a threshold above the wall's size, nothing counts.
     let m = model(&can(6, 3, 4, "[[qoi]]\nname = \"w\"\nkind = \"fragments\"\nblock = \"default\"\nmin_particles = 100000\n")).expect("can");
     let q = m.qois();
-    assert_eq!(q.iter().find(|v| v.name == "w_fragment_count").map(|v| v.value), Some(0.0));
+    assert_eq!(
+        q.iter()
+            .find(|v| v.name == "w_fragment_count")
+            .map(|v| v.value),
+        Some(0.0)
+    );
     let e = can(6, 3, 4, "[[qoi]]\nkind = \"fragments\"\nblock = \"lid\"\n")
         .validate()
         .expect_err("unknown block");
@@ -190,7 +221,10 @@ fn an_adr_model_turns_to_dynamics_below_its_window_threshold_and_stays_there() {
          kind = \"traction\"\ncomponent = \"x\"\nvalue = 1.0e6\n";
     let mut m = model(&cube(6, "one", extra)).expect("cube");
     let dynamic = |m: &SolidModel| {
-        m.qois().iter().find(|q| q.name == "dynamic").map(|q| q.value)
+        m.qois()
+            .iter()
+            .find(|q| q.name == "dynamic")
+            .map(|q| q.value)
     };
     assert_eq!(dynamic(&m), Some(0.0));
     let s = m.advance(0.0, 1.0).expect("adr");
@@ -204,7 +238,9 @@ fn an_adr_model_turns_to_dynamics_below_its_window_threshold_and_stays_there() {
     assert_eq!(dynamic(&m), Some(1.0));
     // Latched: a long window now is Verlet too (many sub-steps).
     let dt = 2.0e-5;
-    let s = m.advance(1.0 + 5.0e-6, 1.0 + 5.0e-6 + dt).expect("verlet again");
+    let s = m
+        .advance(1.0 + 5.0e-6, 1.0 + 5.0e-6 + dt)
+        .expect("verlet again");
     assert!(s.iterations == 0 && s.substeps > 1, "{s:?}");
     // The flag is state: restoring the snapshot before the switch brings ADR back.
     m.restore(&snap).expect("restore");
