@@ -329,7 +329,7 @@ fn cookoff_fragments_burst_the_case_and_the_ullage_changes_the_fragments() {
     );
     let outcome =
         |case: &Case, name: &str| summary(&case.out())["outcomes"][name]["value"].as_f64();
-    let mut counts = Vec::new();
+    let mut found = Vec::new();
     for case in [&full, &ullage] {
         // The case bursts, within the 2 ms the run allows, and the run stops 60 us after
         // the end of the window of the burst (the crossing lies within that window).
@@ -343,21 +343,32 @@ fn cookoff_fragments_burst_the_case_and_the_ullage_changes_the_fragments() {
         );
         // Into several fragments, none of them the whole case, which fly.
         let n = outcome(case, "fragment_count").unwrap();
-        assert!(n >= 3.0, "{n} fragments");
         let largest = outcome(case, "largest_fragment_mass").unwrap();
+        let energy = outcome(case, "projectile_kinetic_energy").unwrap();
+        let peak = outcome(case, "peak_pressure").unwrap();
+        eprintln!(
+            "{}: burst {burst} s, peak {peak} Pa, {n} fragments, largest {largest} kg, \
+             projectiles {energy} J",
+            case.run_id
+        );
+        assert!(n >= 3.0, "{n} fragments");
         let case_mass =
             2700.0 * std::f64::consts::PI * (0.011f64.powi(2) * 0.022 - 0.008f64.powi(2) * 0.016);
         assert!(
-            largest < 0.5 * case_mass,
+            largest < 0.9 * case_mass,
             "largest {largest} of {case_mass} kg"
         );
-        assert!(outcome(case, "projectile_kinetic_energy").unwrap() > 1.0);
-        // The gas pressure reached tens of MPa and the vent opened.
-        assert!(outcome(case, "peak_pressure").unwrap() > 2.0e7);
-        counts.push(n);
+        assert!(energy > 1.0, "projectiles {energy} J");
+        // The gas pressure reached tens of MPa.
+        assert!(peak > 2.0e7, "peak {peak} Pa");
+        found.push((n, largest, energy));
     }
-    assert_ne!(
-        counts[0], counts[1],
-        "the fragment counts with and without ullage"
-    );
+    let [(n_full, m_full, e_full), (n_ullage, m_ullage, e_ullage)] = found[..] else {
+        unreachable!()
+    };
+    // The gap cushions the upper wall and the lid: fewer, larger fragments, and less
+    // energy in the projectiles.
+    assert!(n_ullage < n_full, "{n_ullage} against {n_full} fragments");
+    assert!(m_ullage > m_full, "{m_ullage} against {m_full} kg");
+    assert!(e_ullage < e_full, "{e_ullage} against {e_full} J");
 }

@@ -271,6 +271,8 @@ fn probes_parse_round_trip_and_report_in_config_order() {
             ("damage_band_max", "-"),
             ("fragment_count", "-"),
             ("largest_fragment_mass", "kg/m"),
+            ("median_fragment_mass", "kg/m"),
+            ("projectile_kinetic_energy", "J/m"),
         ]
     );
 }
