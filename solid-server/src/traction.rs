@@ -339,7 +339,8 @@ fn term(
                 .map(|i| i as u32)
                 .collect();
             let total: f64 = particles.iter().map(|&i| vol[i as usize]).sum();
-            if particles.is_empty() || !(total > 0.0) {
+            if particles.is_empty() || total.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
+            {
                 return Err(ConfigError::new(
                     key("pore_pressure_of"),
                     "selects no particle (its mean pore pressure would be undefined)",
