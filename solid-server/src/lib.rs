@@ -41,6 +41,7 @@ pub mod anchor;
 pub mod boundary;
 pub mod config;
 pub mod correction;
+pub mod crack_pressure;
 pub mod damage;
 pub mod error;
 pub mod fracture;

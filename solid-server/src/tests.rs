@@ -27,6 +27,7 @@ pub(crate) fn plate(nx: usize, ny: usize, h: f64) -> SolidConfig {
             partial_volume: Default::default(),
             interface: Default::default(),
             correction: Default::default(),
+            fluid_in_cracks: false,
         },
         integrator: IntegratorConfig::default(),
         initial: None,

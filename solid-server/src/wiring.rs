@@ -645,9 +645,28 @@ pub(crate) fn adr_load_step(
     let mut last = None;
     let mut u_soa = Soa::default();
     let mut settled = false;
+    // Rounds that may still break bonds relax to `coarse` only; the one that broke none is
+    // relaxed on to the tolerance (`fine`) and checked again.
+    let coarse = p.break_tolerance.filter(|&t| t > settings.tolerance);
+    let mut fine = coarse.is_none();
+    // After `max_break_rounds` rounds that broke bonds, one more round relaxes with the
+    // bonds as they are and breaks none: the bonds still beyond their critical stretch
+    // break in the next window, after the flow has seen this one's crack.
+    let (cap, mut breaking_rounds, mut closing) = (p.max_break_rounds, 0u32, false);
+    let crack_pressure = p.fluid_in_cracks && p.pressure.iter().any(|&x| x != 0.0);
     for _ in 0..MAX_BREAK_ROUNDS {
         let bonds = &*p.bonds;
-        let (pressure, dtemp, body) = (p.pressure, p.dtemp, p.body);
+        let (pressure, dtemp) = (p.pressure, p.dtemp);
+        // The water's push on the faces of the cracks of this round (a constant load while
+        // the round relaxes: the bonds it acts across are fixed until the round breaks more).
+        let round_body = crack_pressure.then(|| {
+            let mut b = p.body.map_or_else(|| vec![0.0; ndof], <[f64]>::to_vec);
+            crate::crack_pressure::add_crack_pressure(
+                dim, p.positions, p.volumes, p.m, p.weight, bonds, pressure, &mut b,
+            );
+            b
+        });
+        let body = round_body.as_deref().or(p.body);
         let (plates, load_time, lam) = (p.plates, p.load_time, &lam);
         let mut force = |uu: &[f64], f: &mut [f64]| {
             u_soa.assign(dim, uu);
@@ -656,6 +675,9 @@ pub(crate) fn adr_load_step(
             crate::plate::apply(plates, dim, load_time, c.volumes, |dof| lam[dof], f);
         };
         let mut round_settings = settings;
+        if let (false, Some(t)) = (fine, coarse) {
+            round_settings.tolerance = t;
+        }
         if let Some(load) = load_scale {
             let mut f0 = vec![0.0; ndof];
             force(&u, &mut f0);
@@ -664,11 +686,24 @@ pub(crate) fn adr_load_step(
         let report = relax(&mut u, &mut v, lam, &fixed, &round_settings, &mut force);
         iterations += report.iterations as u64;
         last = Some(report);
+        if closing {
+            settled = true;
+            break;
+        }
         let broke = kernel::break_only(&c, p.bonds, &u, p.sc, p.rule);
         directed += broke;
         if broke == 0 {
-            settled = true;
-            break;
+            if fine {
+                settled = true;
+                break;
+            }
+            fine = true;
+        } else {
+            fine = coarse.is_none();
+            breaking_rounds += 1;
+            if cap.is_some_and(|c| breaking_rounds >= c) {
+                (closing, fine) = (true, true);
+            }
         }
     }
     *p.u = u;

@@ -206,6 +206,12 @@ pub struct ModelConfig {
     /// model without this key and to LAMMPS peri/lps). See [`Correction`].
     #[serde(default)]
     pub correction: Correction,
+    /// The pore pressure acts across broken bonds (`true`; default `false`): the water in a
+    /// crack pushes its faces apart. Without it the pore pressure only loads the intact
+    /// bonds, whose forces cancel over any piece of the body, so a crack's faces are
+    /// traction free whatever the pressure in it. See [`crate::crack_pressure`].
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub fluid_in_cracks: bool,
 }
 
 /// Correction of the LPS influence functions ([`ModelConfig::correction`]).
@@ -320,6 +326,22 @@ pub struct IntegratorConfig {
     /// drops below this. Default 1e-6.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tolerance: Option<f64>,
+    /// ADR: the residual each round of relaxing and breaking stops at while bonds still
+    /// break (default: `tolerance`). A larger one (1e-4, say) finds the bonds a crack breaks
+    /// without relaxing each of its rounds fully; the round that breaks none is relaxed on
+    /// to `tolerance` and checked again, so the window still ends relaxed to `tolerance`
+    /// with no bond beyond its critical stretch.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub break_tolerance: Option<f64>,
+    /// ADR: the most rounds of relaxing and breaking that break bonds in one window
+    /// (default: no limit, the window relaxes and breaks until no bond is beyond its
+    /// critical stretch). After them one more round relaxes with the bonds as they are;
+    /// those still beyond their critical stretch break in the next window. In a coupled
+    /// run this lets the partner follow a running crack window by window (a fluid-driven
+    /// crack whose pressure would not drop while it runs at a fixed pore pressure); the
+    /// crack then advances at most this many rounds per window.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_break_rounds: Option<u32>,
     /// ADR: a window shorter than this, s, and every window after it run explicit Verlet
     /// dynamics instead (at rest from the last relaxed state; `safety_factor`, `damping`
     /// and `time_step` apply): a slow load relaxed quasi-statically until a fast event,
@@ -341,6 +363,8 @@ impl Default for IntegratorConfig {
             time_step: None,
             max_iterations: None,
             tolerance: None,
+            break_tolerance: None,
+            max_break_rounds: None,
             dynamic_below: None,
         }
     }

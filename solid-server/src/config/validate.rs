@@ -242,6 +242,15 @@ impl SolidConfig {
         if let Some(dt) = it.time_step {
             positive("integrator.time_step", dt)?;
         }
+        if it.max_break_rounds == Some(0) {
+            return Err(ConfigError::new(
+                "integrator.max_break_rounds",
+                "must be at least 1",
+            ));
+        }
+        if let Some(t) = it.break_tolerance {
+            positive("integrator.break_tolerance", t)?;
+        }
         if let Some(t) = it.tolerance {
             positive("integrator.tolerance", t)?;
         }

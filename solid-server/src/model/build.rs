@@ -506,12 +506,15 @@ impl SolidModel {
             kind: it.kind,
             adr_max_iterations: it.max_iterations.unwrap_or(100_000),
             adr_tolerance: it.tolerance.unwrap_or(1.0e-6),
+            adr_break_tolerance: it.break_tolerance,
+            adr_max_break_rounds: it.max_break_rounds,
             dynamic_below: it.dynamic_below,
             qoi,
             dt_estimate,
             dt_stable,
             correction,
             derived,
+            fluid_in_cracks: cfg.model.fluid_in_cracks,
         };
         let state = SolidState {
             displacement: u,

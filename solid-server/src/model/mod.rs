@@ -97,6 +97,10 @@ pub(crate) struct Params {
     pub kind: IntegratorKind,
     pub adr_max_iterations: u32,
     pub adr_tolerance: f64,
+    /// ADR: the tolerance of the rounds that still break bonds (`integrator.break_tolerance`).
+    pub adr_break_tolerance: Option<f64>,
+    /// ADR: the most rounds that break bonds per window (`integrator.max_break_rounds`).
+    pub adr_max_break_rounds: Option<u32>,
     /// ADR: windows shorter than this (s) switch the model to Verlet for good.
     pub dynamic_below: Option<f64>,
     /// The configured `[[qoi]]`, resolved on the particles.
@@ -108,6 +112,9 @@ pub(crate) struct Params {
     /// The frozen position-aware weights (`correction = "position_aware"`), or `None`
     /// for plain LPS.
     pub correction: Option<crate::correction::PositionAware>,
+    /// `model.fluid_in_cracks`: the pore pressure acts across broken bonds
+    /// ([`crate::crack_pressure`]).
+    pub fluid_in_cracks: bool,
 }
 
 /// Scratch of the force passes, rebuilt from the state on demand.
@@ -421,8 +428,28 @@ impl SolidModel {
             &mut f,
         );
         self.state.force = f;
+        self.add_crack_pressure();
         self.apply_plates();
         self.state.force_current = true;
+    }
+
+    /// With `model.fluid_in_cracks`, the broken bonds' share of the pore pressure
+    /// ([`crate::crack_pressure`]) added to the force density.
+    fn add_crack_pressure(&mut self) {
+        let p = &self.params;
+        if !p.fluid_in_cracks || self.state.pore_pressure.iter().all(|&x| x == 0.0) {
+            return;
+        }
+        crate::crack_pressure::add_crack_pressure(
+            p.dim,
+            &p.positions,
+            &p.volumes,
+            &p.m,
+            p.weight,
+            &self.bonds,
+            &self.state.pore_pressure,
+            &mut self.state.force,
+        );
     }
 
     /// The rigid plates' share of the force density ([`crate::plate::apply`] with the
@@ -457,6 +484,7 @@ impl SolidModel {
             self.params.body.as_deref(),
             &mut self.state.force,
         );
+        self.add_crack_pressure();
         self.apply_plates();
         broke
     }
@@ -758,6 +786,9 @@ impl SolidModel {
             constraints: &mut self.params.constraints,
             max_iterations: self.params.adr_max_iterations,
             tolerance: self.params.adr_tolerance,
+            break_tolerance: self.params.adr_break_tolerance,
+            max_break_rounds: self.params.adr_max_break_rounds,
+            fluid_in_cracks: self.params.fluid_in_cracks,
             correction: self.params.correction.as_ref().map(|c| &c.weights),
             stiffness_ratio: self
                 .params
@@ -802,6 +833,12 @@ pub(crate) struct ModelParts<'a> {
     pub constraints: &'a mut Constraints,
     pub max_iterations: u32,
     pub tolerance: f64,
+    /// ADR: the tolerance of the rounds that still break bonds.
+    pub break_tolerance: Option<f64>,
+    /// ADR: the most rounds that break bonds per window.
+    pub max_break_rounds: Option<u32>,
+    /// `model.fluid_in_cracks`.
+    pub fluid_in_cracks: bool,
     /// The kernels' [`Ctx::correction`].
     pub correction: Option<&'a crate::kernel::WeightTable>,
     /// Per-particle stiffness ratio of the correction (scales the ADR density), or

@@ -387,4 +387,46 @@ correction = "none"
         assert!(m.dilatation().iter().all(|&t| t == 0.0));
         assert_eq!(m.record_fields()[3].values, fresh);
     }
+
+    #[test]
+    fn the_water_in_a_crack_pushes_its_faces_apart_only_with_fluid_in_cracks() {
+        // The 16 mm square cut along y = 8 mm, undeformed, every particle at the pore
+        // pressure p. The force densities of the intact bonds are pairwise equal and
+        // opposite, so the half above the cut feels no net force from them: the pressure
+        // in the crack does not load its faces. With `fluid_in_cracks` the broken bonds
+        // carry the fluid's −p, and the upper half is pushed up by about p × 16 mm (the
+        // bonds across a line carry the stress −p I exactly on an unbounded lattice), for
+        // plain and position-aware LPS alike.
+        use crate::config::Correction;
+        let p = 3.0e6;
+        for correction in [Correction::None, Correction::PositionAware] {
+            for fluid in [false, true] {
+                let mut cfg = body(2, 16, &[[0.0; 3]; 3], "none");
+                cfg.initial = None;
+                cfg.model.correction = correction;
+                cfg.model.fluid_in_cracks = fluid;
+                cfg.notch = vec![NotchConfig {
+                    from: [0.0, 8.0e-3],
+                    to: [16.0e-3, 8.0e-3],
+                }];
+                let mut m = model(&cfg).expect("model");
+                let n = m.num_particles();
+                m.set_pore_pressure(&vec![p; n]).unwrap();
+                m.evaluate_forces();
+                let (x, v, f) = (m.positions(), m.volumes(), m.force_density());
+                let up: f64 = (0..n)
+                    .filter(|&i| x[2 * i + 1] > 8.0e-3)
+                    .map(|i| f[2 * i + 1] * v[i])
+                    .sum();
+                let push = p * 16.0e-3;
+                if fluid {
+                    // Exact across the interior; the square's side faces (smaller m)
+                    // change the ends a little.
+                    assert!((up / push - 1.0).abs() < 0.05, "{correction:?}: {up} N/m");
+                } else {
+                    assert!(up.abs() < 1e-9 * push, "{correction:?}: {up} N/m");
+                }
+            }
+        }
+    }
 }
