@@ -57,6 +57,14 @@ pub fn add_crack_pressure(
             if bonds.lanes_with_broken_bonds(i / LANES) & (1 << (i % LANES)) == 0 {
                 return;
             }
+            // A particle with no intact bond left is debris in the water: its pressure
+            // would push it about with nothing to hold it (the static problem would have
+            // no solution), so it gets none. Its neighbours' faces still get theirs.
+            let mut intact = false;
+            bonds.for_each(i, |b| intact |= b.intact);
+            if !intact {
+                return;
+            }
             let ai = a(i);
             let mut acc = [0.0f64; 3];
             bonds.for_each(i, |b| {
