@@ -577,6 +577,34 @@ pub(crate) fn adr_load_step(
     let fixed = p.constraints.mask(ndof);
     // Fictitious density from the bond-based equivalent stiffness (Kilic–Madenci).
     let bonds = &*p.bonds;
+    // With `fluid_in_cracks`, the density follows the intact bonds (at least 1 % of the
+    // whole family's): a particle a crack has nearly cut free is soft, and a density
+    // from its whole family would relax it orders of magnitude slower than the rest.
+    let intact_only = p.fluid_in_cracks;
+    let stiff_of = |intact: bool| {
+        bond_stiffness_sum(
+            bonds.num_particles(),
+            |i, f| {
+                bonds.for_each(i, |b| {
+                    if b.intact || !intact {
+                        f(b.j, b.r0)
+                    }
+                })
+            },
+            p.volumes,
+            |i| {
+                let mat = &p.materials[p.block_ids[i] as usize];
+                let scale = p.stiffness_ratio.map_or(1.0, |r| r[i]);
+                scale
+                    * if dim == 3 {
+                        micromodulus_3d(mat.kappa + mat.mu, p.weight.horizon)
+                    } else {
+                        micromodulus_2d(mat.kappa + mat.mu, p.weight.horizon)
+                    }
+            },
+        )
+    };
+    let stiff_intact = intact_only.then(|| stiff_of(true));
     let stiff = bond_stiffness_sum(
         bonds.num_particles(),
         |i, f| bonds.for_each(i, |b| f(b.j, b.r0)),
@@ -593,6 +621,10 @@ pub(crate) fn adr_load_step(
                 }
         },
     );
+    let stiff = match stiff_intact {
+        Some(si) => si.iter().zip(&stiff).map(|(a, b)| a.max(0.01 * b)).collect(),
+        None => stiff,
+    };
     let lam = fictitious_density_lps(&stiff, dim);
     drop(stiff);
     let settings = AdrSettings {
@@ -646,9 +678,28 @@ pub(crate) fn adr_load_step(
     let mut last = None;
     let mut u_soa = Soa::default();
     let mut settled = false;
+    // Rounds that may still break bonds relax to `coarse` only; the one that broke none is
+    // relaxed on to the tolerance (`fine`) and checked again.
+    let coarse = p.break_tolerance.filter(|&t| t > settings.tolerance);
+    let mut fine = coarse.is_none();
+    // After `max_break_rounds` rounds that broke bonds, one more round relaxes with the
+    // bonds as they are and breaks none: the bonds still beyond their critical stretch
+    // break in the next window, after the flow has seen this one's crack.
+    let (cap, mut breaking_rounds, mut closing) = (p.max_break_rounds, 0u32, false);
+    let crack_pressure = p.fluid_in_cracks && p.pressure.iter().any(|&x| x != 0.0);
     for _ in 0..MAX_BREAK_ROUNDS {
         let bonds = &*p.bonds;
-        let (pressure, dtemp, body) = (p.pressure, p.dtemp, p.body);
+        let (pressure, dtemp) = (p.pressure, p.dtemp);
+        // The water's push on the faces of the cracks of this round (a constant load while
+        // the round relaxes: the bonds it acts across are fixed until the round breaks more).
+        let round_body = crack_pressure.then(|| {
+            let mut b = p.body.map_or_else(|| vec![0.0; ndof], <[f64]>::to_vec);
+            crate::crack_pressure::add_crack_pressure(
+                dim, p.positions, p.volumes, p.m, p.weight, bonds, pressure, &mut b,
+            );
+            b
+        });
+        let body = round_body.as_deref().or(p.body);
         let (plates, load_time, lam) = (p.plates, p.load_time, &lam);
         let mut force = |uu: &[f64], f: &mut [f64]| {
             u_soa.assign(dim, uu);
@@ -657,6 +708,9 @@ pub(crate) fn adr_load_step(
             crate::plate::apply(plates, dim, load_time, c.volumes, |dof| lam[dof], f);
         };
         let mut round_settings = settings;
+        if let (false, Some(t)) = (fine, coarse) {
+            round_settings.tolerance = t;
+        }
         if let Some(load) = load_scale {
             let mut f0 = vec![0.0; ndof];
             force(&u, &mut f0);
@@ -665,11 +719,24 @@ pub(crate) fn adr_load_step(
         let report = relax(&mut u, &mut v, lam, &fixed, &round_settings, &mut force);
         iterations += report.iterations as u64;
         last = Some(report);
+        if closing {
+            settled = true;
+            break;
+        }
         let broke = kernel::break_only(&c, p.bonds, &u, p.sc, p.rule);
         directed += broke;
         if broke == 0 {
-            settled = true;
-            break;
+            if fine {
+                settled = true;
+                break;
+            }
+            fine = true;
+        } else {
+            fine = coarse.is_none();
+            breaking_rounds += 1;
+            if cap.is_some_and(|c| breaking_rounds >= c) {
+                (closing, fine) = (true, true);
+            }
         }
     }
     *p.u = u;
