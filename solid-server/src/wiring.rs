@@ -622,7 +622,11 @@ pub(crate) fn adr_load_step(
         },
     );
     let stiff = match stiff_intact {
-        Some(si) => si.iter().zip(&stiff).map(|(a, b)| a.max(0.01 * b)).collect(),
+        Some(si) => si
+            .iter()
+            .zip(&stiff)
+            .map(|(a, b)| a.max(0.01 * b))
+            .collect(),
         None => stiff,
     };
     let lam = fictitious_density_lps(&stiff, dim);
@@ -695,7 +699,14 @@ pub(crate) fn adr_load_step(
         let round_body = crack_pressure.then(|| {
             let mut b = p.body.map_or_else(|| vec![0.0; ndof], <[f64]>::to_vec);
             crate::crack_pressure::add_crack_pressure(
-                dim, p.positions, p.volumes, p.m, p.weight, bonds, pressure, &mut b,
+                dim,
+                p.positions,
+                p.volumes,
+                p.m,
+                p.weight,
+                bonds,
+                pressure,
+                &mut b,
             );
             b
         });
