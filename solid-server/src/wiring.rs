@@ -580,13 +580,13 @@ pub(crate) fn adr_load_step(
     // With `fluid_in_cracks`, the density follows the intact bonds (at least 1 % of the
     // whole family's): a particle a crack has nearly cut free is soft, and a density
     // from its whole family would relax it orders of magnitude slower than the rest.
-    let intact_only = p.fluid_in_cracks;
-    let stiff_of = |intact: bool| {
+    // The position-aware correction stiffens thin features (correction::stable).
+    let stiff_of = |intact_only: bool| {
         bond_stiffness_sum(
             bonds.num_particles(),
             |i, f| {
                 bonds.for_each(i, |b| {
-                    if b.intact || !intact {
+                    if b.intact || !intact_only {
                         f(b.j, b.r0)
                     }
                 })
@@ -604,23 +604,8 @@ pub(crate) fn adr_load_step(
             },
         )
     };
-    let stiff_intact = intact_only.then(|| stiff_of(true));
-    let stiff = bond_stiffness_sum(
-        bonds.num_particles(),
-        |i, f| bonds.for_each(i, |b| f(b.j, b.r0)),
-        p.volumes,
-        |i| {
-            let mat = &p.materials[p.block_ids[i] as usize];
-            // The position-aware correction stiffens thin features (correction::stable).
-            let scale = p.stiffness_ratio.map_or(1.0, |r| r[i]);
-            scale
-                * if dim == 3 {
-                    micromodulus_3d(mat.kappa + mat.mu, p.weight.horizon)
-                } else {
-                    micromodulus_2d(mat.kappa + mat.mu, p.weight.horizon)
-                }
-        },
-    );
+    let stiff_intact = p.fluid_in_cracks.then(|| stiff_of(true));
+    let stiff = stiff_of(false);
     let stiff = match stiff_intact {
         Some(si) => si
             .iter()
