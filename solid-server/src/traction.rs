@@ -339,8 +339,7 @@ fn term(
                 .map(|i| i as u32)
                 .collect();
             let total: f64 = particles.iter().map(|&i| vol[i as usize]).sum();
-            if particles.is_empty() || total.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
-            {
+            if particles.is_empty() {
                 return Err(ConfigError::new(
                     key("pore_pressure_of"),
                     "selects no particle (its mean pore pressure would be undefined)",
@@ -368,49 +367,21 @@ fn term(
                 "`surface_layer` needs a lattice (its layer is one lattice spacing thick)",
             ));
         };
-        let (mut particles, mut unit) = (Vec::new(), Vec::new());
-        for (&i, (m, s)) in sel.iter().zip(&moments) {
+        let divisor = |m: &[f64], s: f64| {
             let norm = m.iter().map(|v| v * v).sum::<f64>().sqrt();
-            if norm > MOMENT_REL_TOL * s {
-                particles.push(i as u32);
-                unit.extend(m.iter().map(|v| v / (norm * a)));
-            }
-        }
-        if particles.is_empty() {
-            return Err(no_surface(&key, b, sel));
-        }
-        return Ok(LoadTerm {
-            boundary: bi,
-            magnitude,
-            particles,
-            unit,
-            normal: None,
-            thickness: Some(a),
-        });
+            (norm > MOMENT_REL_TOL * s).then_some(norm * a)
+        };
+        return per_particle_term(bi, magnitude, sel, &moments, divisor, Some(a))
+            .ok_or_else(|| no_surface(&key, b, sel));
     }
     if b.kind == BoundaryKind::Pressure && b.normal.unwrap_or_default() == LoadNormal::Particle {
         let c = match site.spacing {
             Some(_) => moment_constant(dim, site.horizon, site.spacing),
             None => largest_second_moment(site) / (2.0 * dim as f64),
         };
-        let (mut particles, mut unit) = (Vec::new(), Vec::new());
-        for (&i, (m, _)) in sel.iter().zip(&moments) {
-            if m.iter().any(|v| *v != 0.0) {
-                particles.push(i as u32);
-                unit.extend(m.iter().map(|v| v / c));
-            }
-        }
-        if particles.is_empty() {
-            return Err(no_surface(&key, b, sel));
-        }
-        return Ok(LoadTerm {
-            boundary: bi,
-            magnitude,
-            particles,
-            unit,
-            normal: None,
-            thickness: None,
-        });
+        let divisor = |m: &[f64], _: f64| m.iter().any(|v| *v != 0.0).then_some(c);
+        return per_particle_term(bi, magnitude, sel, &moments, divisor, None)
+            .ok_or_else(|| no_surface(&key, b, sel));
     }
     // Layer scheme: the set's outward normal and thickness.
     let mut n = vec![0.0; dim];
@@ -488,6 +459,34 @@ fn term(
         unit: sel.iter().flat_map(|_| per_unit.iter().copied()).collect(),
         normal: Some(n),
         thickness: Some(thickness),
+    })
+}
+
+/// A load term with a direction per particle: each particle of `sel` for which `divisor`
+/// (of its first moment `m` and that moment's scale `s`) gives a value d carries `m / d`;
+/// `None` when no particle does.
+fn per_particle_term(
+    boundary: usize,
+    magnitude: Magnitude,
+    sel: &[usize],
+    moments: &[(Vec<f64>, f64)],
+    divisor: impl Fn(&[f64], f64) -> Option<f64>,
+    thickness: Option<f64>,
+) -> Option<LoadTerm> {
+    let (mut particles, mut unit) = (Vec::new(), Vec::new());
+    for (&i, (m, s)) in sel.iter().zip(moments) {
+        if let Some(d) = divisor(m, *s) {
+            particles.push(i as u32);
+            unit.extend(m.iter().map(|v| v / d));
+        }
+    }
+    (!particles.is_empty()).then_some(LoadTerm {
+        boundary,
+        magnitude,
+        particles,
+        unit,
+        normal: None,
+        thickness,
     })
 }
 
