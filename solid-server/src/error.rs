@@ -57,9 +57,12 @@ pub enum SolidError {
         /// Stable step, s.
         dt_stable: f64,
     },
-    /// An ADR load step did not reach the tolerance within `max_iterations`.
-    #[error("ADR did not converge: {iterations} iterations, relative residual {residual:e}")]
+    /// A quasi-static load step (ADR or Newton) did not reach the tolerance within
+    /// `max_iterations`.
+    #[error("{solver} did not converge: {iterations} iterations, relative residual {residual:e}")]
     NotConverged {
+        /// `"ADR"` or `"Newton"`.
+        solver: &'static str,
         /// Iterations used.
         iterations: u64,
         /// Relative residual reached.
@@ -72,6 +75,9 @@ pub enum SolidError {
         /// Rounds done.
         rounds: usize,
     },
+    /// Newton's linear solve failed (the linearised stiffness is not positive definite).
+    #[error(transparent)]
+    Newton(#[from] crate::newton::NewtonError),
     /// [`crate::SolidModel::restore`]: the bytes are not a snapshot (garbage, truncated,
     /// or trailing bytes).
     #[error("snapshot cannot be decoded: {0}")]

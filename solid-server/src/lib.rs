@@ -50,6 +50,7 @@ pub mod integrator;
 pub mod lattice;
 pub mod lps;
 pub mod model;
+pub mod newton;
 pub mod plate;
 pub mod random_field;
 pub mod traction;

@@ -21,6 +21,7 @@ mod fracture;
 mod influence;
 mod loads;
 mod mesh_particles;
+mod newton;
 mod plates;
 mod probes;
 mod traction;

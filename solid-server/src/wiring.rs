@@ -571,8 +571,28 @@ pub(crate) fn adr_load_step(
 ) -> Result<SolidStepStats, SolidError> {
     m.set_load_time(t_end);
     let p = m.parts_mut();
+    let p_is_newton = p.newton.is_some();
     let dim = p.dim;
     let ndof = p.u.len();
+    // `lagged_breaking`: the bonds the last window's state (before this window's
+    // prescribed displacements move) stretched beyond their critical stretch break now;
+    // the window then relaxes once with the bonds as they are.
+    let lagged = if p.lagged_breaking {
+        let c = Ctx {
+            dim,
+            positions: p.positions,
+            positions_soa: p.positions_soa,
+            volumes: p.volumes,
+            block: p.block_ids,
+            weight: p.weight,
+            materials: p.materials,
+            m: p.m,
+            correction: p.correction,
+        };
+        kernel::break_only(&c, p.bonds, p.u, p.sc, p.rule)
+    } else {
+        0
+    };
     p.constraints.apply(t_end, p.u, p.v);
     let fixed = p.constraints.mask(ndof);
     // Fictitious density from the bond-based equivalent stiffness (Kilic–Madenci).
@@ -676,6 +696,15 @@ pub(crate) fn adr_load_step(
     // break in the next window, after the flow has seen this one's crack.
     let (cap, mut breaking_rounds, mut closing) = (p.max_break_rounds, 0u32, false);
     let crack_pressure = p.fluid_in_cracks && p.pressure.iter().any(|&x| x != 0.0);
+    if p.lagged_breaking {
+        directed += lagged;
+        (closing, fine) = (true, true);
+    }
+    let mut newton = p.newton.map(|cache| {
+        &mut *cache
+            .0
+            .get_or_insert_with(|| crate::newton::NewtonSolver::new(p.bonds, dim))
+    });
     for _ in 0..MAX_BREAK_ROUNDS {
         let bonds = &*p.bonds;
         let (pressure, dtemp) = (p.pressure, p.dtemp);
@@ -712,7 +741,42 @@ pub(crate) fn adr_load_step(
             force(&u, &mut f0);
             round_settings.force_scale = Some(load.max(free_norm(&f0, &fixed)));
         }
-        let report = relax(&mut u, &mut v, lam, &fixed, &round_settings, &mut force);
+        let report = match newton.as_deref_mut() {
+            Some(solver) => {
+                let has_bond: Vec<bool> = (0..bonds.num_particles())
+                    .map(|i| {
+                        let mut any = false;
+                        bonds.for_each(i, |b| any |= b.intact);
+                        any
+                    })
+                    .collect();
+                let settings = crate::newton::NewtonSettings {
+                    max_iterations: round_settings.max_iterations,
+                    tolerance: round_settings.tolerance,
+                    force_scale: round_settings.force_scale,
+                };
+                let r = match solver.solve(
+                    &mut u,
+                    &fixed,
+                    &has_bond,
+                    bonds.intact_masks(),
+                    &settings,
+                    &mut force,
+                ) {
+                    Ok(r) => r,
+                    Err(e) => {
+                        *p.u = u;
+                        return Err(e.into());
+                    }
+                };
+                crate::adr::AdrReport {
+                    iterations: r.iterations,
+                    residual: r.residual,
+                    converged: r.converged,
+                }
+            }
+            None => relax(&mut u, &mut v, lam, &fixed, &round_settings, &mut force),
+        };
         iterations += report.iterations as u64;
         last = Some(report);
         if closing {
@@ -743,6 +807,7 @@ pub(crate) fn adr_load_step(
     m.evaluate_forces();
     if !report.converged {
         return Err(SolidError::NotConverged {
+            solver: if p_is_newton { "Newton" } else { "ADR" },
             iterations,
             residual: report.residual,
         });

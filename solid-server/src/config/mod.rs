@@ -299,13 +299,16 @@ pub enum IntegratorKind {
     Verlet,
     /// Adaptive dynamic relaxation: each window is one quasi-static load step.
     Adr,
+    /// Newton's method with a sparse direct solve ([`crate::newton`]): each window is one
+    /// quasi-static load step, as with ADR.
+    Newton,
 }
 
 /// Time integration settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct IntegratorConfig {
-    /// `"verlet"` (default) or `"adr"`.
+    /// `"verlet"` (default), `"adr"` or `"newton"`.
     #[serde(default)]
     pub kind: IntegratorKind,
     /// Verlet: fraction of the estimated stable step used when `time_step` is not given,
@@ -348,6 +351,13 @@ pub struct IntegratorConfig {
     /// such as a burst the adaptive windows resolve, is followed in time. Absent: never.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dynamic_below: Option<f64>,
+    /// ADR and Newton: break at the window's start the bonds beyond their critical stretch
+    /// in the state the last window ended in, then relax with the bonds as they are (no
+    /// breaking rounds). A window's result is then a smooth function of its loads, as an
+    /// implicit coupling iteration needs, and a crack advances one front of bonds per
+    /// window, one window behind the loads. Default false.
+    #[serde(default)]
+    pub lagged_breaking: bool,
 }
 
 fn default_safety() -> f64 {
@@ -366,6 +376,7 @@ impl Default for IntegratorConfig {
             break_tolerance: None,
             max_break_rounds: None,
             dynamic_below: None,
+            lagged_breaking: false,
         }
     }
 }

@@ -262,10 +262,24 @@ impl SolidConfig {
         }
         if let Some(w) = it.dynamic_below {
             positive("integrator.dynamic_below", w)?;
-            if it.kind != IntegratorKind::Adr {
+            if it.kind == IntegratorKind::Verlet {
                 return Err(ConfigError::new(
                     "integrator.dynamic_below",
-                    "switches ADR to dynamics: only with `kind = \"adr\"`",
+                    "switches quasi-static load steps to dynamics: only with `kind = \"adr\"` or `\"newton\"`",
+                ));
+            }
+        }
+        if it.lagged_breaking {
+            if it.kind == IntegratorKind::Verlet {
+                return Err(ConfigError::new(
+                    "integrator.lagged_breaking",
+                    "is for quasi-static load steps: only with `kind = \"adr\"` or `\"newton\"`",
+                ));
+            }
+            if it.max_break_rounds.is_some() || it.break_tolerance.is_some() {
+                return Err(ConfigError::new(
+                    "integrator.lagged_breaking",
+                    "breaks once at the window's start: `max_break_rounds` and `break_tolerance` do not apply",
                 ));
             }
         }

@@ -103,6 +103,8 @@ pub(crate) struct Params {
     pub adr_max_break_rounds: Option<u32>,
     /// ADR: windows shorter than this (s) switch the model to Verlet for good.
     pub dynamic_below: Option<f64>,
+    /// `integrator.lagged_breaking`: break at the window's start, then relax once.
+    pub lagged_breaking: bool,
     /// The configured `[[qoi]]`, resolved on the particles.
     pub qoi: Vec<crate::wiring::QoiPlan>,
     /// Raw stable-step estimate (no safety factor), s.
@@ -124,6 +126,19 @@ struct Caches {
     u_soa: Soa,
     theta: Vec<f64>,
     coef: Vec<[f64; 2]>,
+    /// `integrator.kind = "newton"`: pattern, colouring and the factor of the last bond
+    /// state, built on the first load step.
+    newton: NewtonCache,
+}
+
+/// The Newton solver as a cache: a clone starts without it (it is rebuilt on demand).
+#[derive(Debug, Default)]
+pub(crate) struct NewtonCache(pub Option<crate::newton::NewtonSolver>);
+
+impl Clone for NewtonCache {
+    fn clone(&self) -> Self {
+        NewtonCache(None)
+    }
 }
 
 impl Caches {
@@ -132,6 +147,7 @@ impl Caches {
             u_soa: Soa::default(),
             theta: vec![0.0; n],
             coef: vec![[0.0; 2]; n],
+            newton: NewtonCache::default(),
         }
     }
 
@@ -543,7 +559,7 @@ impl SolidModel {
         if window == 0.0 {
             return Ok(SolidStepStats::default());
         }
-        if self.params.kind == IntegratorKind::Adr && !self.state.dynamic {
+        if self.params.kind != IntegratorKind::Verlet && !self.state.dynamic {
             if !self.params.dynamic_below.is_some_and(|w| window < w) {
                 return crate::wiring::adr_load_step(self, t_start, t_end);
             }
@@ -793,6 +809,8 @@ impl SolidModel {
             tolerance: self.params.adr_tolerance,
             break_tolerance: self.params.adr_break_tolerance,
             max_break_rounds: self.params.adr_max_break_rounds,
+            lagged_breaking: self.params.lagged_breaking,
+            newton: (self.params.kind == IntegratorKind::Newton).then_some(&mut self.cache.newton),
             fluid_in_cracks: self.params.fluid_in_cracks,
             correction: self.params.correction.as_ref().map(|c| &c.weights),
             stiffness_ratio: self
@@ -842,6 +860,10 @@ pub(crate) struct ModelParts<'a> {
     pub break_tolerance: Option<f64>,
     /// ADR: the most rounds that break bonds per window.
     pub max_break_rounds: Option<u32>,
+    /// `integrator.lagged_breaking`.
+    pub lagged_breaking: bool,
+    /// `kind = "newton"`: the solver's cache (`None` for ADR).
+    pub newton: Option<&'a mut NewtonCache>,
     /// `model.fluid_in_cracks`.
     pub fluid_in_cracks: bool,
     /// The kernels' [`Ctx::correction`].

@@ -1,0 +1,555 @@
+//! Quasi-static equilibrium by Newton's method with a sparse direct solve
+//! (`integrator.kind = "newton"`): the alternative to ADR ([`crate::adr`]) for a load step
+//! whose cracks leave particles nearly cut free, where the relaxation's convergence
+//! collapses with the softest mode.
+//!
+//! The static problem is `F(u) = f_int(u) + f_ext = 0` over the free dofs. Its Jacobian
+//! `J = ∂F/∂u` is assembled by forward differences of the force pass itself, one
+//! evaluation per colour and component: columns whose rows do not overlap share a
+//! perturbation (distance-2 colouring of the two-bond pattern, as PETSc's `MatFDColoring`
+//! and ColPack do). A particle's force depends on the displacements of the particles within
+//! two bonds of it (its family and, through their dilatations, theirs), so that is the
+//! pattern. The same code thus serves every force model (plain or position-aware LPS, any
+//! influence function) without a hand-written tangent.
+//!
+//! `A = −(J + Jᵀ)/2` (symmetric positive definite for a stable solid; LPS derives from an
+//! energy, so J is symmetric up to the finite differences) is factorised once per bond
+//! state by faer's sparse Cholesky (AMD ordering, symbolic analysis once per pattern,
+//! sequential, so the numbers do not depend on the thread count). The iteration
+//! `u ← u + A⁻¹ F(u)` is Newton's method while the bonds stay as they were when A was
+//! built, and the modified Newton method (still convergent, more slowly) for the small
+//! geometric nonlinearity of the bond stretch.
+//!
+//! A free dof whose particle has no intact bond is held where it is (its row and column
+//! are decoupled): a piece cut out entirely has no static equilibrium.
+//!
+//! This module is pure numerics over a force callback; [`crate::wiring`] connects it to the
+//! model.
+
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::linalg::cholesky::llt::factor::LltRegularization;
+use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, LltRef, SymbolicCholesky};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
+use faer::{Conj, MatMut, Par, Side};
+
+use crate::bond_list::BondList;
+
+/// Settings of [`NewtonSolver::solve`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NewtonSettings {
+    /// Most Newton updates.
+    pub max_iterations: usize,
+    /// Relative residual ‖F‖₂ / S over the free dofs at which to stop.
+    pub tolerance: f64,
+    /// The force scale S; `None`: ‖F(u⁰)‖₂ of the call's start.
+    pub force_scale: Option<f64>,
+}
+
+/// Outcome of [`NewtonSolver::solve`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NewtonReport {
+    /// Newton updates performed.
+    pub iterations: usize,
+    /// Relative residual at the returned `u`.
+    pub residual: f64,
+    /// Whether `residual ≤ tolerance`.
+    pub converged: bool,
+    /// Whether this call assembled and factorised a new Jacobian.
+    pub factorised: bool,
+}
+
+/// The linear solve failed (faer's message as text).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("Newton's linear solve, {stage}: {message}")]
+pub struct NewtonError {
+    /// `"symbolic factorisation"` or `"numeric factorisation"`.
+    pub stage: &'static str,
+    /// faer's message.
+    pub message: String,
+}
+
+/// Per particle, the sorted particles within two bonds of it (itself included), over every
+/// bond present (broken ones too, so the pattern never changes).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TwoBondPattern {
+    offsets: Vec<usize>,
+    neighbours: Vec<u32>,
+}
+
+impl TwoBondPattern {
+    pub fn new(bonds: &BondList) -> TwoBondPattern {
+        let n = bonds.num_particles();
+        let mut family: Vec<Vec<u32>> = vec![Vec::new(); n];
+        for (i, f) in family.iter_mut().enumerate() {
+            bonds.for_each(i, |b| f.push(b.j as u32));
+        }
+        let mut mark = vec![u32::MAX; n];
+        let mut offsets = Vec::with_capacity(n + 1);
+        let mut neighbours = Vec::new();
+        offsets.push(0);
+        for i in 0..n {
+            let start = neighbours.len();
+            let mut visit = |k: u32, out: &mut Vec<u32>| {
+                if mark[k as usize] != i as u32 {
+                    mark[k as usize] = i as u32;
+                    out.push(k);
+                }
+            };
+            visit(i as u32, &mut neighbours);
+            for &j in &family[i] {
+                visit(j, &mut neighbours);
+                for &k in &family[j as usize] {
+                    visit(k, &mut neighbours);
+                }
+            }
+            neighbours[start..].sort_unstable();
+            offsets.push(neighbours.len());
+        }
+        TwoBondPattern {
+            offsets,
+            neighbours,
+        }
+    }
+
+    pub fn num_particles(&self) -> usize {
+        self.offsets.len() - 1
+    }
+
+    /// The particles within two bonds of `i`, sorted.
+    pub fn of(&self, i: usize) -> &[u32] {
+        &self.neighbours[self.offsets[i]..self.offsets[i + 1]]
+    }
+
+    /// Position of `j` in [`Self::of`]`(i)`.
+    fn slot(&self, i: usize, j: usize) -> Option<usize> {
+        self.of(i).binary_search(&(j as u32)).ok()
+    }
+
+    /// Greedy distance-2 colouring: particles of one colour share no row of the pattern,
+    /// so one perturbation per colour (and component) gives all their columns. In index
+    /// order, so deterministic. Returns (colour of each particle, number of colours).
+    pub fn colouring(&self) -> (Vec<u32>, u32) {
+        let n = self.num_particles();
+        let mut colour = vec![u32::MAX; n];
+        let mut forbidden: Vec<usize> = Vec::new();
+        let mut ncolours = 0u32;
+        for j in 0..n {
+            for &i in self.of(j) {
+                for &k in self.of(i as usize) {
+                    let c = colour[k as usize];
+                    if c != u32::MAX {
+                        if forbidden.len() <= c as usize {
+                            forbidden.resize(c as usize + 1, usize::MAX);
+                        }
+                        forbidden[c as usize] = j;
+                    }
+                }
+            }
+            let c = (0..)
+                .find(|&c| forbidden.get(c).is_none_or(|&f| f != j))
+                .expect("a colour");
+            colour[j] = c as u32;
+            ncolours = ncolours.max(c as u32 + 1);
+        }
+        (colour, ncolours)
+    }
+}
+
+/// The factorised Jacobian of one bond state and what builds it again; a cache (cloning a
+/// model drops the factor, which the next solve rebuilds).
+pub struct NewtonSolver {
+    dim: usize,
+    /// The finite-difference step's floor, m: 1e-6 of the shortest bond.
+    step: f64,
+    pattern: TwoBondPattern,
+    colour: Vec<u32>,
+    ncolours: u32,
+    /// The fixed-dof mask the symbolic analysis is for.
+    fixed: Vec<bool>,
+    /// Lower-triangular CSC pattern over all dofs (fixed ones decoupled, unit diagonal).
+    lower: Option<SymbolicSparseColMat<usize>>,
+    symbolic: Option<SymbolicCholesky<usize>>,
+    l_values: Vec<f64>,
+    stack: MemBuffer,
+    /// The bond state (intact masks) the factor is of.
+    key: Option<(Vec<u8>, Vec<u8>)>,
+}
+
+impl std::fmt::Debug for NewtonSolver {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("NewtonSolver")
+            .field("dofs", &self.fixed.len())
+            .field("colours", &self.ncolours)
+            .field("nnz_l", &self.l_values.len())
+            .field("factorised", &self.key.is_some())
+            .finish()
+    }
+}
+
+fn free_norm(f: &[f64], fixed: &[bool]) -> f64 {
+    f.iter()
+        .zip(fixed)
+        .filter(|(_, &fx)| !fx)
+        .map(|(x, _)| x * x)
+        .sum::<f64>()
+        .sqrt()
+}
+
+impl NewtonSolver {
+    /// Pattern and colouring of `bonds` (every bond present) for `dim` components.
+    pub fn new(bonds: &BondList, dim: usize) -> NewtonSolver {
+        let pattern = TwoBondPattern::new(bonds);
+        let (colour, ncolours) = pattern.colouring();
+        let mut shortest = f64::INFINITY;
+        for i in 0..bonds.num_particles() {
+            bonds.for_each(i, |b| shortest = shortest.min(b.r0));
+        }
+        NewtonSolver {
+            dim,
+            step: if shortest.is_finite() {
+                1e-6 * shortest
+            } else {
+                1e-9
+            },
+            pattern,
+            colour,
+            ncolours,
+            fixed: Vec::new(),
+            lower: None,
+            symbolic: None,
+            l_values: Vec::new(),
+            stack: MemBuffer::new(StackReq::EMPTY),
+            key: None,
+        }
+    }
+
+    /// Colours of the distance-2 colouring (force passes per Jacobian: this × dim).
+    pub fn colours(&self) -> u32 {
+        self.ncolours
+    }
+
+    /// The lower CSC pattern over all dofs and its symbolic Cholesky, for `fixed`.
+    fn analyse(&mut self, fixed: &[bool]) -> Result<(), NewtonError> {
+        let dim = self.dim;
+        let ndof = fixed.len();
+        let mut col_ptr = Vec::with_capacity(ndof + 1);
+        let mut row_idx = Vec::new();
+        col_ptr.push(0);
+        for c in 0..ndof {
+            let j = c / dim;
+            if fixed[c] {
+                row_idx.push(c);
+            } else {
+                for &i in self.pattern.of(j) {
+                    for e in 0..dim {
+                        let r = i as usize * dim + e;
+                        if r >= c && (r == c || !fixed[r]) {
+                            row_idx.push(r);
+                        }
+                    }
+                }
+            }
+            col_ptr.push(row_idx.len());
+        }
+        let err = |stage, e: &dyn std::fmt::Debug| NewtonError {
+            stage,
+            message: format!("{e:?}"),
+        };
+        let lower = SymbolicSparseColMat::new_checked(ndof, ndof, col_ptr, None, row_idx);
+        let symbolic = factorize_symbolic_cholesky(
+            lower.as_ref(),
+            Side::Lower,
+            Default::default(),
+            Default::default(),
+        )
+        .map_err(|e| err("symbolic factorisation", &e))?;
+        let req = StackReq::any_of(&[
+            symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
+            symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
+        ]);
+        self.stack = MemBuffer::try_new(req).map_err(|e| err("symbolic factorisation", &e))?;
+        self.l_values = vec![0.0; symbolic.len_val()];
+        self.symbolic = Some(symbolic);
+        self.lower = Some(lower);
+        self.fixed = fixed.to_vec();
+        self.key = None;
+        Ok(())
+    }
+
+    /// Assembles `A = −(J + Jᵀ)/2` at `u0` by coloured forward differences of `force` and
+    /// factorises it. `has_bond[i]`: particle i keeps an intact bond.
+    fn factorise<F: FnMut(&[f64], &mut [f64])>(
+        &mut self,
+        u0: &[f64],
+        has_bond: &[bool],
+        force: &mut F,
+    ) -> Result<(), NewtonError> {
+        let dim = self.dim;
+        let ndof = u0.len();
+        let fixed = &self.fixed;
+        // The step: 1e-6 of the shortest bond or of the largest displacement (the force
+        // pass is linear in u up to the bond stretch's geometric term, of relative size
+        // step/|ξ|; round-off stays near 1e-16 / 1e-6 of the differences).
+        let eps = self
+            .step
+            .max(1e-6 * u0.iter().fold(0.0f64, |a, x| a.max(x.abs())));
+        let mut f0 = vec![0.0; ndof];
+        force(u0, &mut f0);
+        // jac[(offset(j) + k) dim² + e dim + d] = ∂F_(i,e)/∂u_(j,d), i = pattern.of(j)[k].
+        let mut jac = vec![0.0; self.pattern.neighbours.len() * dim * dim];
+        let mut members: Vec<Vec<usize>> = vec![Vec::new(); self.ncolours as usize];
+        for (j, &c) in self.colour.iter().enumerate() {
+            members[c as usize].push(j);
+        }
+        let mut up = u0.to_vec();
+        let mut fp = vec![0.0; ndof];
+        for colour in &members {
+            for d in 0..dim {
+                let perturbed: Vec<usize> = colour
+                    .iter()
+                    .copied()
+                    .filter(|&j| !fixed[j * dim + d] && has_bond[j])
+                    .collect();
+                if perturbed.is_empty() {
+                    continue;
+                }
+                for &j in &perturbed {
+                    up[j * dim + d] += eps;
+                }
+                force(&up, &mut fp);
+                for &j in &perturbed {
+                    up[j * dim + d] = u0[j * dim + d];
+                    let base = self.pattern.offsets[j];
+                    for (k, &i) in self.pattern.of(j).iter().enumerate() {
+                        for e in 0..dim {
+                            let r = i as usize * dim + e;
+                            jac[(base + k) * dim * dim + e * dim + d] = (fp[r] - f0[r]) / eps;
+                        }
+                    }
+                }
+            }
+        }
+        // Values of the lower pattern: fixed dofs and dofs of particles without an intact
+        // bond decoupled with a diagonal of the mean diagonal's size.
+        let entry = |r: usize, c: usize| {
+            let (i, e, j, d) = (r / dim, r % dim, c / dim, c % dim);
+            let k = self.pattern.slot(j, i).expect("in the pattern");
+            jac[(self.pattern.offsets[j] + k) * dim * dim + e * dim + d]
+        };
+        let held = |dof: usize| fixed[dof] || !has_bond[dof / dim];
+        let mut diag_sum = 0.0;
+        let mut diag_count = 0usize;
+        for c in 0..ndof {
+            if !held(c) {
+                diag_sum += -entry(c, c);
+                diag_count += 1;
+            }
+        }
+        let unit = if diag_count > 0 && diag_sum > 0.0 {
+            diag_sum / diag_count as f64
+        } else {
+            1.0
+        };
+        let lower = self.lower.as_ref().expect("analysed");
+        let (col_ptr, row_idx) = (lower.col_ptr(), lower.row_idx());
+        let mut values = vec![0.0; row_idx.len()];
+        for c in 0..ndof {
+            for p in col_ptr[c]..col_ptr[c + 1] {
+                let r = row_idx[p];
+                values[p] = if held(c) || held(r) {
+                    if r == c {
+                        unit
+                    } else {
+                        0.0
+                    }
+                } else {
+                    -0.5 * (entry(r, c) + entry(c, r))
+                };
+            }
+        }
+        let symbolic = self.symbolic.as_ref().expect("analysed");
+        let a = SparseColMatRef::new(lower.as_ref(), &values);
+        symbolic
+            .factorize_numeric_llt::<f64>(
+                &mut self.l_values,
+                a,
+                Side::Lower,
+                // A pivot at round-off of the diagonal's size (a rigid-body mode nothing
+                // holds, a sliver a crack has almost cut out) is replaced by the mean
+                // diagonal: the modified Newton iteration still converges to the
+                // equilibrium of the true forces, and such a mode moves by its (small)
+                // load over a full stiffness instead of by round-off over round-off.
+                LltRegularization {
+                    dynamic_regularization_delta: unit,
+                    dynamic_regularization_epsilon: 1e-9 * unit,
+                },
+                Par::Seq,
+                MemStack::new(&mut self.stack),
+                Default::default(),
+            )
+            .map_err(|e| NewtonError {
+                stage: "numeric factorisation",
+                message: format!(
+                    "{e:?} (the linearised stiffness is not positive definite: an unstable \
+                     or unconstrained solid)"
+                ),
+            })?;
+        Ok(())
+    }
+
+    /// Solves `F(u) = 0` from `u` (in/out) over the dofs not `fixed`. `key`: the bond
+    /// state (the intact masks); a new one (or a new `fixed`) assembles and factorises the
+    /// Jacobian again. `has_bond[i]`: particle i keeps an intact bond (else it is held).
+    pub fn solve<F: FnMut(&[f64], &mut [f64])>(
+        &mut self,
+        u: &mut [f64],
+        fixed: &[bool],
+        has_bond: &[bool],
+        key: (&[u8], &[u8]),
+        settings: &NewtonSettings,
+        mut force: F,
+    ) -> Result<NewtonReport, NewtonError> {
+        let ndof = u.len();
+        assert!(
+            fixed.len() == ndof && has_bond.len() * self.dim == ndof,
+            "u and fixed need one entry per dof, has_bond one per particle"
+        );
+        assert_eq!(
+            ndof,
+            self.pattern.num_particles() * self.dim,
+            "the pattern's dofs"
+        );
+        if self.symbolic.is_none() || self.fixed != fixed {
+            self.analyse(fixed)?;
+        }
+        let dim = self.dim;
+        let held = |dof: usize| fixed[dof] || !has_bond[dof / dim];
+        let mut f = vec![0.0; ndof];
+        force(u, &mut f);
+        let f0 = free_norm(&f, fixed);
+        let scale = settings.force_scale.unwrap_or(f0);
+        let relative = |f: &[f64]| {
+            let r = (0..ndof)
+                .filter(|&d| !held(d))
+                .map(|d| f[d] * f[d])
+                .sum::<f64>()
+                .sqrt();
+            if scale > 0.0 {
+                r / scale
+            } else {
+                r
+            }
+        };
+        let mut residual = relative(&f);
+        let mut factorised = false;
+        let mut iterations = 0;
+        while residual > settings.tolerance && iterations < settings.max_iterations {
+            let current = self
+                .key
+                .as_ref()
+                .is_some_and(|(a, b)| a.as_slice() == key.0 && b.as_slice() == key.1);
+            if !current {
+                self.key = None;
+                self.factorise(u, has_bond, &mut force)?;
+                self.key = Some((key.0.to_vec(), key.1.to_vec()));
+                factorised = true;
+            }
+            let mut rhs: Vec<f64> = (0..ndof)
+                .map(|d| if held(d) { 0.0 } else { f[d] })
+                .collect();
+            let symbolic = self.symbolic.as_ref().expect("analysed");
+            let llt = LltRef::<'_, usize, f64>::new(symbolic, &self.l_values);
+            llt.solve_in_place_with_conj(
+                Conj::No,
+                MatMut::from_column_major_slice_mut(&mut rhs, ndof, 1),
+                Par::Seq,
+                MemStack::new(&mut self.stack),
+            );
+            for (d, du) in rhs.iter().enumerate() {
+                if !held(d) {
+                    u[d] += du;
+                }
+            }
+            iterations += 1;
+            force(u, &mut f);
+            residual = relative(&f);
+        }
+        Ok(NewtonReport {
+            iterations,
+            residual,
+            converged: residual <= settings.tolerance,
+            factorised,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_linear_spring_chain_is_solved_in_one_update() {
+        // The solver over a force callback (not a peridynamic model): six particles on
+        // the x axis bonded to their neighbours, springs along x, particle 0 and every y
+        // component fixed, a unit load on the last: u_k = k / stiffness.
+        let n = 6;
+        let positions: Vec<f64> = (0..n).flat_map(|k| [k as f64, 0.0]).collect();
+        let bonds = crate::bond_list::build_bond_list(2, &positions, 1.0, &|_, _| true);
+        let mut solver = NewtonSolver::new(&bonds, 2);
+        assert_eq!(
+            solver.colours(),
+            5,
+            "a chain's two-bond rows: particles four apart may share a colour"
+        );
+        let k = 10.0;
+        let force = |u: &[f64], f: &mut [f64]| {
+            f.iter_mut().for_each(|x| *x = 0.0);
+            for i in 0..n - 1 {
+                let t = k * (u[2 * (i + 1)] - u[2 * i]);
+                f[2 * i] += t;
+                f[2 * (i + 1)] -= t;
+            }
+            f[2 * (n - 1)] += 1.0;
+        };
+        let mut u = vec![0.0; 2 * n];
+        let fixed: Vec<bool> = (0..2 * n).map(|d| d == 0 || d % 2 == 1).collect();
+        let settings = NewtonSettings {
+            max_iterations: 5,
+            tolerance: 1e-9,
+            force_scale: None,
+        };
+        let report = solver
+            .solve(
+                &mut u,
+                &fixed,
+                &vec![true; n],
+                bonds.intact_masks(),
+                &settings,
+                force,
+            )
+            .unwrap();
+        assert!(report.converged && report.factorised, "{report:?}");
+        assert_eq!(report.iterations, 1, "a linear problem: one Newton update");
+        for i in 0..n {
+            assert!(
+                (u[2 * i] - i as f64 / k).abs() < 1e-8,
+                "u[{i}] = {}",
+                u[2 * i]
+            );
+        }
+        // The same bonds again: the factor is reused.
+        let mut u2 = vec![0.0; 2 * n];
+        let report = solver
+            .solve(
+                &mut u2,
+                &fixed,
+                &vec![true; n],
+                bonds.intact_masks(),
+                &settings,
+                force,
+            )
+            .unwrap();
+        assert!(!report.factorised && report.converged);
+        assert_eq!(u, u2);
+    }
+}
