@@ -12,10 +12,18 @@
 //! state: the force density on particle i is
 //!
 //! ```text
-//!     f_i += Σ_broken V_j β ω r0 (A_i + A_j) ξ/|ξ|,   A_k = −d p_k / m_k
+//!     f_i += Σ_broken V_j β ω r0 (A_i + A_j) ξ/|ξ|,   A_k = −d p_ij / m_k
 //! ```
 //!
-//! (the intact bonds' pressure term with α = 1 and the reference direction ξ = x_j − x_i).
+//! (the intact bonds' pressure term with α = 1 and the reference direction ξ = x_j − x_i),
+//! with p_ij the pressure of the water in the crack the bond crosses: the largest of p̂_i
+//! and p̂_j, where p̂_k is the largest pore pressure of k and of the particles k's broken
+//! bonds reach. In a tight rock only the particles on a crack's faces carry the crack's
+//! pressure (those a row away hold what the flow's interpolation gives them, less); with
+//! the endpoints' own pressures, the bonds reaching from a face to the second and third
+//! rows across the crack would push with half of it or none, and a crack with the
+//! pressure p on its faces' particles would be opened by less than half of p (measured:
+//! a pressurised Griffith notch then needs 2 to 2.5 times LEFM's pressure to grow).
 //! A particle whose bonds are all broken and whose family sits in water of pressure p then
 //! has the stress −p I of the fluid, and a straight crack whose faces' particles have the
 //! pressure p is pushed open by p per unit area: the bonds across a line carry
@@ -43,18 +51,29 @@ pub fn add_crack_pressure(
     f: &mut [f64],
 ) {
     let d = dim as f64;
-    let a = |k: usize| {
-        if m[k] > 0.0 {
-            -d * pressure[k] / m[k]
-        } else {
-            0.0
-        }
-    };
+    let inv_m = |k: usize| if m[k] > 0.0 { 1.0 / m[k] } else { 0.0 };
+    let has_broken = |i: usize| bonds.lanes_with_broken_bonds(i / LANES) & (1 << (i % LANES)) != 0;
+    // The crack's pressure seen from each particle (module docs).
+    let crack_p: Vec<f64> = (0..pressure.len())
+        .into_par_iter()
+        .with_min_len(256)
+        .map(|i| {
+            let mut p = pressure[i];
+            if has_broken(i) {
+                bonds.for_each(i, |b| {
+                    if !b.intact {
+                        p = p.max(pressure[b.j]);
+                    }
+                });
+            }
+            p
+        })
+        .collect();
     f.par_chunks_mut(dim)
         .with_min_len(256)
         .enumerate()
         .for_each(|(i, fi)| {
-            if bonds.lanes_with_broken_bonds(i / LANES) & (1 << (i % LANES)) == 0 {
+            if !has_broken(i) {
                 return;
             }
             // A particle with no intact bond left is debris in the water: its pressure
@@ -65,13 +84,12 @@ pub fn add_crack_pressure(
             if !intact {
                 return;
             }
-            let ai = a(i);
             let mut acc = [0.0f64; 3];
             bonds.for_each(i, |b| {
                 if b.intact {
                     return;
                 }
-                let s = ai + a(b.j);
+                let s = -d * crack_p[i].max(crack_p[b.j]) * (inv_m(i) + inv_m(b.j));
                 if s == 0.0 {
                     return;
                 }

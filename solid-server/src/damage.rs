@@ -185,6 +185,23 @@ pub fn apply_notch_list(
     to: [f64; 2],
     horizon: f64,
 ) -> u64 {
+    let cut = bonds_crossing(positions, bonds, from, to, horizon);
+    for &id in &cut {
+        bonds.break_bond(id);
+    }
+    cut.len() as u64
+}
+
+/// The ids of the intact bonds (both directions) whose reference segment meets the
+/// closed segment `from`–`to` (2D). `horizon`: no bond is longer, so only the particles
+/// within it of the segment's box are looked at.
+pub fn bonds_crossing(
+    positions: &[f64],
+    bonds: &crate::bond_list::BondList,
+    from: [f64; 2],
+    to: [f64; 2],
+    horizon: f64,
+) -> Vec<usize> {
     let pt = |i: usize| [positions[2 * i], positions[2 * i + 1]];
     // The margin covers the family tolerance of the bond search many times over.
     let reach = horizon * (1.0 + 1e-6);
@@ -203,7 +220,7 @@ pub fn apply_notch_list(
             && a[1].max(b[1]) >= lo_y
             && a[1].min(b[1]) <= hi_y
     };
-    let store = &*bonds;
+    let store = bonds;
     let cut: Vec<usize> = (0..store.num_particles())
         .into_par_iter()
         .with_min_len(1024)
@@ -222,10 +239,7 @@ pub fn apply_notch_list(
             ids
         })
         .collect();
-    for &id in &cut {
-        bonds.break_bond(id);
-    }
-    cut.len() as u64
+    cut
 }
 
 #[cfg(test)]

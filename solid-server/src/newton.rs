@@ -28,11 +28,21 @@
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
-use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, LltRef, SymbolicCholesky};
+use faer::perm::PermRef;
+use faer::sparse::linalg::cholesky::{
+    factorize_symbolic_cholesky, LltRef, SymbolicCholesky, SymmetricOrdering,
+};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, MatMut, Par, Side};
 
 use crate::bond_list::BondList;
+
+/// The diagonal shift of the factorised matrix, relative to its mean diagonal: a mode
+/// nothing holds (a rigid-body motion) then moves by its residual over this small
+/// stiffness instead of by round-off over round-off, while the softest held mode of a
+/// lattice (≈ (spacing / size)² of the mean diagonal, 1e-4 for 100 spacings) still
+/// converges in a few modified-Newton updates.
+const RIGID_SHIFT: f64 = 1e-8;
 
 /// Settings of [`NewtonSolver::solve`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -123,6 +133,54 @@ impl TwoBondPattern {
     /// Position of `j` in [`Self::of`]`(i)`.
     fn slot(&self, i: usize, j: usize) -> Option<usize> {
         self.of(i).binary_search(&(j as u32)).ok()
+    }
+
+    /// METIS's nested-dissection ordering of the particles over this pattern (the
+    /// particles in elimination order), or `None` if METIS fails.
+    fn nested_dissection(&self) -> Option<Vec<usize>> {
+        type Idx = metis_sys::idx_t;
+        let n = self.num_particles();
+        if n == 0 {
+            return Some(Vec::new());
+        }
+        let mut xadj: Vec<Idx> = Vec::with_capacity(n + 1);
+        let mut adjncy: Vec<Idx> = Vec::new();
+        xadj.push(0);
+        for i in 0..n {
+            for &j in self.of(i) {
+                if j as usize != i {
+                    adjncy.push(Idx::try_from(j).ok()?);
+                }
+            }
+            xadj.push(Idx::try_from(adjncy.len()).ok()?);
+        }
+        let mut nvtxs = Idx::try_from(n).ok()?;
+        let mut options = [0 as Idx; metis_sys::METIS_NOPTIONS as usize];
+        let mut perm = vec![0 as Idx; n];
+        let mut iperm = vec![0 as Idx; n];
+        // The vendored METIS keeps its random state in a global it reseeds at every call:
+        // one call at a time, so that the ordering (and the factor's rounding) does not
+        // depend on another thread's call.
+        static METIS_CALL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+        let _one_at_a_time = METIS_CALL.lock().unwrap_or_else(|e| e.into_inner());
+        // SAFETY: `options` has the METIS_NOPTIONS entries METIS_SetDefaultOptions writes;
+        // `xadj` (n + 1), `adjncy` (xadj[n] entries, each in 0..n: the pattern's
+        // neighbours are particle indices), `perm` and `iperm` (n) have the lengths
+        // METIS_NodeND documents and outlive the call; METIS keeps no pointer.
+        let status = unsafe {
+            metis_sys::METIS_SetDefaultOptions(options.as_mut_ptr());
+            metis_sys::METIS_NodeND(
+                &mut nvtxs,
+                xadj.as_mut_ptr(),
+                adjncy.as_mut_ptr(),
+                std::ptr::null_mut(),
+                options.as_mut_ptr(),
+                perm.as_mut_ptr(),
+                iperm.as_mut_ptr(),
+            )
+        };
+        (status == metis_sys::rstatus_et_METIS_OK)
+            .then(|| perm.iter().map(|&p| p as usize).collect())
     }
 
     /// Greedy distance-2 colouring: particles of one colour share no row of the pattern,
@@ -256,13 +314,36 @@ impl NewtonSolver {
             message: format!("{e:?}"),
         };
         let lower = SymbolicSparseColMat::new_checked(ndof, ndof, col_ptr, None, row_idx);
-        let symbolic = factorize_symbolic_cholesky(
+        // The smaller factor of AMD's and of METIS's nested dissection of the particles
+        // (their dofs kept together), as CHOLMOD chooses.
+        let amd = factorize_symbolic_cholesky(
             lower.as_ref(),
             Side::Lower,
             Default::default(),
             Default::default(),
         )
         .map_err(|e| err("symbolic factorisation", &e))?;
+        let nd = self.pattern.nested_dissection().and_then(|particles| {
+            let perm: Vec<usize> = particles
+                .iter()
+                .flat_map(|&i| (0..dim).map(move |d| i * dim + d))
+                .collect();
+            let mut iperm = vec![0; ndof];
+            for (k, &p) in perm.iter().enumerate() {
+                iperm[p] = k;
+            }
+            factorize_symbolic_cholesky(
+                lower.as_ref(),
+                Side::Lower,
+                SymmetricOrdering::Custom(PermRef::new_checked(&perm, &iperm, ndof)),
+                Default::default(),
+            )
+            .ok()
+        });
+        let symbolic = match nd {
+            Some(nd) if nd.len_val() < amd.len_val() => nd,
+            _ => amd,
+        };
         let req = StackReq::any_of(&[
             symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
             symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
@@ -362,23 +443,34 @@ impl NewtonSolver {
                     } else {
                         0.0
                     }
+                } else if r == c {
+                    -entry(c, c)
                 } else {
                     -0.5 * (entry(r, c) + entry(c, r))
                 };
             }
         }
+        // The diagonal positions, for the shift.
+        let diagonal: Vec<usize> = (0..ndof)
+            .filter(|&c| !held(c))
+            .map(|c| col_ptr[c])
+            .collect();
         let symbolic = self.symbolic.as_ref().expect("analysed");
-        let a = SparseColMatRef::new(lower.as_ref(), &values);
-        symbolic
-            .factorize_numeric_llt::<f64>(
+        // A factorisation that meets a non-positive pivot (a crack has left a sliver with
+        // a negative finite-difference curvature) is tried again with a larger shift: the
+        // modified Newton iteration still converges to the true forces' equilibrium, more
+        // slowly.
+        let mut last_error = None;
+        for shift in [RIGID_SHIFT, 1e-5, 1e-3] {
+            let mut shifted = values.clone();
+            for &p in &diagonal {
+                shifted[p] += shift * unit;
+            }
+            let a = SparseColMatRef::new(lower.as_ref(), &shifted);
+            match symbolic.factorize_numeric_llt::<f64>(
                 &mut self.l_values,
                 a,
                 Side::Lower,
-                // A pivot at round-off of the diagonal's size (a rigid-body mode nothing
-                // holds, a sliver a crack has almost cut out) is replaced by the mean
-                // diagonal: the modified Newton iteration still converges to the
-                // equilibrium of the true forces, and such a mode moves by its (small)
-                // load over a full stiffness instead of by round-off over round-off.
                 LltRegularization {
                     dynamic_regularization_delta: unit,
                     dynamic_regularization_epsilon: 1e-9 * unit,
@@ -386,15 +478,18 @@ impl NewtonSolver {
                 Par::Seq,
                 MemStack::new(&mut self.stack),
                 Default::default(),
-            )
-            .map_err(|e| NewtonError {
-                stage: "numeric factorisation",
-                message: format!(
-                    "{e:?} (the linearised stiffness is not positive definite: an unstable \
-                     or unconstrained solid)"
-                ),
-            })?;
-        Ok(())
+            ) {
+                Ok(_) => return Ok(()),
+                Err(e) => last_error = Some(e),
+            }
+        }
+        Err(NewtonError {
+            stage: "numeric factorisation",
+            message: format!(
+                "{:?} (the linearised stiffness is not positive definite even shifted by 1e-3 of its mean diagonal: an unstable or unconstrained solid)",
+                last_error.expect("tried")
+            ),
+        })
     }
 
     /// Solves `F(u) = 0` from `u` (in/out) over the dofs not `fixed`. `key`: the bond

@@ -32,6 +32,7 @@ pub(crate) fn plate(nx: usize, ny: usize, h: f64) -> SolidConfig {
         integrator: IntegratorConfig::default(),
         initial: None,
         notch: Vec::new(),
+        crack_path: Vec::new(),
         boundary: Vec::new(),
         qoi: Vec::new(),
     }

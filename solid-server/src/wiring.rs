@@ -564,6 +564,41 @@ const MAX_BREAK_ROUNDS: usize = 200;
 /// relative to the initial one ([`AdrSettings`]), or to the external force density's norm
 /// over the free dofs when that is larger; velocities are zeroed afterwards
 /// (quasi-static).
+/// [`kernel::break_only`] restricted to the bonds of `paths` (`[[crack_path]]`, intact-mask
+/// layout; `None`: every bond may break): the others it broke are made intact again.
+/// Returns the directed bonds newly broken.
+fn break_on_paths(
+    c: &Ctx,
+    bonds: &mut crate::bond_list::BondList,
+    u: &[f64],
+    sc: &[f32],
+    rule: kernel::StretchRule,
+    paths: Option<&(Vec<u8>, Vec<u8>)>,
+) -> u64 {
+    let Some((path_reg, path_irr)) = paths else {
+        return kernel::break_only(c, bonds, u, sc, rule);
+    };
+    let (reg0, irr0) = {
+        let (r, i) = bonds.intact_masks();
+        (r.to_vec(), i.to_vec())
+    };
+    kernel::break_only(c, bonds, u, sc, rule);
+    let keep = |after: &[u8], before: &[u8], path: &[u8]| -> Vec<u8> {
+        after
+            .iter()
+            .zip(before)
+            .zip(path)
+            .map(|((a, b), p)| a | (b & !p))
+            .collect()
+    };
+    let (reg1, irr1) = bonds.intact_masks();
+    let (reg, irr) = (keep(reg1, &reg0, path_reg), keep(irr1, &irr0, path_irr));
+    let ones = |m: &[u8]| m.iter().map(|b| b.count_ones() as u64).sum::<u64>();
+    let broken = ones(&reg0) + ones(&irr0) - ones(&reg) - ones(&irr);
+    bonds.set_intact_masks(&reg, &irr);
+    broken
+}
+
 pub(crate) fn adr_load_step(
     m: &mut SolidModel,
     _t_start: f64,
@@ -589,7 +624,7 @@ pub(crate) fn adr_load_step(
             m: p.m,
             correction: p.correction,
         };
-        kernel::break_only(&c, p.bonds, p.u, p.sc, p.rule)
+        break_on_paths(&c, p.bonds, p.u, p.sc, p.rule, p.crack_path)
     } else {
         0
     };
@@ -783,7 +818,7 @@ pub(crate) fn adr_load_step(
             settled = true;
             break;
         }
-        let broke = kernel::break_only(&c, p.bonds, &u, p.sc, p.rule);
+        let broke = break_on_paths(&c, p.bonds, &u, p.sc, p.rule, p.crack_path);
         directed += broke;
         if broke == 0 {
             if fine {

@@ -53,6 +53,10 @@ pub struct SolidConfig {
     /// Pre-notches (`[[solid.notch]]`, 2D only): bonds crossing them are broken at setup.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub notch: Vec<NotchConfig>,
+    /// Prescribed fracture paths (`[[solid.crack_path]]`, 2D, quasi-static kinds only):
+    /// when any is given, only bonds crossing one of them can break.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub crack_path: Vec<NotchConfig>,
     /// Boundary conditions (`[[solid.boundary]]`, any number), applied in order: where two
     /// sets overlap, the later entry wins for each component it prescribes.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]

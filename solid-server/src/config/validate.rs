@@ -315,13 +315,26 @@ impl SolidConfig {
             }
         }
 
-        for (i, n) in self.notch.iter().enumerate() {
-            let key = format!("notch[{i}]");
+        if !self.crack_path.is_empty() && self.integrator.kind == IntegratorKind::Verlet {
+            return Err(ConfigError::new(
+                "crack_path[0]",
+                "restricts the breaking of quasi-static load steps: only with `integrator.kind = \"adr\"` or `\"newton\"`",
+            ));
+        }
+        let segments = self
+            .notch
+            .iter()
+            .enumerate()
+            .map(|(i, n)| (format!("notch[{i}]"), n))
+            .chain(
+                self.crack_path
+                    .iter()
+                    .enumerate()
+                    .map(|(i, n)| (format!("crack_path[{i}]"), n)),
+            );
+        for (key, n) in segments {
             if dim == 3 {
-                return Err(ConfigError::new(
-                    key,
-                    "notches are 2D only (remove particles in 3D)",
-                ));
+                return Err(ConfigError::new(key, "notches and crack paths are 2D only"));
             }
             if !n.from.iter().chain(n.to.iter()).all(|c| c.is_finite()) {
                 return Err(ConfigError::new(key, "end points must be finite"));

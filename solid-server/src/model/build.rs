@@ -282,6 +282,32 @@ impl SolidModel {
             );
         }
 
+        // `[[crack_path]]`: the bonds that may break, as intact-mask bits.
+        let crack_path = (!cfg.crack_path.is_empty()).then(|| {
+            let (regular, irregular) = bonds.present_masks();
+            let (mut reg, mut irr) = (vec![0u8; regular.len()], vec![0u8; irregular.len()]);
+            for path in &cfg.crack_path {
+                let ids = crate::damage::bonds_crossing(
+                    &particles.positions,
+                    &bonds,
+                    path.from,
+                    path.to,
+                    cfg.model.horizon,
+                );
+                for id in ids {
+                    let (slot, bit) = (
+                        id / crate::bond_list::LANES,
+                        1u8 << (id % crate::bond_list::LANES),
+                    );
+                    match slot.checked_sub(reg.len()) {
+                        None => reg[slot] |= bit,
+                        Some(s) => irr[s] |= bit,
+                    }
+                }
+            }
+            (reg, irr)
+        });
+
         let weight = WeightFn {
             influence: cfg.model.influence,
             horizon: cfg.model.horizon,
@@ -513,6 +539,7 @@ impl SolidModel {
             adr_max_break_rounds: it.max_break_rounds,
             dynamic_below: it.dynamic_below,
             lagged_breaking: it.lagged_breaking,
+            crack_path,
             qoi,
             dt_estimate,
             dt_stable,

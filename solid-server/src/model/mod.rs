@@ -105,6 +105,8 @@ pub(crate) struct Params {
     pub dynamic_below: Option<f64>,
     /// `integrator.lagged_breaking`: break at the window's start, then relax once.
     pub lagged_breaking: bool,
+    /// `[[crack_path]]`: the bonds that may break (intact-mask layout), or `None`: all.
+    pub crack_path: Option<(Vec<u8>, Vec<u8>)>,
     /// The configured `[[qoi]]`, resolved on the particles.
     pub qoi: Vec<crate::wiring::QoiPlan>,
     /// Raw stable-step estimate (no safety factor), s.
@@ -810,6 +812,7 @@ impl SolidModel {
             break_tolerance: self.params.adr_break_tolerance,
             max_break_rounds: self.params.adr_max_break_rounds,
             lagged_breaking: self.params.lagged_breaking,
+            crack_path: self.params.crack_path.as_ref(),
             newton: (self.params.kind == IntegratorKind::Newton).then_some(&mut self.cache.newton),
             fluid_in_cracks: self.params.fluid_in_cracks,
             correction: self.params.correction.as_ref().map(|c| &c.weights),
@@ -862,6 +865,8 @@ pub(crate) struct ModelParts<'a> {
     pub max_break_rounds: Option<u32>,
     /// `integrator.lagged_breaking`.
     pub lagged_breaking: bool,
+    /// `[[crack_path]]`'s breakable bonds.
+    pub crack_path: Option<&'a (Vec<u8>, Vec<u8>)>,
     /// `kind = "newton"`: the solver's cache (`None` for ADR).
     pub newton: Option<&'a mut NewtonCache>,
     /// `model.fluid_in_cracks`.

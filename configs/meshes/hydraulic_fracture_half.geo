@@ -1,0 +1,59 @@
+// The half borehole core of configs/hydraulic_fracture.toml: a 100 mm x 200 mm block
+// (x >= 0; x = 0 is a symmetry plane) around a borehole of radius 5 mm at the origin.
+// The fracture runs along y = 0 on both sides of which the rock is meshed, so no
+// symmetry plane lies on the fracture. The bore is region `bore` (the fluid in the well:
+// its storage is the wellbore storage); region `rock` is the rest. Triangles of 1 mm along
+// the bore wall and along y = 0, growing to 5 mm away from them. Regenerate with
+//   gmsh hydraulic_fracture_half.geo -2 -format msh41 -o hydraulic_fracture_half.msh
+a = 5e-3;    // bore radius
+L = 0.1;     // block half-height and width
+hf = 1.0e-3; // cell size on the fracture line and the bore wall
+hc = 5.0e-3; // cell size far from them
+Point(1) = {0, 0, 0, hf};
+Point(2) = {a, 0, 0, hf};
+Point(3) = {L, 0, 0, hf};
+Point(4) = {L, L, 0, hc};
+Point(5) = {0, L, 0, hc};
+Point(6) = {0, a, 0, hf};
+Point(7) = {L, -L, 0, hc};
+Point(8) = {0, -L, 0, hc};
+Point(9) = {0, -a, 0, hf};
+Line(1) = {2, 3};          // fracture line (inside the rock)
+Line(2) = {3, 4};          // right, upper
+Line(3) = {4, 5};          // top
+Line(4) = {5, 6};          // left, upper
+Circle(5) = {6, 1, 2};     // bore wall, upper
+Line(6) = {1, 2};          // inside the bore
+Line(7) = {6, 1};          // left of the bore, upper
+Circle(8) = {2, 1, 9};     // bore wall, lower
+Line(9) = {9, 8};          // left, lower
+Line(10) = {8, 7};         // bottom
+Line(11) = {7, 3};         // right, lower
+Line(12) = {1, 9};         // left of the bore, lower
+Curve Loop(1) = {1, 2, 3, 4, 5};
+Plane Surface(1) = {1};
+Curve Loop(2) = {8, 9, 10, 11, -1};
+Plane Surface(2) = {2};
+Curve Loop(3) = {6, -5, 7};
+Plane Surface(3) = {3};
+Curve Loop(4) = {12, -8, -6};
+Plane Surface(4) = {4};
+Field[1] = Distance;
+Field[1].CurvesList = {1, 5, 8};
+Field[1].NumPointsPerCurve = 200;
+Field[2] = Threshold;
+Field[2].InField = 1;
+Field[2].SizeMin = hf;
+Field[2].SizeMax = hc;
+Field[2].DistMin = 3e-3;
+Field[2].DistMax = 0.04;
+Background Field = 2;
+Mesh.MeshSizeExtendFromBoundary = 0;
+Mesh.Algorithm = 6;
+Physical Surface("rock") = {1, 2};
+Physical Surface("bore") = {3, 4};
+Physical Curve("right") = {2, 11};
+Physical Curve("top") = {3};
+Physical Curve("bottom") = {10};
+Physical Curve("left") = {4, 7, 9, 12};
+Physical Curve("wall") = {5, 8};
