@@ -76,6 +76,10 @@ pub struct OutcomeConfig {
     /// `ratio`: the value set over the first row's.
     #[serde(default)]
     pub at: RatioAt,
+    /// `drop`: the smallest relative drop a peak needs to count (default 0: the first
+    /// peak), so that a wobble of a rising series is not taken for its breakdown.
+    #[serde(default)]
+    pub min_drop: Option<f64>,
     /// `power_law`: the name of an earlier outcome with a time (`max`, `min`,
     /// `crossing`): the fit's t0.
     #[serde(default)]
@@ -165,6 +169,14 @@ pub fn validate(outcomes: &[OutcomeConfig]) -> Result<(), String> {
         only("from", o.from.is_some(), PowerLaw, "power_law")?;
         only("to", o.to.is_some(), PowerLaw, "power_law")?;
         only("reference", o.reference.is_some(), PowerLaw, "power_law")?;
+        only("min_drop", o.min_drop.is_some(), OutcomeKind::Drop, "drop")?;
+        if let Some(d) = o.min_drop {
+            if !(0.0..1.0).contains(&d) {
+                return Err(format!(
+                    "`outcome[{i}].min_drop`: must be in [0, 1), got {d}"
+                ));
+            }
+        }
         only("at", o.at != RatioAt::Final, Ratio, "ratio")?;
         match o.kind {
             OutcomeKind::Crossing if o.above.is_some() == o.below.is_some() => {
@@ -313,18 +325,33 @@ pub fn evaluate(
             }
             OutcomeKind::Drop => {
                 s.unit = "-".into();
-                let Some(peak_at) = (0..series.len() - 1).find(|&k| series[k].1 > series[k + 1].1)
-                else {
-                    s.note = Some(format!("`{}` never falls", o.column));
+                // The first peak (a row above the next) whose drop, to the smallest value
+                // before the series climbs past the peak again, is at least `min_drop`.
+                let min_drop = o.min_drop.unwrap_or(0.0);
+                let drop_after = |k: usize| {
+                    let peak = series[k].1;
+                    let after = series[k + 1..]
+                        .iter()
+                        .map(|p| p.1)
+                        .take_while(|&y| y < peak)
+                        .fold(peak, f64::min);
+                    (peak, after)
+                };
+                let found = (0..series.len() - 1)
+                    .filter(|&k| series[k].1 > series[k + 1].1)
+                    .find(|&k| {
+                        let (peak, after) = drop_after(k);
+                        peak != 0.0 && (peak - after) / peak.abs() >= min_drop
+                    });
+                let Some(peak_at) = found else {
+                    s.note = Some(format!(
+                        "`{}` never falls by {min_drop} of a peak",
+                        o.column
+                    ));
                     out.insert(o.name.clone(), s);
                     continue;
                 };
-                let peak = series[peak_at].1;
-                let after = series[peak_at + 1..]
-                    .iter()
-                    .map(|p| p.1)
-                    .take_while(|&y| y < peak)
-                    .fold(peak, f64::min);
+                let (peak, after) = drop_after(peak_at);
                 s.time = Some(series[peak_at].0);
                 s.peak = Some(peak);
                 if peak != 0.0 {
@@ -503,6 +530,17 @@ mod tests {
         assert_eq!(s["drop"].value, Some(0.25));
         assert_eq!(s["drop"].time, Some(2.0));
         assert_eq!(s["peak"].value, Some(6.0));
+        // With `min_drop = 0.3` the 25 % dip is a wobble: no peak qualifies there, but a
+        // rise to 4, a dip to 3.8, a rise to 6 and a fall to 2 takes the 6.
+        let mut o2 = o.clone();
+        o2[4].min_drop = Some(0.3);
+        validate(&o2).unwrap();
+        let s = evaluate(&o2, &cols(&["p"]), &r);
+        assert_eq!(s["drop"].value, None);
+        let r2 = rows(|t| [1.0, 4.0, 3.8, 6.0, 2.0, 2.5][t as usize - 1], &times);
+        let s = evaluate(&o2, &cols(&["p"]), &r2);
+        assert_eq!((s["drop"].peak, s["drop"].time), (Some(6.0), Some(4.0)));
+        assert_eq!(s["drop"].value, Some(4.0 / 6.0));
         let r = rows(|t| t, &[1.0, 2.0]);
         let s = evaluate(&o, &cols(&["p"]), &r);
         assert!(s["drop"].note.as_deref().unwrap().contains("never falls"));

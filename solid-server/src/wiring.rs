@@ -740,6 +740,7 @@ pub(crate) fn adr_load_step(
             .0
             .get_or_insert_with(|| crate::newton::NewtonSolver::new(p.bonds, dim))
     });
+    let mut failure = None;
     for _ in 0..MAX_BREAK_ROUNDS {
         let bonds = &*p.bonds;
         let (pressure, dtemp) = (p.pressure, p.dtemp);
@@ -800,8 +801,9 @@ pub(crate) fn adr_load_step(
                 ) {
                     Ok(r) => r,
                     Err(e) => {
-                        *p.u = u;
-                        return Err(e.into());
+                        // Stop; the rounds' broken bonds are kept and counted below.
+                        failure = Some(SolidError::from(e));
+                        break;
                     }
                 };
                 crate::adr::AdrReport {
@@ -837,9 +839,12 @@ pub(crate) fn adr_load_step(
     *p.u = u;
     p.v.iter_mut().for_each(|x| *x = 0.0);
     p.constraints.apply(t_end, p.u, p.v);
-    let report = last.expect("at least one round");
     let newly_broken = m.finish_load_step(directed);
     m.evaluate_forces();
+    if let Some(e) = failure {
+        return Err(e);
+    }
+    let report = last.expect("at least one round");
     if !report.converged {
         return Err(SolidError::NotConverged {
             solver: if p_is_newton { "Newton" } else { "ADR" },

@@ -238,44 +238,47 @@ fn cookoff_seal_breach_releases_the_pressure_and_stalls_the_reaction() {
     assert!(outcome(&sealed, "permeability_ratio").unwrap() < 1.01);
 }
 
-/// The quarter borehole core (`configs/hydraulic_fracture.toml`, the report's figs.
-/// 3.3-3.5) until shortly after breakdown: the well's pressure rises linearly under the
-/// constant injection, peaks at a distinct breakdown pressure when the first bonds at the
-/// wall break, and drops by more than a tenth as the fracture's volume takes the water.
+/// The borehole core (`configs/hydraulic_fracture.toml`, the report's figs. 3.3-3.6) to
+/// 4 s: the well's pressure rises linearly under the constant injection, breaks down at a
+/// distinct pressure and drops as the fracture opens; the fracture then grows along
+/// y = 0 as the water's volume lets it, at a length of the order of the toughness-
+/// dominated KGD solution's (the full run's comparison is in docs/scenarios.md).
 #[test]
-fn hydraulic_fracture_breaks_down_at_a_distinct_pressure_and_the_pressure_drops() {
-    let text = std::fs::read_to_string(configs_dir().join("hydraulic_fracture.toml")).unwrap();
-    let mesh = configs_dir().join("meshes/hydraulic_fracture.msh");
-    let edits = [
-        (
-            "file = \"meshes/hydraulic_fracture.msh\"".to_string(),
-            format!("file = \"{}\"", mesh.display()),
-        ),
-        ("windows = 80 ".into(), "windows = 68 ".into()),
-    ];
-    let mut text = text.split(RECORDER_SECTION).next().unwrap().to_string();
-    for (from, to) in edits {
-        assert!(text.contains(&from), "{from:?} moved");
-        text = text.replace(&from, &to);
-    }
+fn hydraulic_fracture_breaks_down_and_the_fracture_grows_with_the_injected_volume() {
+    let text = edited_config(
+        "hydraulic_fracture.toml",
+        "hydraulic_fracture_half.msh",
+        &[
+            ("windows = 3200 ", "windows = 800 "),
+            ("from = 1.5\nto = 15.0", "from = 1.5\nto = 4.0"),
+        ],
+    );
     let case = Case::new("hydraulic-fracture");
     let out = case.run(&case.write_config(&text));
     assert!(out.status.success(), "{}", stderr(&out));
     let (_, q) = read_qoi(&case.out());
     let (t, p) = (&q["time [s]"], &q["flow.p_bore [Pa]"]);
-    let breakdown = &summary(&case.out())["outcomes"]["breakdown"];
+    let l = &q["solid.crack_length [m]"];
+    let outcomes = &summary(&case.out())["outcomes"];
+    let breakdown = &outcomes["breakdown"];
     let (p_b, t_b) = (
-        breakdown["peak"].as_f64().expect("a first peak"),
+        breakdown["peak"].as_f64().expect("a peak"),
         breakdown["time"].as_f64().unwrap(),
     );
-    // Linear rise: the pressure's increments over the windows before breakdown agree
-    // within 5 %, once the rock's first response to the confining stress has settled
-    // (the staggered Biot exchange rings over the first two seconds).
-    let rise: Vec<f64> = (1..t.len())
-        .filter(|&k| t[k - 1] >= 3.0 && t[k] < t_b - 1.0)
+    // Linear rise: until the first bond breaks, the pressure's rate over each window
+    // agrees within 5 % with the mean rate (after the first two windows, where the tight
+    // rock's pore pressure answers the confining stress).
+    let first_break = (0..t.len())
+        .find(|&k| q["solid.broken_bonds [-]"][k] > 0.0)
+        .expect("bonds break");
+    let rise: Vec<f64> = (3..first_break)
         .map(|k| (p[k] - p[k - 1]) / (t[k] - t[k - 1]))
         .collect();
-    assert!(rise.len() > 20, "breakdown at {t_b} s");
+    assert!(
+        rise.len() > 10,
+        "the first bond breaks at {} s",
+        t[first_break]
+    );
     let mean = rise.iter().sum::<f64>() / rise.len() as f64;
     for r in &rise {
         assert!(
@@ -283,12 +286,28 @@ fn hydraulic_fracture_breaks_down_at_a_distinct_pressure_and_the_pressure_drops(
             "rate {r} against {mean} Pa/s"
         );
     }
-    // A distinct breakdown pressure: 2S + T by Hubbert-Willis is 45 MPa with the
-    // lattice's bond strength E s_c; the first bonds break a little before.
+    // A distinct breakdown pressure (Hubbert-Willis 3 S_h - S_H + T = 37.5 MPa with the
+    // lattice's bond strength) and a drop of more than a quarter as the fracture takes
+    // the water.
     assert!((3.0e7..5.0e7).contains(&p_b), "breakdown at {p_b} Pa");
+    assert!(t_b < 1.0, "breakdown at {t_b} s");
     let drop = breakdown["value"].as_f64().unwrap();
-    assert!(drop > 0.1, "the pressure drops by {drop} of {p_b} Pa");
-    assert!(q["solid.broken_bonds [-]"].last().copied().unwrap() > 0.0);
+    assert!(drop > 0.25, "the pressure drops by {drop} of {p_b} Pa");
+    // The fracture grows after breakdown, never shrinks, and at 4 s its half-length is
+    // of the order of KGD's, l = 7.986 mm (t / 1 s)^(2/3) = 20.1 mm.
+    assert!(
+        l.windows(2).all(|w| w[1] >= w[0]),
+        "the crack length never falls"
+    );
+    let l_end = *l.last().unwrap();
+    let kgd = 7.986e-3 * t.last().unwrap().powf(2.0 / 3.0);
+    assert!(
+        (0.5..1.15).contains(&(l_end / kgd)),
+        "crack {l_end} m against KGD's {kgd} m"
+    );
+    let fit = &outcomes["kgd_fit"];
+    let exponent = fit["value"].as_f64().expect("a fit");
+    assert!((0.4..1.0).contains(&exponent), "exponent {exponent}");
 }
 
 /// A cookoff-fragments config (`configs/NAME`) with its mesh path made absolute, at a

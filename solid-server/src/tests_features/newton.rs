@@ -120,70 +120,87 @@ fn lagged_breaking_breaks_one_window_late_and_then_the_load_step_relaxes_once() 
     );
 }
 
+/// LEFM's onset stress σ_c = K_IC / (√(πa) F), F = √(sec(πa/2W)), of the centre notch
+/// (half-length a = 10 mm) of the 80 mm plane-strain plate of [`notched_plate`], with
+/// K_IC = √(G_c E′) of its material.
+fn griffith_onset() -> f64 {
+    let (k, g) = (K2, MU2);
+    let e = 9.0 * k * g / (3.0 * k + g);
+    let nu = (3.0 * k - 2.0 * g) / (2.0 * (3.0 * k + g));
+    let kic = (50.0 * e / (1.0 - nu * nu)).sqrt();
+    let f = (1.0 / (std::f64::consts::PI * 0.01 / 0.08).cos()).sqrt();
+    kic / (std::f64::consts::PI * 0.01).sqrt() / f
+}
+
+/// An 80 mm square plane-strain plate with a centre notch from x = 30 to 50 mm at
+/// y = 40 mm, G_c = 50 J/m², Newton load steps, x held on the centre line and y on the
+/// left edge's middle; `extra` appended (model keys first).
+fn notched_plate(extra: &str) -> SolidModel {
+    let text = format!(
+        "{extra}[integrator]\nkind = \"newton\"\ntolerance = 1.0e-9\n\
+         [[notch]]\nfrom = [0.03, 0.04]\nto = [0.05, 0.04]\n\
+         [[boundary]]\nname = \"hold_x\"\nregion = {{ x = [0.0395, 0.0405], y = [0.0, 0.08] }}\nkind = \"roller\"\ncomponent = \"x\"\n\
+         [[boundary]]\nname = \"hold_y\"\nregion = {{ x = [0.0, 0.001], y = [0.0395, 0.0405] }}\nkind = \"roller\"\ncomponent = \"y\"\n"
+    );
+    let mut cfg = plate(80, 80, "strain", &text);
+    cfg.material.critical_stretch = None;
+    cfg.material.fracture_energy = Some(50.0);
+    model(&cfg).expect("model")
+}
+
 #[test]
-#[ignore = "a timing probe for development (`--ignored --nocapture`), not a check"]
-fn newton_cost_on_a_large_plate() {
-    // 100 × 200 particles (the hydraulic fracture's half core): the first load step
-    // (pattern, colouring, symbolic analysis, Jacobian, factor) and a second one with new
-    // bonds (Jacobian and factor again).
-    let extra = "[integrator]\nkind = \"newton\"\ntolerance = 1.0e-9\n\
-         [[boundary]]\nname = \"left\"\nregion = { x = [0.0, 1.0e-3], y = [0.0, 0.2] }\nkind = \"fixed\"\n\
-         [[boundary]]\nname = \"pull\"\nregion = { x = [0.099, 0.1], y = [0.0, 0.2] }\nkind = \"traction\"\ncomponent = \"x\"\nvalue = 1.0e6\n";
-    let cfg = plate(100, 200, "strain", extra);
-    let mut m = model(&cfg).expect("model");
-    for k in 0..2 {
-        let t0 = std::time::Instant::now();
-        let s = m.advance(k as f64, k as f64 + 1.0).expect("converges");
-        eprintln!(
-            "load step {k}: {:?} in {:.2} s",
-            s,
-            t0.elapsed().as_secs_f64()
-        );
-        let id = (0..m.num_particles() * 4)
-            .find(|&id| m.bonds().intact(id))
-            .unwrap();
-        m.bonds.break_bond(id);
+fn a_griffith_notch_grows_at_the_lefm_stress() {
+    // The notched plate pulled by a remote traction σ on its top and bottom faces: at
+    // 0.9 σ_c nothing beyond the notch breaks; at 1.1 σ_c the crack runs (under load
+    // control through the plate, which then has no equilibrium: the step fails, and the
+    // bonds its rounds broke are kept). Measured: the first bonds break between 0.9 and
+    // 1.0 σ_c, for plain and for position-aware LPS.
+    let sigma_c = griffith_onset();
+    let load = |s: f64| {
+        format!(
+            "[[boundary]]\nname = \"top\"\nregion = {{ x = [0.0, 0.08], y = [0.079, 0.08] }}\nkind = \"traction\"\ncomponent = \"y\"\nvalue = {:e}\n\
+             [[boundary]]\nname = \"bottom\"\nregion = {{ x = [0.0, 0.08], y = [0.0, 0.001] }}\nkind = \"traction\"\ncomponent = \"y\"\nvalue = {:e}\n",
+            s * sigma_c,
+            -s * sigma_c
+        )
+    };
+    for (s, grows) in [(0.9, false), (1.1, true)] {
+        let mut m = notched_plate(&format!("correction = \"none\"\n{}", load(s)));
+        let notch = m.broken_bonds();
+        let st = m.advance(0.0, 1.0);
+        let beyond = m.broken_bonds() - notch;
+        eprintln!("σ = {s} σ_c: {st:?}, {beyond} bonds broken beyond the notch");
+        assert_eq!(beyond > 0, grows, "σ = {s} σ_c: {beyond}");
     }
 }
 
 #[test]
-#[ignore = "a probe for development (`--ignored --nocapture`), not a check"]
-fn griffith_crack_onset_probe() {
-    // A centre notch of half-length a = 10 mm in an 80 mm square plate (plane strain),
-    // pulled by a traction σ on its top and bottom faces: the remote stress at which the
-    // tips first break bonds, against LEFM's σ_c = K_IC / (√(πa) F), F = √(sec(πa/2W)).
-    let correction = std::env::var("PROBE_CORRECTION").unwrap_or("none".into());
-    let extra = &format!("correction = \"{correction}\"\n[integrator]\nkind = \"newton\"\ntolerance = 1.0e-9\n\
-         [[notch]]\nfrom = [0.03, 0.04]\nto = [0.05, 0.04]\n\
-         [[boundary]]\nname = \"hold_x\"\nregion = {{ x = [0.0395, 0.0405], y = [0.0, 0.08] }}\nkind = \"roller\"\ncomponent = \"x\"\n\
-         [[boundary]]\nname = \"top\"\nregion = {{ x = [0.0, 0.08], y = [0.079, 0.08] }}\nkind = \"traction\"\ncomponent = \"y\"\ntable = [[0.0, 0.0], [1.0e9, 1.0e9]]\n\
-         [[boundary]]\nname = \"bottom\"\nregion = {{ x = [0.0, 0.08], y = [0.0, 0.001] }}\nkind = \"traction\"\ncomponent = \"y\"\ntable = [[0.0, 0.0], [1.0e9, -1.0e9]]\n");
-    let mut cfg = plate(80, 80, "strain", extra);
-    cfg.material.critical_stretch = None;
-    cfg.material.fracture_energy = Some(50.0);
-    let mut m = model(&cfg).expect("model");
-    let (k, g) = (K2, MU2);
-    let e = 9.0 * k * g / (3.0 * k + g);
-    let nu = (3.0 * k - 2.0 * g) / (2.0 * (3.0 * k + g));
-    let ep = e / (1.0 - nu * nu);
-    let kic = (50.0 * ep).sqrt();
-    let f = (1.0 / (std::f64::consts::PI * 0.01 / 0.08).cos()).sqrt();
-    let sigma_c = kic / (std::f64::consts::PI * 0.01).sqrt() / f;
-    eprintln!("E' = {ep:.3e}, K_IC = {kic:.3e}, LEFM onset σ_c = {sigma_c:.3e} Pa");
-    let notch = m.broken_bonds();
-    let mut t = 0.0;
-    for s in [0.5, 0.7, 0.8, 0.9, 1.0, 1.1, 1.2, 1.4, 1.6, 1.8, 2.0, 2.5] {
-        let t1 = s * sigma_c;
-        let st = m.advance(t, t1);
-        t = t1;
-        eprintln!(
-            "σ = {s:.2} σ_c: {:?}, broken beyond the notch {}",
-            st.map(|s| s.iterations),
-            m.broken_bonds() - notch
-        );
-        if m.broken_bonds() > notch + 200 {
-            break;
-        }
+fn water_on_the_faces_of_a_notch_opens_it_at_the_lefm_pressure_within_a_fifth() {
+    // The notch's two face rows carry a pore pressure p, nothing else does (the water in
+    // a crack of a tight rock), with `fluid_in_cracks`: LEFM's onset is p_c = σ_c. At
+    // p = σ_c nothing breaks; by 1.3 σ_c the tips break. Measured: between 1.1 and
+    // 1.2 σ_c (with the endpoints' own pressures on the broken bonds instead of the
+    // crack's, 2 to 2.5 σ_c).
+    let sigma_c = griffith_onset();
+    for (s, grows) in [(1.0, false), (1.3, true)] {
+        let mut m = notched_plate("correction = \"none\"\nfluid_in_cracks = true\n");
+        let pos = m.positions().to_vec();
+        let p: Vec<f64> = (0..m.num_particles())
+            .map(|i| {
+                let (x, y) = (pos[2 * i], pos[2 * i + 1]);
+                if (x - 0.04).abs() < 0.01 && (y - 0.04).abs() < A {
+                    s * sigma_c
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        m.set_pore_pressure(&p).unwrap();
+        let notch = m.broken_bonds();
+        m.advance(0.0, 1.0).expect("converges");
+        let beyond = m.broken_bonds() - notch;
+        eprintln!("p = {s} σ_c: {beyond} bonds broken beyond the notch");
+        assert_eq!(beyond > 0, grows, "p = {s} σ_c: {beyond}");
     }
 }
 
@@ -235,76 +252,4 @@ fn a_crack_path_lets_only_the_bonds_across_it_break() {
         path.strain_energy() < 1e-3 * free.strain_energy().max(1e-30)
             || path.strain_energy() < 1e-12
     );
-}
-
-#[test]
-#[ignore = "a probe for development (`--ignored --nocapture`), not a check"]
-fn pressurised_crack_onset_probe() {
-    // The Griffith probe's notch (half-length a = 10 mm, 80 mm plate, plane strain) loaded
-    // by a pore pressure p on the two rows of particles along its faces (α = 1, the water
-    // in the crack acting across its broken bonds) instead of a remote traction: LEFM's
-    // onset is the same, p_c = σ_c. `PROBE_ROWS` = 2 puts p/2 on the next rows as well,
-    // as the flow's linear interpolation does.
-    let correction = std::env::var("PROBE_CORRECTION").unwrap_or("none".into());
-    let rows: usize = std::env::var("PROBE_ROWS").map_or(1, |s| s.parse().unwrap());
-    let lagged = if std::env::var("PROBE_LAGGED").is_ok() {
-        "lagged_breaking = true\n[[crack_path]]\nfrom = [0.0, 0.04]\nto = [0.08, 0.04]\n"
-    } else {
-        ""
-    };
-    let extra = format!("correction = \"{correction}\"\nfluid_in_cracks = true\n[integrator]\nkind = \"newton\"\ntolerance = 1.0e-9\n{lagged}\
-         [[notch]]\nfrom = [0.03, 0.04]\nto = [0.05, 0.04]\n\
-         [[boundary]]\nname = \"hold_x\"\nregion = {{ x = [0.0395, 0.0405], y = [0.0, 0.08] }}\nkind = \"roller\"\ncomponent = \"x\"\n\
-         [[boundary]]\nname = \"hold_y\"\nregion = {{ x = [0.0, 0.001], y = [0.0395, 0.0405] }}\nkind = \"roller\"\ncomponent = \"y\"\n");
-    let mut cfg = plate(80, 80, "strain", &extra);
-    cfg.material.critical_stretch = None;
-    cfg.material.fracture_energy = Some(50.0);
-    cfg.material.biot_coefficient =
-        std::env::var("PROBE_ALPHA").map_or(1.0, |s| s.parse().unwrap());
-    let mut m = model(&cfg).expect("model");
-    let (k, g) = (K2, MU2);
-    let e = 9.0 * k * g / (3.0 * k + g);
-    let nu = (3.0 * k - 2.0 * g) / (2.0 * (3.0 * k + g));
-    let ep = e / (1.0 - nu * nu);
-    let kic = (50.0 * ep).sqrt();
-    let f = (1.0 / (std::f64::consts::PI * 0.01 / 0.08).cos()).sqrt();
-    let sigma_c = kic / (std::f64::consts::PI * 0.01).sqrt() / f;
-    eprintln!("LEFM onset p_c = {sigma_c:.3e} Pa ({rows} row(s) each side, {correction})");
-    let notch = m.broken_bonds();
-    let pos = m.positions().to_vec();
-    let mut t = 0.0;
-    let steps: Vec<f64> = if lagged.is_empty() {
-        vec![0.5, 0.7, 0.8, 0.9, 1.0, 1.1, 1.2, 1.4, 1.6, 1.8, 2.0, 2.5]
-    } else {
-        (0..60).map(|k| 0.9 + 0.02 * (k / 2) as f64).collect()
-    };
-    for s in steps {
-        let p_crack = s * sigma_c;
-        let p: Vec<f64> = (0..m.num_particles())
-            .map(|i| {
-                let (x, y) = (pos[2 * i], pos[2 * i + 1]);
-                let row = ((y - 0.04).abs() / A - 0.5).round() as usize;
-                if (x - 0.04).abs() < 0.01 && row < rows {
-                    if std::env::var("PROBE_FULL").is_ok() {
-                        p_crack
-                    } else {
-                        p_crack / (1 + row) as f64
-                    }
-                } else {
-                    0.0
-                }
-            })
-            .collect();
-        m.set_pore_pressure(&p).unwrap();
-        let st = m.advance(t, t + 1.0);
-        t += 1.0;
-        eprintln!(
-            "p = {s:.2} σ_c: {:?}, broken beyond the notch {}",
-            st.map(|s| s.iterations),
-            m.broken_bonds() - notch
-        );
-        if m.broken_bonds() > notch + 200 {
-            break;
-        }
-    }
 }
