@@ -64,7 +64,8 @@ pub struct AdrReport {
     pub converged: bool,
 }
 
-fn free_norm(f: &[f64], fixed: &[bool]) -> f64 {
+/// ‖f‖₂ over the dofs not `fixed`.
+pub(crate) fn free_norm(f: &[f64], fixed: &[bool]) -> f64 {
     f.iter()
         .zip(fixed)
         .filter(|(_, &fx)| !fx)

@@ -14,10 +14,12 @@
 //!
 //! `A = −(J + Jᵀ)/2` (symmetric positive definite for a stable solid; LPS derives from an
 //! energy, so J is symmetric up to the finite differences) is factorised once per bond
-//! state by faer's sparse Cholesky (AMD ordering, symbolic analysis once per pattern,
-//! sequential, so the numbers do not depend on the thread count). The iteration
+//! state by faer's sparse Cholesky (the smaller fill of AMD and METIS nested dissection,
+//! symbolic analysis once per pattern, sequential, so the numbers do not depend on the
+//! thread count). The iteration
 //! `u ← u + A⁻¹ F(u)` is Newton's method with A the tangent about the state the load step
-//! starts from (the modified method once u moves on). Should it diverge or stall (about a
+//! starts from (the modified method once u moves on). Should it diverge or stall, or the
+//! factorisation fail, even with larger diagonal shifts (about a
 //! pre-stressed state the tangent can have the negative geometric stiffness of a
 //! compressed particle's transverse modes), it goes on from its best state with A about
 //! the reference state (u = 0, the small-strain stiffness, positive semi-definite), which
@@ -38,6 +40,7 @@ use faer::sparse::linalg::cholesky::{
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, MatMut, Par, Side};
 
+use crate::adr::free_norm;
 use crate::bond_list::BondList;
 
 /// The diagonal shift of the factorised matrix, relative to its mean diagonal: a mode
@@ -245,15 +248,6 @@ impl std::fmt::Debug for NewtonSolver {
             .field("factorised", &self.key.is_some())
             .finish()
     }
-}
-
-fn free_norm(f: &[f64], fixed: &[bool]) -> f64 {
-    f.iter()
-        .zip(fixed)
-        .filter(|(_, &fx)| !fx)
-        .map(|(x, _)| x * x)
-        .sum::<f64>()
-        .sqrt()
 }
 
 impl NewtonSolver {

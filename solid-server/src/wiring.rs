@@ -3,7 +3,7 @@
 //! the `point` / `region` probes, `reaction` and `strain`, resolved on the particles once
 //! by [`plan_qois`]), and quasi-static ADR load steps ([`crate::adr`]).
 
-use crate::adr::{bond_stiffness_sum, fictitious_density_lps, relax, AdrSettings};
+use crate::adr::{bond_stiffness_sum, fictitious_density_lps, free_norm, relax, AdrSettings};
 use crate::config::validate::{probe_field, probe_stat};
 use crate::config::{
     BoundaryConfig, Covariance, MaterialConfig, Plane, ProbeField, ProbeStat, QoiConfig, QoiKind,
@@ -546,15 +546,6 @@ pub(crate) fn configured_qoi(m: &SolidModel, q: &QoiConfig) -> Vec<QoiValue> {
 }
 
 /// ‖f‖₂ over the free dofs (`fixed` false).
-fn free_norm(f: &[f64], fixed: &[bool]) -> f64 {
-    f.iter()
-        .zip(fixed)
-        .filter(|(_, &c)| !c)
-        .map(|(x, _)| x * x)
-        .sum::<f64>()
-        .sqrt()
-}
-
 /// Relax-and-break rounds per ADR load step at most.
 const MAX_BREAK_ROUNDS: usize = 200;
 
@@ -599,6 +590,21 @@ fn break_on_paths(
     broken
 }
 
+/// The kernels' [`Ctx`] of a model's parts.
+fn parts_ctx<'a>(p: &crate::model::ModelParts<'a>) -> Ctx<'a> {
+    Ctx {
+        dim: p.dim,
+        positions: p.positions,
+        positions_soa: p.positions_soa,
+        volumes: p.volumes,
+        block: p.block_ids,
+        weight: p.weight,
+        materials: p.materials,
+        m: p.m,
+        correction: p.correction,
+    }
+}
+
 pub(crate) fn adr_load_step(
     m: &mut SolidModel,
     _t_start: f64,
@@ -613,18 +619,7 @@ pub(crate) fn adr_load_step(
     // prescribed displacements move) stretched beyond their critical stretch break now;
     // the window then relaxes once with the bonds as they are.
     let lagged = if p.lagged_breaking {
-        let c = Ctx {
-            dim,
-            positions: p.positions,
-            positions_soa: p.positions_soa,
-            volumes: p.volumes,
-            block: p.block_ids,
-            weight: p.weight,
-            materials: p.materials,
-            m: p.m,
-            correction: p.correction,
-        };
-        break_on_paths(&c, p.bonds, p.u, p.sc, p.rule, p.crack_path)
+        break_on_paths(&parts_ctx(&p), p.bonds, p.u, p.sc, p.rule, p.crack_path)
     } else {
         0
     };
@@ -687,17 +682,7 @@ pub(crate) fn adr_load_step(
     // pressure's and the thermal strain's share is the force they exert at u = 0.
     let plate_scale =
         (!p.plates.is_empty()).then(|| crate::plate::load_norm(p.plates, p.load_time, p.volumes));
-    let c = Ctx {
-        dim,
-        positions: p.positions,
-        positions_soa: p.positions_soa,
-        volumes: p.volumes,
-        block: p.block_ids,
-        weight: p.weight,
-        materials: p.materials,
-        m: p.m,
-        correction: p.correction,
-    };
+    let c = parts_ctx(&p);
     let internal_scale = (p.pressure.iter().any(|&x| x != 0.0) || p.dtemp.is_some()).then(|| {
         let zero = Soa::from_aos(dim, &vec![0.0; ndof]);
         let mut f = vec![0.0; ndof];
