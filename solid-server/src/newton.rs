@@ -643,24 +643,21 @@ mod tests {
             }
             f[2 * (n - 1)] += 1.0;
         };
-        let mut u = vec![0.0; 2 * n];
         let fixed: Vec<bool> = (0..2 * n).map(|d| d == 0 || d % 2 == 1).collect();
+        let has_bond = vec![true; n];
         // (The factor's diagonal shift of 1e-8 leaves a residual of about that size.)
         let settings = NewtonSettings {
             max_iterations: 5,
             tolerance: 1e-6,
             force_scale: None,
         };
-        let report = solver
-            .solve(
-                &mut u,
-                &fixed,
-                &vec![true; n],
-                bonds.intact_masks(),
-                &settings,
-                force,
-            )
-            .unwrap();
+        let mut solve = |u: &mut [f64]| {
+            solver
+                .solve(u, &fixed, &has_bond, bonds.intact_masks(), &settings, force)
+                .unwrap()
+        };
+        let mut u = vec![0.0; 2 * n];
+        let report = solve(&mut u);
         assert!(report.converged && report.factorised, "{report:?}");
         assert_eq!(
             report.iterations, 1,
@@ -675,16 +672,7 @@ mod tests {
         }
         // The same bonds again: the factor is reused.
         let mut u2 = vec![0.0; 2 * n];
-        let report = solver
-            .solve(
-                &mut u2,
-                &fixed,
-                &vec![true; n],
-                bonds.intact_masks(),
-                &settings,
-                force,
-            )
-            .unwrap();
+        let report = solve(&mut u2);
         assert!(!report.factorised && report.converged);
         assert_eq!(u, u2);
     }

@@ -476,6 +476,13 @@ impl SolidConfig {
             if b.kind == BoundaryKind::RigidPlate && crate::plate::force(b).is_none() {
                 return Err(ConfigError::new(key("value"), crate::plate::MISSING_FORCE));
             }
+            if b.kind == BoundaryKind::RigidPlate && self.integrator.kind == IntegratorKind::Newton
+            {
+                return Err(ConfigError::new(
+                    key("kind"),
+                    "rigid plates move with a density (Verlet, ADR): not with `integrator.kind = \"newton\"`",
+                ));
+            }
         }
 
         for (i, q) in self.qoi.iter().enumerate() {
