@@ -234,6 +234,14 @@ pub struct AdaptiveSection {
     /// Quiet windows in a row before the window grows, ≥ 1.
     #[serde(default = "default_quiet_windows")]
     pub quiet_windows: u32,
+    /// Length of the windows that follow one whose solid left bonds beyond their critical
+    /// stretch for the next window to break (`solid.integrator.lagged_breaking`), s (a
+    /// whole number of ticks, at least `min_window`); unset: no such windows. A running
+    /// crack then breaks front after front in short windows, the flow in the loop and
+    /// little injected between, until none is left; the window then takes back the length
+    /// it had.
+    #[serde(default)]
+    pub pending_window: Option<f64>,
 }
 
 fn default_shrink() -> f64 {
@@ -255,6 +263,7 @@ pub struct AdaptiveTicks {
     pub shrink: f64,
     pub grow: f64,
     pub quiet_windows: u32,
+    pub pending_ticks: Option<u64>,
 }
 
 /// `seconds` as a whole number of ticks of `tick` s, or an error naming `key`.
@@ -307,6 +316,19 @@ fn adaptive_ticks(
     if a.quiet_windows == 0 {
         return Err("`coupling.adaptive.quiet_windows`: must be at least 1".into());
     }
+    let pending_ticks = match a.pending_window {
+        Some(w) => {
+            let t = whole_ticks("coupling.adaptive.pending_window", w, c.tick)?;
+            if t < min_ticks {
+                return Err(format!(
+                    "`coupling.adaptive.pending_window`: {w} s is shorter than `coupling.adaptive.min_window` ({} s)",
+                    a.min_window
+                ));
+            }
+            Some(t)
+        }
+        None => None,
+    };
     Ok(Some(AdaptiveTicks {
         max_broken_bonds: a.max_broken_bonds,
         min_ticks,
@@ -314,6 +336,7 @@ fn adaptive_ticks(
         shrink: a.shrink,
         grow: a.grow,
         quiet_windows: a.quiet_windows,
+        pending_ticks,
     }))
 }
 

@@ -59,7 +59,7 @@ pub enum SolidError {
     },
     /// A quasi-static load step (ADR or Newton) did not reach the tolerance within
     /// `max_iterations`.
-    #[error("{solver} did not converge: {iterations} iterations, relative residual {residual:e}")]
+    #[error("{solver} did not converge: {iterations} iterations, relative residual {residual:e}; the largest force density left is {worst_force:e} N/m^3 on particle {particle} at ({:e}, {:e}, {:e}) m", position[0], position[1], position[2])]
     NotConverged {
         /// `"ADR"` or `"Newton"`.
         solver: &'static str,
@@ -67,6 +67,12 @@ pub enum SolidError {
         iterations: u64,
         /// Relative residual reached.
         residual: f64,
+        /// The particle with the largest out-of-balance force density (free dofs only).
+        particle: usize,
+        /// Its reference position, m (0 beyond the model's dimension).
+        position: [f64; 3],
+        /// The magnitude of that force density, N/m³ (N/m² per unit depth in 2D).
+        worst_force: f64,
     },
     /// An ADR load step still broke bonds after its last relax-and-break round, so the
     /// state is not in equilibrium with its bonds (use smaller load steps).

@@ -166,6 +166,7 @@ impl Solver for SolidSolver {
                 ("substeps".into(), u64::from(stats.substeps)),
                 ("newly_broken_bonds".into(), stats.newly_broken),
                 ("adr_iterations".into(), stats.iterations),
+                ("pending_broken_bonds".into(), stats.pending_breaks),
             ],
         };
         self.refresh_outputs();

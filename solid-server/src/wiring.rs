@@ -726,6 +726,7 @@ pub(crate) fn adr_load_step(
             .get_or_insert_with(|| crate::newton::NewtonSolver::new(p.bonds, dim))
     });
     let mut failure = None;
+    let mut worst = None;
     for _ in 0..MAX_BREAK_ROUNDS {
         let bonds = &*p.bonds;
         let (pressure, dtemp) = (p.pressure, p.dtemp);
@@ -800,6 +801,14 @@ pub(crate) fn adr_load_step(
             None => relax(&mut u, &mut v, lam, &fixed, &round_settings, &mut force),
         };
         iterations += report.iterations as u64;
+        if !report.converged {
+            let mut f = vec![0.0; ndof];
+            force(&u, &mut f);
+            let (i, r) = largest_residual(&f, &fixed, dim);
+            let mut at = [0.0; 3];
+            at[..dim].copy_from_slice(&p.positions[i * dim..(i + 1) * dim]);
+            worst = Some((i, r, at));
+        }
         last = Some(report);
         if closing {
             settled = true;
@@ -821,6 +830,19 @@ pub(crate) fn adr_load_step(
             }
         }
     }
+    // The bonds the next window breaks at its start (lagged, or beyond the rounds' cap):
+    // counted on a copy of the masks, which stay as they are.
+    let pending_breaks = if closing && failure.is_none() {
+        let (reg, irr) = {
+            let (r, i) = p.bonds.intact_masks();
+            (r.to_vec(), i.to_vec())
+        };
+        let n = break_on_paths(&c, p.bonds, &u, p.sc, p.rule, p.crack_path);
+        p.bonds.set_intact_masks(&reg, &irr);
+        n / 2
+    } else {
+        0
+    };
     *p.u = u;
     p.v.iter_mut().for_each(|x| *x = 0.0);
     p.constraints.apply(t_end, p.u, p.v);
@@ -831,10 +853,14 @@ pub(crate) fn adr_load_step(
     }
     let report = last.expect("at least one round");
     if !report.converged {
+        let (particle, worst_force, position) = worst.unwrap_or((0, f64::NAN, [f64::NAN; 3]));
         return Err(SolidError::NotConverged {
             solver: if p_is_newton { "Newton" } else { "ADR" },
             iterations,
             residual: report.residual,
+            particle,
+            position,
+            worst_force,
         });
     }
     if !settled {
@@ -846,5 +872,29 @@ pub(crate) fn adr_load_step(
         substeps: 1,
         newly_broken,
         iterations,
+        pending_breaks,
     })
+}
+
+/// The particle with the largest out-of-balance force density over the free dofs of `f`
+/// (`dim` per particle), and that magnitude: where a load step that did not converge is
+/// stuck. NaN counts as the largest.
+fn largest_residual(f: &[f64], fixed: &[bool], dim: usize) -> (usize, f64) {
+    let mut worst = (0, -1.0f64);
+    for (i, (fi, xi)) in f.chunks(dim).zip(fixed.chunks(dim)).enumerate() {
+        let r = fi
+            .iter()
+            .zip(xi)
+            .filter(|(_, &held)| !held)
+            .map(|(x, _)| x * x)
+            .sum::<f64>()
+            .sqrt();
+        if r.is_nan() {
+            return (i, r);
+        }
+        if r > worst.1 {
+            worst = (i, r);
+        }
+    }
+    worst
 }

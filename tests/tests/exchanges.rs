@@ -345,4 +345,17 @@ fn adaptive_windows_need_snapshots_and_whole_ticks() {
             && err.contains(" s is not a whole number of ticks"),
         "{err}"
     );
+    let case = Case::new("adaptive-short-pending");
+    let text = variant(
+        2,
+        "[coupling.adaptive]\nmax_broken_bonds = 30\nmin_window = 5.0e-6\npending_window = 1.0e-6\n",
+    );
+    let out = case.run(&case.write_config(&text));
+    let err = stderr(&out);
+    assert!(!out.status.success(), "{err}");
+    assert!(
+        err.contains("`coupling.adaptive.pending_window`: ")
+            && err.contains("is shorter than `coupling.adaptive.min_window`"),
+        "{err}"
+    );
 }

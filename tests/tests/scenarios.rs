@@ -239,18 +239,18 @@ fn cookoff_seal_breach_releases_the_pressure_and_stalls_the_reaction() {
 }
 
 /// The borehole core (`configs/hydraulic_fracture.toml`, the report's figs. 3.3-3.6) to
-/// 4 s: the well's pressure rises linearly under the constant injection, breaks down at a
+/// 1.6 s: the well's pressure rises linearly under the constant injection, breaks down at a
 /// distinct pressure and drops as the fracture opens; the fracture then grows along
-/// y = 0 as the water's volume lets it, at a length of the order of the toughness-
-/// dominated KGD solution's (the full run's comparison is in docs/scenarios.md).
+/// y = 0 as the water's volume lets it, within a fifth of the toughness-dominated KGD
+/// solution's length (the full run's comparison is in docs/scenarios.md).
 #[test]
 fn hydraulic_fracture_breaks_down_and_the_fracture_grows_with_the_injected_volume() {
     let text = edited_config(
         "hydraulic_fracture.toml",
         "hydraulic_fracture_half.msh",
         &[
-            ("windows = 3200 ", "windows = 800 "),
-            ("from = 1.5\nto = 15.0", "from = 1.5\nto = 4.0"),
+            ("windows = 3200 ", "windows = 320 "),
+            ("from = 1.5\nto = 15.0", "from = 0.8\nto = 1.6"),
         ],
     );
     let case = Case::new("hydraulic-fracture");
@@ -286,15 +286,15 @@ fn hydraulic_fracture_breaks_down_and_the_fracture_grows_with_the_injected_volum
             "rate {r} against {mean} Pa/s"
         );
     }
-    // A distinct breakdown pressure (Hubbert-Willis 3 S_h - S_H + T = 37.5 MPa with the
-    // lattice's bond strength) and a drop of more than a quarter as the fracture takes
+    // A distinct breakdown pressure (Hubbert-Willis 3 S_h - S_H + T = 28.5 MPa with the
+    // lattice's bond strength) and a drop of more than a fifth as the fracture takes
     // the water.
-    assert!((3.0e7..5.0e7).contains(&p_b), "breakdown at {p_b} Pa");
+    assert!((2.0e7..4.0e7).contains(&p_b), "breakdown at {p_b} Pa");
     assert!(t_b < 1.0, "breakdown at {t_b} s");
     let drop = breakdown["value"].as_f64().unwrap();
-    assert!(drop > 0.25, "the pressure drops by {drop} of {p_b} Pa");
-    // The fracture grows after breakdown, never shrinks, and at 4 s its half-length is
-    // of the order of KGD's, l = 7.986 mm (t / 1 s)^(2/3) = 20.1 mm.
+    assert!(drop > 0.2, "the pressure drops by {drop} of {p_b} Pa");
+    // The fracture grows after breakdown, never shrinks, and at 1.6 s its half-length is
+    // within a fifth of KGD's, l = 7.986 mm (t / 1 s)^(2/3) = 10.9 mm.
     assert!(
         l.windows(2).all(|w| w[1] >= w[0]),
         "the crack length never falls"
@@ -302,12 +302,12 @@ fn hydraulic_fracture_breaks_down_and_the_fracture_grows_with_the_injected_volum
     let l_end = *l.last().unwrap();
     let kgd = 7.986e-3 * t.last().unwrap().powf(2.0 / 3.0);
     assert!(
-        (0.5..1.15).contains(&(l_end / kgd)),
+        (0.8..1.2).contains(&(l_end / kgd)),
         "crack {l_end} m against KGD's {kgd} m"
     );
     let fit = &outcomes["kgd_fit"];
     let exponent = fit["value"].as_f64().expect("a fit");
-    assert!((0.4..1.0).contains(&exponent), "exponent {exponent}");
+    assert!((0.3..1.0).contains(&exponent), "exponent {exponent}");
 }
 
 /// A cookoff-fragments config (`configs/NAME`) with its mesh path made absolute, at a

@@ -578,9 +578,14 @@ pub fn run(cfg: &ValidatedConfig, opts: &RunOptions, summary: &mut Summary) -> R
                 None => Verdict::Accept,
                 Some(a) => {
                     let broken = stepped.as_ref().map_or(0, |st| st.broken_bonds());
-                    let v = state
-                        .length
-                        .judge(a, end_tick - start_tick, broken, failure.is_some());
+                    let pending = stepped.as_ref().map_or(0, |st| st.pending_bonds());
+                    let v = state.length.judge(
+                        a,
+                        end_tick - start_tick,
+                        broken,
+                        pending,
+                        failure.is_some(),
+                    );
                     if let Verdict::Repeat(ticks) = v {
                         tracing::info!(
                             window,

@@ -47,7 +47,11 @@ mod tests {
         let s = OrchestratorState {
             window: 7,
             tick: 70,
-            length: super::super::adaptive::WindowLength { ticks: 5, quiet: 1 },
+            length: super::super::adaptive::WindowLength {
+                ticks: 5,
+                quiet: 1,
+                resume: Some(40),
+            },
             finished: [7, 7],
             qoi_columns: vec![QoiColumn {
                 name: "flow.flux_top".into(),

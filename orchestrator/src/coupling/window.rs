@@ -115,11 +115,19 @@ pub(super) struct Stepped {
 impl Stepped {
     /// The bonds the solid broke in the attempt (0 without a solid).
     pub fn broken_bonds(&self) -> u64 {
+        self.solid_counter("newly_broken_bonds")
+    }
+    /// The bonds the solid left beyond their critical stretch for the next window to
+    /// break (0 without a solid, or from a solid that does not report them).
+    pub fn pending_bonds(&self) -> u64 {
+        self.solid_counter("pending_broken_bonds")
+    }
+    fn solid_counter(&self, counter: &str) -> u64 {
         self.results
             .iter()
             .filter(|(k, _)| *k == Role::Solid.key())
             .flat_map(|(_, r)| r.counters.iter())
-            .filter(|(name, _)| name == "newly_broken_bonds")
+            .filter(|(name, _)| name == counter)
             .map(|(_, v)| *v)
             .sum()
     }

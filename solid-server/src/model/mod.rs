@@ -40,6 +40,11 @@ pub struct SolidStepStats {
     pub newly_broken: u64,
     /// ADR iterations in the window (0 for Verlet).
     pub iterations: u64,
+    /// Bonds (undirected) still beyond their critical stretch in the window's final state,
+    /// which the next window breaks at its start: with `integrator.lagged_breaking`, or
+    /// after `max_break_rounds` rounds. 0 otherwise (every other kind breaks them in the
+    /// window).
+    pub pending_breaks: u64,
 }
 
 /// State-based peridynamic solid (LPS, 2D or 3D; by default with the position-aware
@@ -651,6 +656,7 @@ impl SolidModel {
             substeps: n,
             newly_broken,
             iterations: 0,
+            pending_breaks: 0,
         })
     }
 

@@ -102,6 +102,9 @@ fn lagged_breaking_breaks_one_window_late_and_then_the_load_step_relaxes_once() 
         st3.newly_broken > 0,
         "the overloaded bonds break at the start"
     );
+    // The first window reports as pending exactly the bonds the next one breaks.
+    assert_eq!(st1.pending_breaks, st3.newly_broken, "pending, then broken");
+    assert_eq!(st.pending_breaks, 0, "breaking rounds leave none pending");
     // Window 1 ends with the whole overloaded (intact) bar's energy; the breaks release
     // most of it, to about what the rounds' bar keeps.
     let _ = st1;
@@ -252,4 +255,43 @@ fn a_crack_path_lets_only_the_bonds_across_it_break() {
         path.strain_energy() < 1e-3 * free.strain_energy().max(1e-30)
             || path.strain_energy() < 1e-12
     );
+}
+
+#[test]
+fn a_compression_across_a_pressurised_notch_raises_the_peridynamic_onset() {
+    // LEFM: the notch of the water test grows at a net pressure p − S_y = σ_c whatever the
+    // remote compression S_y across it. The critical-stretch tip, a horizon wide, also
+    // sees the uniform compression the water and S_y set there, so its onset rises with
+    // S_y: measured (bisection) 1.17-1.18 σ_c at S_y = 0 and 1.49-1.51 σ_c at
+    // S_y = 8 MPa (a compression along the notch instead lowers it: 1.10 σ_c at
+    // S_x = 12 MPa). Here: at p − S_y = 1.3 σ_c the notch grows without S_y and holds
+    // under S_y = 8 MPa. This is the toughening that keeps the confined hydraulic
+    // fracture short of KGD's length (docs/scenarios.md).
+    let sigma_c = griffith_onset();
+    for (sy, grows) in [(0.0, true), (8.0e6, false)] {
+        let extra = format!(
+            "correction = \"none\"\nfluid_in_cracks = true\n\
+             [[boundary]]\nname = \"b\"\nregion = {{ x = [0.0, 0.08], y = [0.0, 0.001] }}\nkind = \"traction\"\ncomponent = \"y\"\nvalue = {sy:e}\n\
+             [[boundary]]\nname = \"t\"\nregion = {{ x = [0.0, 0.08], y = [0.079, 0.08] }}\nkind = \"traction\"\ncomponent = \"y\"\nvalue = {:e}\n",
+            -sy
+        );
+        let mut m = notched_plate(&extra);
+        let pos = m.positions().to_vec();
+        let p: Vec<f64> = (0..m.num_particles())
+            .map(|i| {
+                let (x, y) = (pos[2 * i], pos[2 * i + 1]);
+                if (x - 0.04).abs() < 0.01 && (y - 0.04).abs() < A {
+                    sy + 1.3 * sigma_c
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        m.set_pore_pressure(&p).unwrap();
+        let notch = m.broken_bonds();
+        let _ = m.advance(0.0, 1.0);
+        let beyond = m.broken_bonds() - notch;
+        eprintln!("S_y = {sy:e}: {beyond} bonds broken beyond the notch");
+        assert_eq!(beyond > 0, grows, "S_y = {sy:e}: {beyond}");
+    }
 }
