@@ -624,6 +624,18 @@ mod tests {
                 "[[outcome]]\nname = \"a\"\nkind = \"max\"\ncolumn = \"p\"\n[[outcome]]\nname = \"a\"\nkind = \"min\"\ncolumn = \"p\"\n",
                 "given twice",
             ),
+            (
+                "[[outcome]]\nname = \"a\"\nkind = \"drop\"\ncolumn = \"p\"\nmin_drop = 1.0\n",
+                "`outcome[0].min_drop`: must be in [0, 1), got 1",
+            ),
+            (
+                "[[outcome]]\nname = \"a\"\nkind = \"drop\"\ncolumn = \"p\"\nmin_drop = -0.1\n",
+                "`outcome[0].min_drop`: must be in [0, 1)",
+            ),
+            (
+                "[[outcome]]\nname = \"a\"\nkind = \"max\"\ncolumn = \"p\"\nmin_drop = 0.2\n",
+                "`outcome[0].min_drop`: only",
+            ),
         ];
         for (text, want) in cases {
             let e = validate(&outcome(text)).unwrap_err();

@@ -202,6 +202,32 @@ fn validate_names_the_key() {
             Box::new(|c| c.boundary[1].rate = Some(f64::INFINITY)),
             "boundary[1].rate",
         ),
+        // Lagged breaking and crack paths are for quasi-static load steps (the example
+        // integrates with Verlet); lagged breaking breaks once, so no rounds.
+        (
+            Box::new(|c| c.integrator.lagged_breaking = true),
+            "integrator.lagged_breaking",
+        ),
+        (
+            Box::new(|c| {
+                c.integrator.kind = IntegratorKind::Adr;
+                c.integrator.lagged_breaking = true;
+                c.integrator.max_break_rounds = Some(3);
+            }),
+            "integrator.lagged_breaking",
+        ),
+        (
+            Box::new(|c| {
+                c.integrator.kind = IntegratorKind::Newton;
+                c.integrator.lagged_breaking = true;
+                c.integrator.break_tolerance = Some(1e-4);
+            }),
+            "integrator.lagged_breaking",
+        ),
+        (
+            Box::new(|c| c.crack_path = c.notch.clone()),
+            "crack_path[0]",
+        ),
     ];
     for (mutate, key) in cases {
         let mut cfg = example();
@@ -215,6 +241,23 @@ fn validate_names_the_key() {
     cfg.validate().expect("inf critical stretch");
     let back = SolidConfig::from_toml_str(&cfg.to_toml_string().expect("ser")).expect("de");
     assert_eq!(back, cfg);
+}
+
+#[test]
+fn a_rigid_plate_is_refused_with_newton_load_steps() {
+    let plate = "[[boundary]]\nname = \"plate\"\nregion = { x = [0.099, 0.1], y = [0.0, 0.05] }\nkind = \"rigid_plate\"\ncomponent = \"x\"\nvalue = 1.0e3\n";
+    let mut cfg = example_plus(plate).expect("parses");
+    cfg.boundary.remove(1);
+    cfg.integrator.kind = IntegratorKind::Adr;
+    cfg.validate().expect("a plate with ADR");
+    cfg.integrator.kind = IntegratorKind::Newton;
+    let err = cfg.validate().expect_err("a plate with Newton");
+    assert_eq!(err.key, "boundary[1].kind", "{err}");
+    assert!(
+        err.to_string()
+            .contains("not with `integrator.kind = \"newton\"`"),
+        "{err}"
+    );
 }
 
 /// The example with `extra` appended (its boundaries are [0] `left_grip`, [1]
