@@ -319,43 +319,41 @@ fn adaptive_windows_shrink_around_a_burst_of_broken_bonds_grow_back_and_restart_
 
 #[test]
 fn adaptive_windows_need_snapshots_and_whole_ticks() {
-    let case = Case::new("adaptive-no-checkpoint");
-    let text = variant(
-        2,
-        "[coupling.adaptive]\nmax_broken_bonds = 30\nmin_window = 5.0e-6\n\n[servers.solid]\nargs = [\"--withhold-capability\", \"checkpoint\"]\n",
-    );
-    let out = case.run(&case.write_config(&text));
-    let err = stderr(&out);
-    assert!(!out.status.success(), "{err}");
-    assert!(
-        err.contains("`[coupling.adaptive]` repeats windows from an in-memory snapshot")
-            && err.contains("does not offer the `checkpoint` capability"),
-        "{err}"
-    );
-    let case = Case::new("adaptive-bad-min");
-    let text = variant(
-        2,
-        "[coupling.adaptive]\nmax_broken_bonds = 30\nmin_window = 5.5e-9\n",
-    );
-    let out = case.run(&case.write_config(&text));
-    let err = stderr(&out);
-    assert!(!out.status.success(), "{err}");
-    assert!(
-        err.contains("`coupling.adaptive.min_window`: ")
-            && err.contains(" s is not a whole number of ticks"),
-        "{err}"
-    );
-    let case = Case::new("adaptive-short-pending");
-    let text = variant(
-        2,
-        "[coupling.adaptive]\nmax_broken_bonds = 30\nmin_window = 5.0e-6\npending_window = 1.0e-6\n",
-    );
-    let out = case.run(&case.write_config(&text));
-    let err = stderr(&out);
-    assert!(!out.status.success(), "{err}");
-    assert!(
-        err.contains("`coupling.adaptive.pending_window`: ")
-            && err.contains("is shorter than `coupling.adaptive.min_window`"),
-        "{err}"
-    );
+    let cases = [
+        (
+            "adaptive-no-checkpoint",
+            "min_window = 5.0e-6\n\n[servers.solid]\nargs = [\"--withhold-capability\", \"checkpoint\"]\n",
+            [
+                "`[coupling.adaptive]` repeats windows from an in-memory snapshot",
+                "does not offer the `checkpoint` capability",
+            ],
+        ),
+        (
+            "adaptive-bad-min",
+            "min_window = 5.5e-9\n",
+            [
+                "`coupling.adaptive.min_window`: ",
+                " s is not a whole number of ticks",
+            ],
+        ),
+        (
+            "adaptive-short-pending",
+            "min_window = 5.0e-6\npending_window = 1.0e-6\n",
+            [
+                "`coupling.adaptive.pending_window`: ",
+                "is shorter than `coupling.adaptive.min_window`",
+            ],
+        ),
+    ];
+    for (name, adaptive, wanted) in cases {
+        let case = Case::new(name);
+        let text = variant(
+            2,
+            &format!("[coupling.adaptive]\nmax_broken_bonds = 30\n{adaptive}"),
+        );
+        let out = case.run(&case.write_config(&text));
+        let err = stderr(&out);
+        assert!(!out.status.success(), "{name}: {err}");
+        assert!(wanted.iter().all(|w| err.contains(w)), "{name}: {err}");
+    }
 }

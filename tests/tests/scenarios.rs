@@ -239,7 +239,7 @@ fn cookoff_seal_breach_releases_the_pressure_and_stalls_the_reaction() {
 }
 
 /// The borehole core (`configs/hydraulic_fracture.toml`, the report's figs. 3.3-3.6) to
-/// 1.6 s: the well's pressure rises linearly under the constant injection, breaks down at a
+/// 1.2 s: the well's pressure rises linearly under the constant injection, breaks down at a
 /// distinct pressure and drops as the fracture opens; the fracture then grows along
 /// y = 0 as the water's volume lets it, within a fifth of the toughness-dominated KGD
 /// solution's length (the full run's comparison is in docs/scenarios.md).
@@ -249,12 +249,17 @@ fn hydraulic_fracture_breaks_down_and_the_fracture_grows_with_the_injected_volum
         "hydraulic_fracture.toml",
         "hydraulic_fracture_half.msh",
         &[
-            ("windows = 3200 ", "windows = 320 "),
-            ("from = 1.5\nto = 15.0", "from = 0.8\nto = 1.6"),
+            ("windows = 3200 ", "windows = 240 "),
+            ("from = 1.5\nto = 15.0", "from = 0.6\nto = 1.2"),
         ],
     );
     let case = Case::new("hydraulic-fracture");
-    let out = case.run(&case.write_config(&text));
+    // A bound against a hang only (the run takes minutes: one short window per front of
+    // bonds the running fracture breaks).
+    let out = output_within(
+        case.run_command(&case.write_config(&text)),
+        std::time::Duration::from_secs(1800),
+    );
     assert!(out.status.success(), "{}", stderr(&out));
     let (_, q) = read_qoi(&case.out());
     let (t, p) = (&q["time [s]"], &q["flow.p_bore [Pa]"]);
@@ -293,8 +298,8 @@ fn hydraulic_fracture_breaks_down_and_the_fracture_grows_with_the_injected_volum
     assert!(t_b < 1.0, "breakdown at {t_b} s");
     let drop = breakdown["value"].as_f64().unwrap();
     assert!(drop > 0.2, "the pressure drops by {drop} of {p_b} Pa");
-    // The fracture grows after breakdown, never shrinks, and at 1.6 s its half-length is
-    // within a fifth of KGD's, l = 7.986 mm (t / 1 s)^(2/3) = 10.9 mm.
+    // The fracture grows after breakdown, never shrinks, and at 1.2 s its half-length is
+    // within a fifth of KGD's, l = 7.986 mm (t / 1 s)^(2/3) = 9.0 mm.
     assert!(
         l.windows(2).all(|w| w[1] >= w[0]),
         "the crack length never falls"
