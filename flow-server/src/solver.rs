@@ -180,7 +180,7 @@ fn symbolic_cholesky_least_fill(
     })
 }
 
-type Idx = metis_sys::idx_t;
+use metis_order::{node_nd, Idx};
 
 /// The adjacency graph (CSR without the diagonal, METIS's `xadj`, `adjncy`) of a
 /// lower-triangular pattern; `None` if it does not fit METIS's index type.
@@ -199,14 +199,6 @@ fn metis_graph(pattern: &SymbolicSparseColMat<usize>) -> Option<(Vec<Idx>, Vec<I
     Some((xadj, adjncy))
 }
 
-/// METIS's default options.
-fn default_options() -> [Idx; metis_sys::METIS_NOPTIONS as usize] {
-    let mut options = [0 as Idx; metis_sys::METIS_NOPTIONS as usize];
-    // SAFETY: `options` has the METIS_NOPTIONS entries METIS_SetDefaultOptions writes.
-    unsafe { metis_sys::METIS_SetDefaultOptions(options.as_mut_ptr()) };
-    options
-}
-
 /// The inverse of a permutation of 0..n (`None` if `perm` is not one).
 fn inverse_permutation(perm: &[usize]) -> Option<Vec<usize>> {
     let mut inv = vec![usize::MAX; perm.len()];
@@ -218,11 +210,6 @@ fn inverse_permutation(perm: &[usize]) -> Option<Vec<usize>> {
     }
     Some(inv)
 }
-
-/// One METIS call at a time: the vendored METIS keeps its random-number state in a
-/// global (it reseeds it at every call), so two calls at once on two threads change each
-/// other's orderings, and the factorisation's rounding with them.
-static METIS_CALL: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 /// The leaf ordering of the geometric dissection: METIS_NodeND of each leaf's induced
 /// subgraph, computed once per distinct subgraph. On a structured mesh most leaves are
@@ -257,37 +244,6 @@ impl MetisLeaves {
         lock().insert(key, perm.clone());
         perm
     }
-}
-
-/// METIS_NodeND of a graph: the vertices in elimination order (`perm`).
-fn node_nd(mut xadj: Vec<Idx>, mut adjncy: Vec<Idx>) -> Option<Vec<usize>> {
-    let n = xadj.len().checked_sub(1)?;
-    if n == 0 {
-        return Some(Vec::new());
-    }
-    // What the SAFETY comment below relies on.
-    if adjncy.len() != xadj[n] as usize || adjncy.iter().any(|&v| v < 0 || v as usize >= n) {
-        return None;
-    }
-    let mut nvtxs = Idx::try_from(n).ok()?;
-    let mut options = default_options();
-    let mut perm = vec![0 as Idx; n];
-    let _one_at_a_time = METIS_CALL.lock().unwrap_or_else(|e| e.into_inner());
-    let mut iperm = vec![0 as Idx; n];
-    // SAFETY: every array has the length METIS_NodeND documents (n + 1, 2|E|, NOPTIONS,
-    // n, n), and they live until the call returns; METIS keeps no pointer.
-    let status = unsafe {
-        metis_sys::METIS_NodeND(
-            &mut nvtxs,
-            xadj.as_mut_ptr(),
-            adjncy.as_mut_ptr(),
-            std::ptr::null_mut(),
-            options.as_mut_ptr(),
-            perm.as_mut_ptr(),
-            iperm.as_mut_ptr(),
-        )
-    };
-    (status == metis_sys::rstatus_et_METIS_OK).then(|| perm.iter().map(|p| *p as usize).collect())
 }
 
 /// METIS nested-dissection ordering of the graph of a lower-triangular pattern:

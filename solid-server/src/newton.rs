@@ -144,11 +144,8 @@ impl TwoBondPattern {
     /// METIS's nested-dissection ordering of the particles over this pattern (the
     /// particles in elimination order), or `None` if METIS fails.
     fn nested_dissection(&self) -> Option<Vec<usize>> {
-        type Idx = metis_sys::idx_t;
+        use metis_order::Idx;
         let n = self.num_particles();
-        if n == 0 {
-            return Some(Vec::new());
-        }
         let mut xadj: Vec<Idx> = Vec::with_capacity(n + 1);
         let mut adjncy: Vec<Idx> = Vec::new();
         xadj.push(0);
@@ -160,33 +157,7 @@ impl TwoBondPattern {
             }
             xadj.push(Idx::try_from(adjncy.len()).ok()?);
         }
-        let mut nvtxs = Idx::try_from(n).ok()?;
-        let mut options = [0 as Idx; metis_sys::METIS_NOPTIONS as usize];
-        let mut perm = vec![0 as Idx; n];
-        let mut iperm = vec![0 as Idx; n];
-        // The vendored METIS keeps its random state in a global it reseeds at every call:
-        // one call at a time, so that the ordering (and the factor's rounding) does not
-        // depend on another thread's call.
-        static METIS_CALL: std::sync::Mutex<()> = std::sync::Mutex::new(());
-        let _one_at_a_time = METIS_CALL.lock().unwrap_or_else(|e| e.into_inner());
-        // SAFETY: `options` has the METIS_NOPTIONS entries METIS_SetDefaultOptions writes;
-        // `xadj` (n + 1), `adjncy` (xadj[n] entries, each in 0..n: the pattern's
-        // neighbours are particle indices), `perm` and `iperm` (n) have the lengths
-        // METIS_NodeND documents and outlive the call; METIS keeps no pointer.
-        let status = unsafe {
-            metis_sys::METIS_SetDefaultOptions(options.as_mut_ptr());
-            metis_sys::METIS_NodeND(
-                &mut nvtxs,
-                xadj.as_mut_ptr(),
-                adjncy.as_mut_ptr(),
-                std::ptr::null_mut(),
-                options.as_mut_ptr(),
-                perm.as_mut_ptr(),
-                iperm.as_mut_ptr(),
-            )
-        };
-        (status == metis_sys::rstatus_et_METIS_OK)
-            .then(|| perm.iter().map(|&p| p as usize).collect())
+        metis_order::node_nd(xadj, adjncy)
     }
 
     /// Greedy distance-2 colouring: particles of one colour share no row of the pattern,
