@@ -9,13 +9,21 @@ PREFIX_velocity.png). Needs h5py and matplotlib (not part of the build or the te
 """
 import csv, json, os, sys
 
-import h5py
-import matplotlib
+try:
+    import h5py
+    import matplotlib
+    import numpy as np
+except ImportError as e:
+    sys.exit(
+        f"hf_plots.py: {e.name} is missing; on Debian: "
+        "apt-get install -y python3-h5py python3-matplotlib python3-numpy"
+    )
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
-import numpy as np
 
+if len(sys.argv) != 3:
+    sys.exit("usage: scripts/hf_plots.py OUT_DIR PREFIX")
 out, prefix = sys.argv[1], sys.argv[2]
 rows = list(csv.reader(open(os.path.join(out, "qoi.csv"))))
 head, data = rows[0], np.array([[float(x) for x in r] for r in rows[1:]])
