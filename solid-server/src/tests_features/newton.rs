@@ -295,3 +295,43 @@ fn a_compression_across_a_pressurised_notch_raises_the_peridynamic_onset() {
         assert_eq!(beyond > 0, grows, "S_y = {sy:e}: {beyond}");
     }
 }
+
+#[test]
+fn a_load_step_that_does_not_converge_names_the_particle_it_is_stuck_at() {
+    // ADR stopped after 3 iterations of the gripped bar's first load step: the error
+    // names the most out-of-balance particle, which is next to the moved grip (the
+    // displacement has not reached the rest of the bar), with its position and force.
+    let sc = 1.0e-4;
+    let mut m = gripped_bar("none", "kind = \"adr\"\nmax_iterations = 3", sc);
+    let e = m
+        .advance(0.0, 0.5 * sc * 27.0 * A)
+        .expect_err("3 iterations");
+    let crate::SolidError::NotConverged {
+        particle,
+        position,
+        worst_force,
+        ..
+    } = e
+    else {
+        panic!("{e}");
+    };
+    assert_eq!(
+        &position[..2],
+        &m.positions()[2 * particle..2 * particle + 2]
+    );
+    assert_eq!(position[2], 0.0);
+    assert!(
+        worst_force.is_finite() && worst_force > 0.0,
+        "{worst_force}"
+    );
+    assert!(
+        (24.0 * A..28.0 * A).contains(&position[0]),
+        "stuck at x = {} m, not next to the right grip",
+        position[0]
+    );
+    assert!(
+        e.to_string()
+            .contains(&format!("on particle {particle} at (")),
+        "{e}"
+    );
+}
