@@ -57,32 +57,23 @@ impl SolidModel {
     }
 
     /// Volumetric strain per particle including the cracks: θ of the intact bonds (as
-    /// [`SolidModel::current_dilatation`]) plus the cracks' share
-    /// ([`SolidModel::crack_strain`]), so the Biot source of the flow sees the volume a
-    /// crack takes as well as the matrix's. Without a broken bond it is θ, bit for bit.
+    /// [`SolidModel::current_dilatation`]) plus the broken bonds' share
+    /// `(d/m_i) Σ_broken ω(|ξ|)|ξ| β(|ξ|) e_ij V_j`, with `e_ij = |Y| − |ξ|` the bond's
+    /// elongation. The second sum is the nonlocal divergence of the displacement jump: a
+    /// straight crack of opening w and length L adds w·L (w·A in 3D) to `Σ_i V_i ε_i`,
+    /// half from each side, so the Biot source of the flow sees the volume a crack takes.
+    /// Without a broken bond it is θ, bit for bit. Parallel over particles, the same bits
+    /// for any thread count.
     pub fn volumetric_strain(&self) -> Vec<f64> {
         let mut eps = self.current_dilatation();
-        for (e, c) in eps.iter_mut().zip(self.crack_strain()) {
-            *e += c;
-        }
-        eps
-    }
-
-    /// The cracks' share of the volumetric strain per particle (dimensionless): the broken
-    /// bonds' `(d/m_i) Σ_broken ω(|ξ|)|ξ| β(|ξ|) e_ij V_j`, with `e_ij = |Y| − |ξ|` the
-    /// bond's elongation. It is the nonlocal divergence of the displacement jump: a
-    /// straight crack of opening w and length L adds w·L (w·A in 3D) to `Σ_i V_i ε_i`, half
-    /// from each side. 0 at a particle without a broken bond. Parallel over particles, the
-    /// same bits for any thread count.
-    pub fn crack_strain(&self) -> Vec<f64> {
         let dim = self.params.dim as f64;
         let (v, m, wf) = (&self.params.volumes, &self.params.m, self.params.weight);
-        (0..self.num_particles())
-            .into_par_iter()
+        eps.par_iter_mut()
             .with_min_len(256)
-            .map(|i| {
+            .enumerate()
+            .for_each(|(i, e)| {
                 if self.bonds.lanes_with_broken_bonds(i / LANES) & (1 << (i % LANES)) == 0 {
-                    return 0.0;
+                    return;
                 }
                 let mut s = 0.0;
                 self.bonds.for_each(i, |b| {
@@ -91,12 +82,10 @@ impl SolidModel {
                     }
                 });
                 if m[i] > 0.0 {
-                    dim / m[i] * s
-                } else {
-                    0.0
+                    *e += dim / m[i] * s;
                 }
-            })
-            .collect()
+            });
+        eps
     }
 
     /// Crack opening per particle, m: the largest elongation |Y| − |ξ| of the particle's

@@ -177,6 +177,30 @@ fn a_griffith_notch_grows_at_the_lefm_stress() {
     }
 }
 
+/// Puts the pore pressure `p` on the two face rows of [`notched_plate`]'s notch (nothing
+/// else), runs one load step, and returns the bonds it broke beyond the notch with the
+/// step's result.
+fn water_on_the_notch_faces(
+    m: &mut SolidModel,
+    p: f64,
+) -> (u64, Result<crate::SolidStepStats, crate::SolidError>) {
+    let pos = m.positions().to_vec();
+    let pressure: Vec<f64> = (0..m.num_particles())
+        .map(|i| {
+            let (x, y) = (pos[2 * i], pos[2 * i + 1]);
+            if (x - 0.04).abs() < 0.01 && (y - 0.04).abs() < A {
+                p
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    m.set_pore_pressure(&pressure).unwrap();
+    let notch = m.broken_bonds();
+    let step = m.advance(0.0, 1.0);
+    (m.broken_bonds() - notch, step)
+}
+
 #[test]
 fn water_on_the_faces_of_a_notch_opens_it_at_the_lefm_pressure_within_a_fifth() {
     // The notch's two face rows carry a pore pressure p, nothing else does (the water in
@@ -187,21 +211,8 @@ fn water_on_the_faces_of_a_notch_opens_it_at_the_lefm_pressure_within_a_fifth() 
     let sigma_c = griffith_onset();
     for (s, grows) in [(1.0, false), (1.3, true)] {
         let mut m = notched_plate("correction = \"none\"\nfluid_in_cracks = true\n");
-        let pos = m.positions().to_vec();
-        let p: Vec<f64> = (0..m.num_particles())
-            .map(|i| {
-                let (x, y) = (pos[2 * i], pos[2 * i + 1]);
-                if (x - 0.04).abs() < 0.01 && (y - 0.04).abs() < A {
-                    s * sigma_c
-                } else {
-                    0.0
-                }
-            })
-            .collect();
-        m.set_pore_pressure(&p).unwrap();
-        let notch = m.broken_bonds();
-        m.advance(0.0, 1.0).expect("converges");
-        let beyond = m.broken_bonds() - notch;
+        let (beyond, step) = water_on_the_notch_faces(&mut m, s * sigma_c);
+        step.expect("converges");
         eprintln!("p = {s} σ_c: {beyond} bonds broken beyond the notch");
         assert_eq!(beyond > 0, grows, "p = {s} σ_c: {beyond}");
     }
@@ -276,21 +287,7 @@ fn a_compression_across_a_pressurised_notch_raises_the_peridynamic_onset() {
             -sy
         );
         let mut m = notched_plate(&extra);
-        let pos = m.positions().to_vec();
-        let p: Vec<f64> = (0..m.num_particles())
-            .map(|i| {
-                let (x, y) = (pos[2 * i], pos[2 * i + 1]);
-                if (x - 0.04).abs() < 0.01 && (y - 0.04).abs() < A {
-                    sy + 1.3 * sigma_c
-                } else {
-                    0.0
-                }
-            })
-            .collect();
-        m.set_pore_pressure(&p).unwrap();
-        let notch = m.broken_bonds();
-        let _ = m.advance(0.0, 1.0);
-        let beyond = m.broken_bonds() - notch;
+        let (beyond, _) = water_on_the_notch_faces(&mut m, sy + 1.3 * sigma_c);
         eprintln!("S_y = {sy:e}: {beyond} bonds broken beyond the notch");
         assert_eq!(beyond > 0, grows, "S_y = {sy:e}: {beyond}");
     }
