@@ -208,6 +208,18 @@ pub struct NewtonSolver {
     stack: MemBuffer,
     /// The bond state (intact masks) the factor is of.
     key: Option<(Vec<u8>, Vec<u8>)>,
+    /// The last load step's solution, the first guess of the next solve of the same load
+    /// step (see [`Self::warm_start`]).
+    last_solution: Option<Solution>,
+}
+
+/// A load step's solution and what it was a solution of.
+struct Solution {
+    /// The load step's start and end times' bits.
+    load_step: (u64, u64),
+    fixed: Vec<bool>,
+    masks: (Vec<u8>, Vec<u8>),
+    u: Vec<f64>,
 }
 
 impl std::fmt::Debug for NewtonSolver {
@@ -246,7 +258,66 @@ impl NewtonSolver {
             l_values: Vec::new(),
             stack: MemBuffer::new(StackReq::EMPTY),
             key: None,
+            last_solution: None,
         }
+    }
+
+    /// Starts `u` (its free dofs) from the solution [`Self::remember`] kept if it was of
+    /// the same load step: the same start and end times `load_step`, the same fixed dofs
+    /// and bond state `key`. An implicit coupling solves each window's load step once per pass from
+    /// the window's start, with loads that converge from pass to pass: from the last
+    /// pass's solution, the residual is the change of the loads, and a pass needs fewer
+    /// Newton updates. The first solve of a load step is untouched, so a run restarted
+    /// from a checkpoint repeats the same numbers. Returns whether `u` was changed.
+    pub fn warm_start(
+        &self,
+        load_step: (f64, f64),
+        fixed: &[bool],
+        key: (&[u8], &[u8]),
+        u: &mut [f64],
+    ) -> bool {
+        let Some(last) = &self.last_solution else {
+            return false;
+        };
+        let same = last.load_step == (load_step.0.to_bits(), load_step.1.to_bits())
+            && last.fixed == fixed
+            && last.masks.0 == key.0
+            && last.masks.1 == key.1
+            && last.u.len() == u.len();
+        if same {
+            for ((x, &guess), &held) in u.iter_mut().zip(&last.u).zip(fixed) {
+                if !held {
+                    *x = guess;
+                }
+            }
+        }
+        same
+    }
+
+    /// Keeps `u` as the solution of the load step from `load_step.0` to `load_step.1`
+    /// (for [`Self::warm_start`]).
+    pub fn remember(
+        &mut self,
+        load_step: (f64, f64),
+        fixed: &[bool],
+        key: (&[u8], &[u8]),
+        u: &[f64],
+    ) {
+        let last = self.last_solution.get_or_insert_with(|| Solution {
+            load_step: (0, 0),
+            fixed: Vec::new(),
+            masks: (Vec::new(), Vec::new()),
+            u: Vec::new(),
+        });
+        last.load_step = (load_step.0.to_bits(), load_step.1.to_bits());
+        last.fixed.clear();
+        last.fixed.extend_from_slice(fixed);
+        last.masks.0.clear();
+        last.masks.0.extend_from_slice(key.0);
+        last.masks.1.clear();
+        last.masks.1.extend_from_slice(key.1);
+        last.u.clear();
+        last.u.extend_from_slice(u);
     }
 
     /// Colours of the distance-2 colouring (force passes per Jacobian: this × dim).
@@ -339,6 +410,7 @@ impl NewtonSolver {
         // The step: 1e-6 of the shortest bond or of the largest displacement (the force
         // pass is linear in u up to the bond stretch's geometric term, of relative size
         // step/|ξ|; round-off stays near 1e-16 / 1e-6 of the differences).
+        let assembly_started = std::time::Instant::now();
         let eps = self
             .step
             .max(1e-6 * u0.iter().fold(0.0f64, |a, x| a.max(x.abs())));
@@ -378,6 +450,10 @@ impl NewtonSolver {
                 }
             }
         }
+        tracing::debug!(
+            seconds = assembly_started.elapsed().as_secs_f64(),
+            "Jacobian by coloured differences"
+        );
         // Values of the lower pattern: fixed dofs and dofs of particles without an intact
         // bond decoupled with a diagonal of the mean diagonal's size.
         let entry = |r: usize, c: usize| {
@@ -527,7 +603,15 @@ impl NewtonSolver {
                 } else {
                     u.to_vec()
                 };
-                if let Err(e) = self.factorise(&origin, has_bond, &mut force) {
+                let started = std::time::Instant::now();
+                let outcome = self.factorise(&origin, has_bond, &mut force);
+                tracing::debug!(
+                    seconds = started.elapsed().as_secs_f64(),
+                    colours = self.ncolours,
+                    nnz_l = self.l_values.len(),
+                    "Jacobian assembled and factorised"
+                );
+                if let Err(e) = outcome {
                     if about_reference {
                         return Err(e);
                     }
@@ -577,6 +661,7 @@ impl NewtonSolver {
                 self.key = None;
             }
         }
+        tracing::debug!(iterations, residual, factorised, "Newton solve");
         Ok(NewtonReport {
             iterations,
             residual,
@@ -646,5 +731,88 @@ mod tests {
         let report = solve(&mut u2);
         assert!(!report.factorised && report.converged);
         assert_eq!(u, u2);
+    }
+
+    #[test]
+    fn a_load_step_solved_again_starts_from_its_last_solution() {
+        // A chain of nonlinear springs (t = k d + k3 d³) under an end load, solved to
+        // 1e-12, then the same load step with the load changed by 1e-6, as an implicit
+        // coupling's next pass: from the last solution it takes fewer updates than from
+        // the window's start; another load step's solution is not used.
+        let n = 6;
+        let positions: Vec<f64> = (0..n).flat_map(|k| [k as f64, 0.0]).collect();
+        let bonds = crate::bond_list::build_bond_list(2, &positions, 1.0, &|_, _| true);
+        let mut solver = NewtonSolver::new(&bonds, 2);
+        let force_with = |load: f64| {
+            move |u: &[f64], f: &mut [f64]| {
+                f.iter_mut().for_each(|x| *x = 0.0);
+                for i in 0..n - 1 {
+                    let d = u[2 * (i + 1)] - u[2 * i];
+                    let t = 10.0 * d + 50.0 * d * d * d;
+                    f[2 * i] += t;
+                    f[2 * (i + 1)] -= t;
+                }
+                f[2 * (n - 1)] += load;
+            }
+        };
+        let fixed: Vec<bool> = (0..2 * n).map(|d| d == 0 || d % 2 == 1).collect();
+        let has_bond = vec![true; n];
+        let key = bonds.intact_masks();
+        let settings = NewtonSettings {
+            max_iterations: 50,
+            tolerance: 1e-12,
+            force_scale: Some(1.0),
+        };
+        let mut u = vec![0.0; 2 * n];
+        assert!(
+            !solver.warm_start((0.0, 0.5), &fixed, key, &mut u),
+            "nothing kept yet"
+        );
+        let first = solver
+            .solve(&mut u, &fixed, &has_bond, key, &settings, force_with(1.0))
+            .unwrap();
+        assert!(first.converged, "{first:?}");
+        solver.remember((0.0, 0.5), &fixed, key, &u);
+        let cold = {
+            let mut u = vec![0.0; 2 * n];
+            solver
+                .solve(
+                    &mut u,
+                    &fixed,
+                    &has_bond,
+                    key,
+                    &settings,
+                    force_with(1.0 + 1e-6),
+                )
+                .unwrap()
+        };
+        let mut warm_u = vec![0.0; 2 * n];
+        assert!(solver.warm_start((0.0, 0.5), &fixed, key, &mut warm_u));
+        assert_eq!(warm_u, u, "the free dofs start from the kept solution");
+        let warm = solver
+            .solve(
+                &mut warm_u,
+                &fixed,
+                &has_bond,
+                key,
+                &settings,
+                force_with(1.0 + 1e-6),
+            )
+            .unwrap();
+        assert!(cold.converged && warm.converged, "{cold:?} {warm:?}");
+        assert!(
+            warm.iterations < cold.iterations,
+            "warm {warm:?} against cold {cold:?}"
+        );
+        let mut other = vec![0.0; 2 * n];
+        assert!(
+            !solver.warm_start((0.0, 0.6), &fixed, key, &mut other),
+            "another load step"
+        );
+        assert!(other.iter().all(|&x| x == 0.0));
+        assert!(
+            !solver.warm_start((0.1, 0.5), &fixed, key, &mut other),
+            "a load step to the same time from another start"
+        );
     }
 }

@@ -607,7 +607,7 @@ fn parts_ctx<'a>(p: &crate::model::ModelParts<'a>) -> Ctx<'a> {
 
 pub(crate) fn adr_load_step(
     m: &mut SolidModel,
-    _t_start: f64,
+    t_start: f64,
     t_end: f64,
 ) -> Result<SolidStepStats, SolidError> {
     m.set_load_time(t_end);
@@ -765,6 +765,8 @@ pub(crate) fn adr_load_step(
         }
         let report = match newton.as_deref_mut() {
             Some(solver) => {
+                let warm =
+                    solver.warm_start((t_start, t_end), &fixed, bonds.intact_masks(), &mut u);
                 let has_bond: Vec<bool> = (0..bonds.num_particles())
                     .map(|i| {
                         let mut any = false;
@@ -785,7 +787,13 @@ pub(crate) fn adr_load_step(
                     &settings,
                     &mut force,
                 ) {
-                    Ok(r) => r,
+                    Ok(r) => {
+                        tracing::debug!(warm, "Newton load step");
+                        if r.converged {
+                            solver.remember((t_start, t_end), &fixed, bonds.intact_masks(), &u);
+                        }
+                        r
+                    }
                     Err(e) => {
                         // Stop; the rounds' broken bonds are kept and counted below.
                         failure = Some(SolidError::from(e));
