@@ -16,7 +16,9 @@ try:
 except ImportError as e:
     sys.exit(
         f"hf_plots.py: {e.name} is missing; on Debian: "
-        "apt-get install -y python3-h5py python3-matplotlib python3-numpy"
+        "apt-get install -y python3-h5py python3-matplotlib python3-numpy, then run "
+        "this script with Debian's /usr/bin/python3 (another python3 first on PATH, "
+        "pyenv's say, does not see Debian's packages)"
     )
 
 matplotlib.use("Agg")
