@@ -734,6 +734,115 @@ mod tests {
     }
 
     #[test]
+    fn a_linear_two_bond_problem_is_solved_in_one_update() {
+        // A 12 x 12 lattice with bonds to the 8 nearest particles, springs along the bonds
+        // plus an energy of each particle's linear dilatation θ_i = Σ_j (u_j − u_i)·n_ij
+        // (so the forces couple particles two bonds apart, as LPS's do), the left column
+        // held, a load on the right column. The coloured differences' Jacobian solves it
+        // in one update, to the dense solution within the residual's 1e-6 times the
+        // condition. (A star colouring, which uses the
+        // Jacobian's symmetry, needed 27 colours here against the distance-2 colouring's
+        // 25: on the square of a lattice's bond graph it gains nothing.)
+        let side = 12;
+        let n = side * side;
+        let positions: Vec<f64> = (0..n)
+            .flat_map(|p| [(p % side) as f64, (p / side) as f64])
+            .collect();
+        let bonds = crate::bond_list::build_bond_list(2, &positions, 1.5, &|_, _| true);
+        let mut solver = NewtonSolver::new(&bonds, 2);
+        let mut family: Vec<Vec<(usize, [f64; 2])>> = vec![Vec::new(); n];
+        for (i, f) in family.iter_mut().enumerate() {
+            bonds.for_each(i, |b| {
+                let (dx, dy) = (
+                    positions[2 * b.j] - positions[2 * i],
+                    positions[2 * b.j + 1] - positions[2 * i + 1],
+                );
+                let r = dx.hypot(dy);
+                f.push((b.j, [dx / r, dy / r]));
+            });
+        }
+        let load = |i: usize| {
+            if i % side == side - 1 {
+                [1.0, 0.3]
+            } else {
+                [0.0, 0.0]
+            }
+        };
+        let force = |u: &[f64], f: &mut [f64]| {
+            f.iter_mut().for_each(|x| *x = 0.0);
+            for i in 0..n {
+                let mut theta = 0.0;
+                for &(j, nij) in &family[i] {
+                    let du = [u[2 * j] - u[2 * i], u[2 * j + 1] - u[2 * i + 1]];
+                    let ext = du[0] * nij[0] + du[1] * nij[1];
+                    theta += ext;
+                    // each bond's spring, half from either end
+                    for c in 0..2 {
+                        f[2 * i + c] += 0.5 * 10.0 * ext * nij[c];
+                        f[2 * j + c] -= 0.5 * 10.0 * ext * nij[c];
+                    }
+                }
+                for &(j, nij) in &family[i] {
+                    for c in 0..2 {
+                        f[2 * j + c] -= 3.0 * theta * nij[c];
+                        f[2 * i + c] += 3.0 * theta * nij[c];
+                    }
+                }
+                let l = load(i);
+                f[2 * i] += l[0];
+                f[2 * i + 1] += l[1];
+            }
+        };
+        let fixed: Vec<bool> = (0..2 * n).map(|d| (d / 2) % side == 0).collect();
+        let has_bond = vec![true; n];
+        let settings = NewtonSettings {
+            max_iterations: 5,
+            tolerance: 1e-6,
+            force_scale: None,
+        };
+        let mut u = vec![0.0; 2 * n];
+        let report = solver
+            .solve(
+                &mut u,
+                &fixed,
+                &has_bond,
+                bonds.intact_masks(),
+                &settings,
+                force,
+            )
+            .unwrap();
+        assert!(report.converged, "{report:?}");
+        assert_eq!(report.iterations, 1, "a linear problem: {report:?}");
+        // The dense solution: the stiffness column by column from the (linear) force.
+        let free: Vec<usize> = (0..2 * n).filter(|&d| !fixed[d]).collect();
+        let m = free.len();
+        let zero = vec![0.0; 2 * n];
+        let mut f0 = vec![0.0; 2 * n];
+        force(&zero, &mut f0);
+        let mut k = nalgebra::DMatrix::<f64>::zeros(m, m);
+        for (c, &dc) in free.iter().enumerate() {
+            let mut e = zero.clone();
+            e[dc] = 1.0;
+            let mut fe = vec![0.0; 2 * n];
+            force(&e, &mut fe);
+            for (r, &dr) in free.iter().enumerate() {
+                k[(r, c)] = f0[dr] - fe[dr];
+            }
+        }
+        let rhs = nalgebra::DVector::from_iterator(m, free.iter().map(|&d| f0[d]));
+        let dense = k.lu().solve(&rhs).expect("regular");
+        let scale = dense.amax();
+        for (r, &d) in free.iter().enumerate() {
+            assert!(
+                (u[d] - dense[r]).abs() < 1e-4 * scale,
+                "dof {d}: {} against the dense {}",
+                u[d],
+                dense[r]
+            );
+        }
+    }
+
+    #[test]
     fn a_load_step_solved_again_starts_from_its_last_solution() {
         // A chain of nonlinear springs (t = k d + k3 d³) under an end load, solved to
         // 1e-12, then the same load step with the load changed by 1e-6, as an implicit
