@@ -264,10 +264,10 @@ impl NewtonSolver {
 
     /// Starts `u` (its free dofs) from the solution [`Self::remember`] kept if it was of
     /// the same load step: the same start and end times `load_step`, the same fixed dofs
-    /// and bond state `key`. An implicit coupling solves each window's load step once per pass from
-    /// the window's start, with loads that converge from pass to pass: from the last
-    /// pass's solution, the residual is the change of the loads, and a pass needs fewer
-    /// Newton updates. The first solve of a load step is untouched, so a run restarted
+    /// and bond state `key`. An implicit coupling solves each window's load step once per
+    /// pass from the window's start, with loads that converge from pass to pass: from the
+    /// last pass's solution, the residual is the change of the loads, and a pass needs
+    /// fewer Newton updates. The first solve of a load step is untouched, so a run restarted
     /// from a checkpoint repeats the same numbers. Returns whether `u` was changed.
     pub fn warm_start(
         &self,
@@ -407,10 +407,10 @@ impl NewtonSolver {
         let dim = self.dim;
         let ndof = u0.len();
         let fixed = &self.fixed;
+        let assembly_started = std::time::Instant::now();
         // The step: 1e-6 of the shortest bond or of the largest displacement (the force
         // pass is linear in u up to the bond stretch's geometric term, of relative size
         // step/|ξ|; round-off stays near 1e-16 / 1e-6 of the differences).
-        let assembly_started = std::time::Instant::now();
         let eps = self
             .step
             .max(1e-6 * u0.iter().fold(0.0f64, |a, x| a.max(x.abs())));
@@ -740,9 +740,9 @@ mod tests {
         // (so the forces couple particles two bonds apart, as LPS's do), the left column
         // held, a load on the right column. The coloured differences' Jacobian solves it
         // in one update, to the dense solution within the residual's 1e-6 times the
-        // condition. (A star colouring, which uses the
-        // Jacobian's symmetry, needed 27 colours here against the distance-2 colouring's
-        // 25: on the square of a lattice's bond graph it gains nothing.)
+        // condition. (A star colouring, which uses the Jacobian's symmetry, needed 27
+        // colours here against the distance-2 colouring's 25: on the square of a
+        // lattice's bond graph it gains nothing.)
         let side = 12;
         let n = side * side;
         let positions: Vec<f64> = (0..n)
