@@ -267,8 +267,8 @@ impl NewtonSolver {
     /// and bond state `key`. An implicit coupling solves each window's load step once per
     /// pass from the window's start, with loads that converge from pass to pass: from the
     /// last pass's solution, the residual is the change of the loads, and a pass needs
-    /// fewer Newton updates. The first solve of a load step is untouched, so a run restarted
-    /// from a checkpoint repeats the same numbers. Returns whether `u` was changed.
+    /// fewer Newton updates. The first solve of a load step is untouched, so the warm start
+    /// adds no dependence on earlier windows. Returns whether `u` was changed.
     pub fn warm_start(
         &self,
         load_step: (f64, f64),
