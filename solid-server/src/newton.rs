@@ -303,21 +303,12 @@ impl NewtonSolver {
         key: (&[u8], &[u8]),
         u: &[f64],
     ) {
-        let last = self.last_solution.get_or_insert_with(|| Solution {
-            load_step: (0, 0),
-            fixed: Vec::new(),
-            masks: (Vec::new(), Vec::new()),
-            u: Vec::new(),
+        self.last_solution = Some(Solution {
+            load_step: (load_step.0.to_bits(), load_step.1.to_bits()),
+            fixed: fixed.to_vec(),
+            masks: (key.0.to_vec(), key.1.to_vec()),
+            u: u.to_vec(),
         });
-        last.load_step = (load_step.0.to_bits(), load_step.1.to_bits());
-        last.fixed.clear();
-        last.fixed.extend_from_slice(fixed);
-        last.masks.0.clear();
-        last.masks.0.extend_from_slice(key.0);
-        last.masks.1.clear();
-        last.masks.1.extend_from_slice(key.1);
-        last.u.clear();
-        last.u.extend_from_slice(u);
     }
 
     /// Colours of the distance-2 colouring (force passes per Jacobian: this × dim).
