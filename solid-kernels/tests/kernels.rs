@@ -159,6 +159,7 @@ impl Fixture {
             materials: &self.mats,
             m: &self.m,
             correction: None,
+            only_blocks: None,
         }
     }
 }
@@ -205,6 +206,46 @@ fn full_length_inputs_run_every_entry() {
         );
         assert_eq!(f, g, "force_only and force_and_break agree");
         assert_eq!(break_only(&c, &mut bonds, &fx.u, &sc, StretchRule::Min), 0);
+    }
+}
+
+#[test]
+fn passes_restricted_to_blocks_compute_those_blocks_as_the_full_passes_do() {
+    // Every other block (of LANES particles): θ, the coefficients and the force there
+    // bit for bit the full passes', the other blocks' outputs untouched.
+    for dim in [2, 3] {
+        let mut fx = Fixture::new(dim);
+        let n = fx.n();
+        let mut m = vec![0.0; n];
+        weighted_volume(&fx.ctx(), &fx.bonds, &mut m);
+        fx.m = m;
+        let p = vec![1.0e5; n];
+        let full = fx.ctx();
+        let (mut th, mut coef) = (vec![0.0; n], vec![[0.0; 2]; n]);
+        dilatation_and_coefficients(&full, &fx.bonds, &fx.us, &p, None, &mut th, &mut coef);
+        let mut f = vec![0.0; n * dim];
+        force_only(&full, &fx.bonds, &fx.us, &coef, None, &mut f);
+        let only: Vec<bool> = (0..fx.bonds.num_blocks()).map(|b| b % 2 == 0).collect();
+        assert!(only.iter().any(|&b| !b), "more than one block");
+        let part = Ctx {
+            only_blocks: Some(&only),
+            ..fx.ctx()
+        };
+        let sentinel = -7.0;
+        let (mut th2, mut coef2) = (vec![sentinel; n], vec![[sentinel; 2]; n]);
+        dilatation_and_coefficients(&part, &fx.bonds, &fx.us, &p, None, &mut th2, &mut coef2);
+        // The force of the marked blocks needs the coefficients of their families.
+        let mut f2 = vec![sentinel; n * dim];
+        force_only(&part, &fx.bonds, &fx.us, &coef, None, &mut f2);
+        for i in 0..n {
+            let marked = only[i / LANES];
+            let (t, c) = if marked { (th[i], coef[i]) } else { (sentinel, [sentinel; 2]) };
+            assert_eq!((th2[i], coef2[i]), (t, c), "dim {dim}, particle {i}");
+            for k in 0..dim {
+                let want = if marked { f[i * dim + k] } else { sentinel };
+                assert_eq!(f2[i * dim + k], want, "dim {dim}, particle {i}");
+            }
+        }
     }
 }
 

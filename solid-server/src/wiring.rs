@@ -602,6 +602,7 @@ fn parts_ctx<'a>(p: &crate::model::ModelParts<'a>) -> Ctx<'a> {
         materials: p.materials,
         m: p.m,
         correction: p.correction,
+        only_blocks: None,
     }
 }
 
@@ -654,18 +655,22 @@ pub(crate) fn adr_load_step(
             },
         )
     };
-    let stiff_intact = p.fluid_in_cracks.then(|| stiff_of(true));
-    let stiff = stiff_of(false);
-    let stiff = match stiff_intact {
-        Some(si) => si
-            .iter()
-            .zip(&stiff)
-            .map(|(a, b)| a.max(0.01 * b))
-            .collect(),
-        None => stiff,
+    // (Newton reads the density only through plates.)
+    let lam = if p_is_newton && p.plates.is_empty() {
+        Vec::new()
+    } else {
+        let stiff_intact = p.fluid_in_cracks.then(|| stiff_of(true));
+        let stiff = stiff_of(false);
+        let stiff = match stiff_intact {
+            Some(si) => si
+                .iter()
+                .zip(&stiff)
+                .map(|(a, b)| a.max(0.01 * b))
+                .collect(),
+            None => stiff,
+        };
+        fictitious_density_lps(&stiff, dim)
     };
-    let lam = fictitious_density_lps(&stiff, dim);
-    drop(stiff);
     let settings = AdrSettings {
         max_iterations: p.max_iterations as usize,
         tolerance: p.tolerance,
@@ -721,9 +726,15 @@ pub(crate) fn adr_load_step(
         (closing, fine) = (true, true);
     }
     let mut newton = p.newton.map(|cache| {
-        &mut *cache
-            .0
-            .get_or_insert_with(|| crate::newton::NewtonSolver::new(p.bonds, dim))
+        &mut *cache.0.get_or_insert_with(|| {
+            let solver = crate::newton::NewtonSolver::new(p.bonds, dim);
+            // A prescribed crack path: its band is eliminated last, so that a
+            // window's broken bonds refactorise only the band's block.
+            match p.crack_path {
+                Some((reg, irr)) => solver.with_crack_band(p.bonds, (reg, irr)),
+                None => solver,
+            }
+        })
     });
     let mut failure = None;
     let mut worst = None;
@@ -748,10 +759,25 @@ pub(crate) fn adr_load_step(
         });
         let body = round_body.as_deref().or(p.body);
         let (plates, load_time, lam) = (p.plates, p.load_time, &lam);
-        let mut force = |uu: &[f64], f: &mut [f64]| {
+        // `only`: the blocks of the dilatation pass and of the force pass (a Newton
+        // Jacobian's columns near a crack), or every block.
+        let mut force_on = |uu: &[f64], f: &mut [f64], only: Option<(&[bool], &[bool])>| {
             u_soa.assign(dim, uu);
-            dilatation_and_coefficients(&c, bonds, &u_soa, pressure, dtemp, &mut theta, &mut coef);
-            kernel::force_only(&c, bonds, &u_soa, &coef, body, f);
+            let (cd, cf) = match only {
+                Some((d, r)) => (
+                    Ctx {
+                        only_blocks: Some(d),
+                        ..c
+                    },
+                    Ctx {
+                        only_blocks: Some(r),
+                        ..c
+                    },
+                ),
+                None => (c, c),
+            };
+            dilatation_and_coefficients(&cd, bonds, &u_soa, pressure, dtemp, &mut theta, &mut coef);
+            kernel::force_only(&cf, bonds, &u_soa, &coef, body, f);
             crate::plate::apply(plates, dim, load_time, c.volumes, |dof| lam[dof], f);
         };
         let mut round_settings = settings;
@@ -760,7 +786,7 @@ pub(crate) fn adr_load_step(
         }
         if let Some(load) = load_scale {
             let mut f0 = vec![0.0; ndof];
-            force(&u, &mut f0);
+            force_on(&u, &mut f0, None);
             round_settings.force_scale = Some(load.max(free_norm(&f0, &fixed)));
         }
         let report = match newton.as_deref_mut() {
@@ -785,7 +811,12 @@ pub(crate) fn adr_load_step(
                     &has_bond,
                     bonds.intact_masks(),
                     &settings,
-                    &mut force,
+                    // Plates read every row: no restricted passes with them.
+                    crate::newton::BlockRestrictedForce::new(
+                        &mut force_on,
+                        bonds,
+                        plates.is_empty(),
+                    ),
                 ) {
                     Ok(r) => {
                         tracing::debug!(warm, "Newton load step");
@@ -806,12 +837,19 @@ pub(crate) fn adr_load_step(
                     converged: r.converged,
                 }
             }
-            None => relax(&mut u, &mut v, lam, &fixed, &round_settings, &mut force),
+            None => relax(
+                &mut u,
+                &mut v,
+                lam,
+                &fixed,
+                &round_settings,
+                &mut |uu: &[f64], f: &mut [f64]| force_on(uu, f, None),
+            ),
         };
         iterations += report.iterations as u64;
         if !report.converged {
             let mut f = vec![0.0; ndof];
-            force(&u, &mut f);
+            force_on(&u, &mut f, None);
             let (i, r) = largest_residual(&f, &fixed, dim);
             let mut at = [0.0; 3];
             at[..dim].copy_from_slice(&p.positions[i * dim..(i + 1) * dim]);

@@ -253,6 +253,7 @@ fn dil_d<const D: usize, I: Infl, B: Beta>(
         .zip(coef.par_chunks_mut(LANES))
         .with_min_len(BLOCKS_PER_TASK)
         .enumerate()
+        .filter(|(blk, _)| c.only_blocks.is_none_or(|only| only[*blk]))
         .for_each(|(blk, (th_c, co_c))| {
             let s = bonds.block(blk);
             let (r0, r1) = (
@@ -327,10 +328,11 @@ pub fn force_only_d<const D: usize, I: Infl, B: Beta>(
     pw: &WeightTable,
     bonds: &BondList,
     body: Option<&[f64]>,
+    only: Option<&[bool]>,
     f_out: &mut [f64],
     w: W<I, B>,
 ) {
-    super::force_only_blocks::<D>(bonds, body, f_out, |s, ri, ii, first, lanes, out| {
+    super::force_only_blocks::<D>(bonds, body, only, f_out, |s, ri, ii, first, lanes, out| {
         corrected_lanes::force_block::<D, false, false, I, B>(
             p, pw, s, ri, ii, first, lanes, w, out,
         );

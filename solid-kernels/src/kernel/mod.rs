@@ -168,6 +168,11 @@ pub struct Ctx<'a> {
     /// plain LPS. With them every pass runs the [`corrected`] loops (portable code, never
     /// the AVX-512 ones) and the coefficients are `[p_i, θ_i/d]` instead of `[A_i, B_i]`.
     pub correction: Option<&'a WeightTable>,
+    /// Blocks (of [`LANES`] particles) that [`dilatation_and_coefficients`] and
+    /// [`force_only`] compute, the others' outputs left as they are; `None`: all. A
+    /// Jacobian column's finite difference needs only the rows near it. The other passes
+    /// require `None`.
+    pub only_blocks: Option<&'a [bool]>,
 }
 
 impl Ctx<'_> {
@@ -183,6 +188,9 @@ impl Ctx<'_> {
         expect_len(who, "block ids", self.block.len(), 1, n);
         if with_m {
             expect_len(who, "weighted volumes", self.m.len(), 1, n);
+        }
+        if let Some(only) = self.only_blocks {
+            expect_len(who, "blocks to compute", only.len(), 1, bonds.num_blocks());
         }
         n
     }
@@ -280,6 +288,7 @@ fn dil_d<const D: usize, I: Infl, B: Beta>(
         .zip(coef.par_chunks_mut(LANES))
         .with_min_len(BLOCKS_PER_TASK)
         .enumerate()
+        .filter(|(blk, _)| c.only_blocks.is_none_or(|only| only[*blk]))
         .for_each(|(blk, (th_c, co_c))| {
             let s = bonds.block(blk);
             let (r0, r1) = (
@@ -352,6 +361,7 @@ pub fn force_and_break(
 ) -> u64 {
     const WHO: &str = "force_and_break";
     check_force_inputs(WHO, c, bonds, u, coef, body, f_out);
+    assert!(c.only_blocks.is_none(), "{WHO} computes every block");
     expect_len(WHO, "critical stretch", sc.len(), 1, bonds.num_particles());
     macro_rules! inputs {
         ($d:literal) => {
@@ -448,14 +458,14 @@ pub fn force_only(
             bonds.num_particles(),
         );
         return with_weight!(c.weight, w => match c.dim {
-            2 => fc::<2, _, _>(&inputs!(2), pw, bonds, body, f_out, w),
-            3 => fc::<3, _, _>(&inputs!(3), pw, bonds, body, f_out, w),
+            2 => fc::<2, _, _>(&inputs!(2), pw, bonds, body, c.only_blocks, f_out, w),
+            3 => fc::<3, _, _>(&inputs!(3), pw, bonds, body, c.only_blocks, f_out, w),
             d => panic!("unsupported dimension {d}"),
         });
     }
     with_weight!(c.weight, w => match c.dim {
-        2 => force_only_d::<2, _, _>(&inputs!(2), bonds, body, f_out, w),
-        3 => force_only_d::<3, _, _>(&inputs!(3), bonds, body, f_out, w),
+        2 => force_only_d::<2, _, _>(&inputs!(2), bonds, body, c.only_blocks, f_out, w),
+        3 => force_only_d::<3, _, _>(&inputs!(3), bonds, body, c.only_blocks, f_out, w),
         d => panic!("unsupported dimension {d}"),
     });
 }
@@ -464,10 +474,11 @@ fn force_only_d<const D: usize, I: Infl, B: Beta>(
     p: &ForceInputs<D>,
     bonds: &BondList,
     body: Option<&[f64]>,
+    only: Option<&[bool]>,
     f_out: &mut [f64],
     w: W<I, B>,
 ) {
-    force_only_blocks::<D>(bonds, body, f_out, |s, ri, ii, first, lanes, out| {
+    force_only_blocks::<D>(bonds, body, only, f_out, |s, ri, ii, first, lanes, out| {
         vector_or_portable!(
             avx512::force_block::<D, false, false, I, B>(p, s, ri, ii, first, lanes, w, out),
             portable::force_block::<D, false, false, I, B>(p, s, ri, ii, first, lanes, w, out)
@@ -478,10 +489,11 @@ fn force_only_d<const D: usize, I: Infl, B: Beta>(
 /// The block loop of a force pass without breaking, shared by plain and corrected LPS:
 /// each block's forces from `block(slots, regular masks, irregular masks, first particle,
 /// lanes, out)` on working copies of the masks (never changed without breaking), plus
-/// the body force.
+/// the body force; only the blocks `only` marks, if given.
 pub fn force_only_blocks<const D: usize>(
     bonds: &BondList,
     body: Option<&[f64]>,
+    only: Option<&[bool]>,
     f_out: &mut [f64],
     block: impl Fn(&crate::bond_list::BlockSlots, &mut [u8], &mut [u8], usize, usize, &mut [f64]) + Sync,
 ) {
@@ -489,6 +501,7 @@ pub fn force_only_blocks<const D: usize>(
         .par_chunks_mut(LANES * D)
         .with_min_len(BLOCKS_PER_TASK)
         .enumerate()
+        .filter(|(blk, _)| only.is_none_or(|o| o[*blk]))
         .for_each_init(
             || (Vec::new(), Vec::new()),
             |(ri, ii): &mut (Vec<u8>, Vec<u8>), (blk, out)| {

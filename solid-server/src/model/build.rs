@@ -345,6 +345,7 @@ impl SolidModel {
                 materials: &materials,
                 m: &[],
                 correction: None,
+                only_blocks: None,
             };
             kernel::weighted_volume(&ctx, &bonds, &mut m);
         }

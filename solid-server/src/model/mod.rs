@@ -180,6 +180,7 @@ macro_rules! model_ctx {
             materials: &$m.params.materials,
             m: &$m.params.m,
             correction: $m.params.correction.as_ref().map(|c| &c.weights),
+            only_blocks: None,
         }
     };
 }

@@ -35,13 +35,19 @@ use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::perm::PermRef;
 use faer::sparse::linalg::cholesky::{
-    factorize_symbolic_cholesky, LltRef, SymbolicCholesky, SymmetricOrdering,
+    factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky,
+    SymbolicCholeskyRaw, SymmetricOrdering,
 };
+use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, MatMut, Par, Side};
 
 use crate::adr::free_norm;
 use crate::bond_list::BondList;
+
+mod band;
+
+pub use band::BlockRestrictedForce;
 
 /// The diagonal shift of the factorised matrix, relative to its mean diagonal: a mode
 /// nothing holds (a rigid-body motion) then moves by its residual over this small
@@ -49,6 +55,26 @@ use crate::bond_list::BondList;
 /// lattice (≈ (spacing / size)² of the mean diagonal, 1e-4 for 100 spacings) still
 /// converges in a few modified-Newton updates.
 const RIGID_SHIFT: f64 = 1e-8;
+
+/// The force callback of [`NewtonSolver::solve`]: `F(u)` over every dof, or, while
+/// restricted, at least at the dofs of the particles the restriction marks (the other
+/// entries of `f` may hold anything). Any `FnMut(&[f64], &mut [f64])` is one that never
+/// restricts.
+pub trait ForcePass {
+    /// `F(u)` into `f`.
+    fn force(&mut self, u: &[f64], f: &mut [f64]);
+    /// Restricts the following calls to the rows of the particles `rows` marks, or lifts
+    /// the restriction (`None`).
+    fn restrict(&mut self, rows: Option<&[bool]>) {
+        let _ = rows;
+    }
+}
+
+impl<F: FnMut(&[f64], &mut [f64])> ForcePass for F {
+    fn force(&mut self, u: &[f64], f: &mut [f64]) {
+        self(u, f)
+    }
+}
 
 /// Settings of [`NewtonSolver::solve`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -141,23 +167,35 @@ impl TwoBondPattern {
         self.of(i).binary_search(&(j as u32)).ok()
     }
 
-    /// METIS's nested-dissection ordering of the particles over this pattern (the
-    /// particles in elimination order), or `None` if METIS fails.
-    fn nested_dissection(&self) -> Option<Vec<usize>> {
+    /// METIS's nested-dissection ordering of the particles over this pattern, or of
+    /// those `keep` marks over their part of it (the particles in elimination order), or
+    /// `None` if METIS fails.
+    fn nested_dissection(&self, keep: Option<&[bool]>) -> Option<Vec<usize>> {
         use metis_order::Idx;
         let n = self.num_particles();
-        let mut xadj: Vec<Idx> = Vec::with_capacity(n + 1);
+        let kept = |i: usize| keep.is_none_or(|k| k[i]);
+        let mut local = vec![usize::MAX; n];
+        let mut global = Vec::new();
+        for i in (0..n).filter(|&i| kept(i)) {
+            local[i] = global.len();
+            global.push(i);
+        }
+        let mut xadj: Vec<Idx> = Vec::with_capacity(global.len() + 1);
         let mut adjncy: Vec<Idx> = Vec::new();
         xadj.push(0);
-        for i in 0..n {
+        for &i in &global {
             for &j in self.of(i) {
-                if j as usize != i {
-                    adjncy.push(Idx::try_from(j).ok()?);
+                if j as usize != i && kept(j as usize) {
+                    adjncy.push(Idx::try_from(local[j as usize]).ok()?);
                 }
             }
             xadj.push(Idx::try_from(adjncy.len()).ok()?);
         }
-        metis_order::node_nd(xadj, adjncy)
+        if global.is_empty() {
+            return Some(Vec::new());
+        }
+        let order = metis_order::node_nd(xadj, adjncy)?;
+        Some(order.into_iter().map(|k| global[k]).collect())
     }
 
     /// Greedy distance-2 colouring: particles of one colour share no row of the pattern,
@@ -208,6 +246,12 @@ pub struct NewtonSolver {
     stack: MemBuffer,
     /// The bond state (intact masks) the factor is of.
     key: Option<(Vec<u8>, Vec<u8>)>,
+    /// A prescribed crack path's band, eliminated last ([`band`]), if given.
+    band: Option<band::CrackBand>,
+    /// The band's dense data of the current factor (with `band`).
+    band_factor: Option<band::BandFactor>,
+    /// Full factorisations and band refactorisations so far.
+    counts: (u64, u64),
     /// The last load step's solution, the first guess of the next solve of the same load
     /// step (see [`Self::warm_start`]).
     last_solution: Option<Solution>,
@@ -258,8 +302,30 @@ impl NewtonSolver {
             l_values: Vec::new(),
             stack: MemBuffer::new(StackReq::EMPTY),
             key: None,
+            band: None,
+            band_factor: None,
+            counts: (0, 0),
             last_solution: None,
         }
+    }
+
+    /// Eliminates the band of the bonds `breakable` marks (a prescribed crack path, in
+    /// the intact-mask layout) last, so that a bond state that differs only in those
+    /// bonds refactorises only the band's block ([`band`]).
+    pub fn with_crack_band(mut self, bonds: &BondList, breakable: (&[u8], &[u8])) -> Self {
+        self.band = Some(band::CrackBand::new(bonds, breakable, self.dim));
+        self.symbolic = None;
+        self
+    }
+
+    /// Full factorisations and crack-band refactorisations so far.
+    pub fn factorisations(&self) -> (u64, u64) {
+        self.counts
+    }
+
+    /// The number of dofs in the crack band (0 without one).
+    pub fn band_dofs(&self) -> usize {
+        self.band.as_ref().map_or(0, |b| b.dofs.len())
     }
 
     /// Starts `u` (its free dofs) from the solution [`Self::remember`] kept if it was of
@@ -344,6 +410,36 @@ impl NewtonSolver {
             message: format!("{e:?}"),
         };
         let lower = SymbolicSparseColMat::new_checked(ndof, ndof, col_ptr, None, row_idx);
+        self.band_factor = None;
+        if let Some(band) = &self.band {
+            // Nested dissection of the particles outside the band, then the band's, in
+            // index order; supernodal, so the band's columns can be written back.
+            let outside: Vec<bool> = band.in_band.iter().map(|&b| !b).collect();
+            let particles = self
+                .pattern
+                .nested_dissection(Some(&outside))
+                .unwrap_or_else(|| (0..band.in_band.len()).filter(|&i| outside[i]).collect());
+            let perm: Vec<usize> = particles
+                .iter()
+                .flat_map(|&i| (0..dim).map(move |d| i * dim + d))
+                .chain(band.dofs.iter().copied())
+                .collect();
+            let mut iperm = vec![0; ndof];
+            for (k, &p) in perm.iter().enumerate() {
+                iperm[p] = k;
+            }
+            let symbolic = factorize_symbolic_cholesky(
+                lower.as_ref(),
+                Side::Lower,
+                SymmetricOrdering::Custom(PermRef::new_checked(&perm, &iperm, ndof)),
+                CholeskySymbolicParams {
+                    supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
+                    ..Default::default()
+                },
+            )
+            .map_err(|e| err("symbolic factorisation", &e))?;
+            return self.install(symbolic, lower, fixed);
+        }
         // The smaller factor of AMD's and of METIS's nested dissection of the particles
         // (their dofs kept together), as CHOLMOD chooses.
         let amd = factorize_symbolic_cholesky(
@@ -353,7 +449,7 @@ impl NewtonSolver {
             Default::default(),
         )
         .map_err(|e| err("symbolic factorisation", &e))?;
-        let nd = self.pattern.nested_dissection().and_then(|particles| {
+        let nd = self.pattern.nested_dissection(None).and_then(|particles| {
             let perm: Vec<usize> = particles
                 .iter()
                 .flat_map(|&i| (0..dim).map(move |d| i * dim + d))
@@ -374,6 +470,20 @@ impl NewtonSolver {
             Some(nd) if nd.len_val() < amd.len_val() => nd,
             _ => amd,
         };
+        self.install(symbolic, lower, fixed)
+    }
+
+    /// Keeps a symbolic analysis and the pattern it is of, for `fixed`.
+    fn install(
+        &mut self,
+        symbolic: SymbolicCholesky<usize>,
+        lower: SymbolicSparseColMat<usize>,
+        fixed: &[bool],
+    ) -> Result<(), NewtonError> {
+        let err = |stage, e: &dyn std::fmt::Debug| NewtonError {
+            stage,
+            message: format!("{e:?}"),
+        };
         let req = StackReq::any_of(&[
             symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
             symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
@@ -387,34 +497,42 @@ impl NewtonSolver {
         Ok(())
     }
 
-    /// Assembles `A = −(J + Jᵀ)/2` at `u0` by coloured forward differences of `force` and
-    /// factorises it. `has_bond[i]`: particle i keeps an intact bond.
-    fn factorise<F: FnMut(&[f64], &mut [f64])>(
-        &mut self,
+    /// `jac[(offset(j) + k) dim² + e dim + d] = ∂F_(i,e)/∂u_(j,d)`, i = `pattern.of(j)[k]`,
+    /// by coloured forward differences of `force` at `u0`, for the free dofs of the
+    /// particles that keep an intact bond (`has_bond`). With `only`: the columns of the
+    /// particles it marks, correct in the rows of those particles only (the force passes
+    /// are restricted to them).
+    fn differences<F: ForcePass>(
+        &self,
         u0: &[f64],
         has_bond: &[bool],
         force: &mut F,
-    ) -> Result<(), NewtonError> {
+        only: Option<&[bool]>,
+    ) -> Vec<f64> {
         let dim = self.dim;
         let ndof = u0.len();
         let fixed = &self.fixed;
-        let assembly_started = std::time::Instant::now();
         // The step: 1e-6 of the shortest bond or of the largest displacement (the force
         // pass is linear in u up to the bond stretch's geometric term, of relative size
         // step/|ξ|; round-off stays near 1e-16 / 1e-6 of the differences).
         let eps = self
             .step
             .max(1e-6 * u0.iter().fold(0.0f64, |a, x| a.max(x.abs())));
+        if only.is_some() {
+            force.restrict(only);
+        }
         let mut f0 = vec![0.0; ndof];
-        force(u0, &mut f0);
-        // jac[(offset(j) + k) dim² + e dim + d] = ∂F_(i,e)/∂u_(j,d), i = pattern.of(j)[k].
+        force.force(u0, &mut f0);
         let mut jac = vec![0.0; self.pattern.neighbours.len() * dim * dim];
         let mut members: Vec<Vec<usize>> = vec![Vec::new(); self.ncolours as usize];
         for (j, &c) in self.colour.iter().enumerate() {
-            members[c as usize].push(j);
+            if only.is_none_or(|o| o[j]) {
+                members[c as usize].push(j);
+            }
         }
         let mut up = u0.to_vec();
         let mut fp = vec![0.0; ndof];
+        let mut passes = 0usize;
         for colour in &members {
             for d in 0..dim {
                 let perturbed: Vec<usize> = colour
@@ -428,7 +546,8 @@ impl NewtonSolver {
                 for &j in &perturbed {
                     up[j * dim + d] += eps;
                 }
-                force(&up, &mut fp);
+                force.force(&up, &mut fp);
+                passes += 1;
                 for &j in &perturbed {
                     up[j * dim + d] = u0[j * dim + d];
                     let base = self.pattern.offsets[j];
@@ -441,17 +560,45 @@ impl NewtonSolver {
                 }
             }
         }
+        if only.is_some() {
+            force.restrict(None);
+        }
+        tracing::debug!(passes, "Jacobian columns by coloured differences");
+        jac
+    }
+
+    /// `∂F_r/∂u_c` from [`Self::differences`]' `jac` (c's particle's columns computed).
+    fn jacobian_entry(&self, jac: &[f64], r: usize, c: usize) -> f64 {
+        let dim = self.dim;
+        let (i, e, j, d) = (r / dim, r % dim, c / dim, c % dim);
+        let k = self.pattern.slot(j, i).expect("in the pattern");
+        jac[(self.pattern.offsets[j] + k) * dim * dim + e * dim + d]
+    }
+
+    /// Assembles `A = −(J + Jᵀ)/2` at `u0` by coloured forward differences of `force` and
+    /// factorises it. `has_bond[i]`: particle i keeps an intact bond. With a crack band,
+    /// keeps the band's dense data for [`Self::refactorise_band`]; `about_reference` and
+    /// `key` are what the factor is of.
+    fn factorise<F: ForcePass>(
+        &mut self,
+        u0: &[f64],
+        has_bond: &[bool],
+        force: &mut F,
+        about_reference: bool,
+        key: (&[u8], &[u8]),
+    ) -> Result<(), NewtonError> {
+        let dim = self.dim;
+        let ndof = u0.len();
+        let assembly_started = std::time::Instant::now();
+        let jac = self.differences(u0, has_bond, force, None);
         tracing::debug!(
             seconds = assembly_started.elapsed().as_secs_f64(),
             "Jacobian by coloured differences"
         );
+        let fixed = &self.fixed;
         // Values of the lower pattern: fixed dofs and dofs of particles without an intact
         // bond decoupled with a diagonal of the mean diagonal's size.
-        let entry = |r: usize, c: usize| {
-            let (i, e, j, d) = (r / dim, r % dim, c / dim, c % dim);
-            let k = self.pattern.slot(j, i).expect("in the pattern");
-            jac[(self.pattern.offsets[j] + k) * dim * dim + e * dim + d]
-        };
+        let entry = |r: usize, c: usize| self.jacobian_entry(&jac, r, c);
         let held = |dof: usize| fixed[dof] || !has_bond[dof / dim];
         let mut diag_sum = 0.0;
         let mut diag_count = 0usize;
@@ -514,10 +661,40 @@ impl NewtonSolver {
                 MemStack::new(&mut self.stack),
                 Default::default(),
             ) {
-                Ok(_) => return Ok(()),
+                Ok(_) => {
+                    self.band_factor = match (&self.band, symbolic.raw()) {
+                        (Some(band), SymbolicCholeskyRaw::Supernodal(supernodal)) => {
+                            let nb = band.dofs.len();
+                            let mut block = faer::Mat::<f64>::zeros(nb, nb);
+                            for &c in &band.dofs {
+                                let bc = band.band_index[c];
+                                for p in col_ptr[c]..col_ptr[c + 1] {
+                                    let br = band.band_index[row_idx[p]];
+                                    if br != usize::MAX {
+                                        block[(br, bc)] = shifted[p];
+                                        block[(bc, br)] = shifted[p];
+                                    }
+                                }
+                            }
+                            Some(band::BandFactor::new(
+                                supernodal,
+                                &self.l_values,
+                                block,
+                                about_reference,
+                                unit,
+                                shift * unit,
+                                (0..ndof).map(held).collect(),
+                                (key.0.to_vec(), key.1.to_vec()),
+                            ))
+                        }
+                        _ => None,
+                    };
+                    return Ok(());
+                }
                 Err(e) => last_error = Some(e),
             }
         }
+        self.band_factor = None;
         Err(NewtonError {
             stage: "numeric factorisation",
             message: format!(
@@ -527,10 +704,100 @@ impl NewtonSolver {
         })
     }
 
+    /// Refactorises for the bond state `key` by updating only the crack band's block
+    /// ([`band`]): the columns of the particles near the bonds that changed since the
+    /// factor, by differences of `force` at `u0`, then the band's dense Cholesky.
+    /// `false` (the factor unchanged or to be rebuilt) if the band does not hold the
+    /// change, the factor is of the other linearisation point, or the block is not
+    /// positive definite.
+    fn refactorise_band<F: ForcePass>(
+        &mut self,
+        u0: &[f64],
+        has_bond: &[bool],
+        force: &mut F,
+        about_reference: bool,
+        key: (&[u8], &[u8]),
+    ) -> bool {
+        let dim = self.dim;
+        let ndof = u0.len();
+        let (Some(band), Some(factor)) = (self.band.as_mut(), self.band_factor.as_ref()) else {
+            return false;
+        };
+        if factor.about_reference != about_reference {
+            return false;
+        }
+        let old = (factor.masks.0.as_slice(), factor.masks.1.as_slice());
+        let Some(mut near) = band.changed_near(old, key) else {
+            return false;
+        };
+        let held: Vec<bool> = (0..ndof)
+            .map(|d| self.fixed[d] || !has_bond[d / dim])
+            .collect();
+        for d in 0..ndof {
+            if held[d] != factor.held[d] {
+                if band.band_index[d] == usize::MAX {
+                    return false;
+                }
+                near[d / dim] = true;
+            }
+        }
+        let jac = self.differences(u0, has_bond, force, Some(&near));
+        let band = self.band.as_ref().expect("a band");
+        let mut factor = self.band_factor.take().expect("a band factor");
+        let (unit, shift) = (factor.unit, factor.shift);
+        for j in (0..near.len()).filter(|&j| near[j]) {
+            for d in 0..dim {
+                let c = j * dim + d;
+                let bc = band.band_index[c];
+                if held[c] {
+                    for k in 0..band.dofs.len() {
+                        factor.block[(k, bc)] = 0.0;
+                        factor.block[(bc, k)] = 0.0;
+                    }
+                    factor.block[(bc, bc)] = unit;
+                    continue;
+                }
+                for &i in self.pattern.of(j) {
+                    let i = i as usize;
+                    if !near[i] {
+                        continue;
+                    }
+                    for e in 0..dim {
+                        let r = i * dim + e;
+                        if held[r] {
+                            continue;
+                        }
+                        let br = band.band_index[r];
+                        let v = if r == c {
+                            shift - self.jacobian_entry(&jac, c, c)
+                        } else {
+                            -0.5 * (self.jacobian_entry(&jac, r, c)
+                                + self.jacobian_entry(&jac, c, r))
+                        };
+                        factor.block[(br, bc)] = v;
+                        factor.block[(bc, br)] = v;
+                    }
+                }
+            }
+        }
+        factor.held = held;
+        factor.masks = (key.0.to_vec(), key.1.to_vec());
+        let Some(SymbolicCholeskyRaw::Supernodal(supernodal)) =
+            self.symbolic.as_ref().map(|s| s.raw())
+        else {
+            return false;
+        };
+        if !factor.refactorise(supernodal, &mut self.l_values) {
+            return false;
+        }
+        self.band_factor = Some(factor);
+        true
+    }
+
     /// Solves `F(u) = 0` from `u` (in/out) over the dofs not `fixed`. `key`: the bond
     /// state (the intact masks); a new one (or a new `fixed`) assembles and factorises the
     /// Jacobian again. `has_bond[i]`: particle i keeps an intact bond (else it is held).
-    pub fn solve<F: FnMut(&[f64], &mut [f64])>(
+    pub fn solve<F: ForcePass>(
         &mut self,
         u: &mut [f64],
         fixed: &[bool],
@@ -555,7 +822,7 @@ impl NewtonSolver {
         let dim = self.dim;
         let held = |dof: usize| fixed[dof] || !has_bond[dof / dim];
         let mut f = vec![0.0; ndof];
-        force(u, &mut f);
+        force.force(u, &mut f);
         let f0 = free_norm(&f, fixed);
         let scale = settings.force_scale.unwrap_or(f0);
         let relative = |f: &[f64]| {
@@ -595,13 +862,27 @@ impl NewtonSolver {
                     u.to_vec()
                 };
                 let started = std::time::Instant::now();
-                let outcome = self.factorise(&origin, has_bond, &mut force);
-                tracing::debug!(
-                    seconds = started.elapsed().as_secs_f64(),
-                    colours = self.ncolours,
-                    nnz_l = self.l_values.len(),
-                    "Jacobian assembled and factorised"
-                );
+                let outcome =
+                    if self.refactorise_band(&origin, has_bond, &mut force, about_reference, key) {
+                        tracing::debug!(
+                            seconds = started.elapsed().as_secs_f64(),
+                            band_dofs = self.band_dofs(),
+                            "the crack band's block refactorised"
+                        );
+                        self.counts.1 += 1;
+                        Ok(())
+                    } else {
+                        let outcome =
+                            self.factorise(&origin, has_bond, &mut force, about_reference, key);
+                        tracing::debug!(
+                            seconds = started.elapsed().as_secs_f64(),
+                            colours = self.ncolours,
+                            nnz_l = self.l_values.len(),
+                            "Jacobian assembled and factorised"
+                        );
+                        self.counts.0 += 1;
+                        outcome
+                    };
                 if let Err(e) = outcome {
                     if about_reference {
                         return Err(e);
@@ -630,7 +911,7 @@ impl NewtonSolver {
                 }
             }
             iterations += 1;
-            force(u, &mut f);
+            force.force(u, &mut f);
             residual = relative(&f);
             if residual < best.0 {
                 best = (residual, u.to_vec());
@@ -642,7 +923,7 @@ impl NewtonSolver {
             if diverging || since_best >= 5 {
                 // Back to the best state; with the reference stiffness, or stop.
                 u.copy_from_slice(&best.1);
-                force(u, &mut f);
+                force.force(u, &mut f);
                 residual = best.0;
                 if about_reference {
                     break;
