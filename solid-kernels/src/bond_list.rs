@@ -117,6 +117,27 @@ impl BondList {
         self.irr_intact.copy_from_slice(irregular);
     }
 
+    /// Per block, whether `masks` (in the layout of [`Self::intact_masks`]) marks a bond of
+    /// one of its particles.
+    pub fn blocks_with_bits(&self, masks: (&[u8], &[u8])) -> Vec<bool> {
+        assert_eq!(masks.0.len(), self.reg_intact.len(), "regular mask length");
+        assert_eq!(
+            masks.1.len(),
+            self.irr_intact.len(),
+            "irregular mask length"
+        );
+        (0..self.num_blocks())
+            .map(|b| {
+                let (r0, r1) = (self.reg_start[b] as usize, self.reg_start[b + 1] as usize);
+                let (i0, i1) = (self.irr_start[b] as usize, self.irr_start[b + 1] as usize);
+                masks.0[r0..r1]
+                    .iter()
+                    .chain(&masks.1[i0..i1])
+                    .any(|&m| m != 0)
+            })
+            .collect()
+    }
+
     /// Number of particles.
     pub fn num_particles(&self) -> usize {
         self.n

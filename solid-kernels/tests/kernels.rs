@@ -239,7 +239,11 @@ fn passes_restricted_to_blocks_compute_those_blocks_as_the_full_passes_do() {
         force_only(&part, &fx.bonds, &fx.us, &coef, None, &mut f2);
         for i in 0..n {
             let marked = only[i / LANES];
-            let (t, c) = if marked { (th[i], coef[i]) } else { (sentinel, [sentinel; 2]) };
+            let (t, c) = if marked {
+                (th[i], coef[i])
+            } else {
+                (sentinel, [sentinel; 2])
+            };
             assert_eq!((th2[i], coef2[i]), (t, c), "dim {dim}, particle {i}");
             for k in 0..dim {
                 let want = if marked { f[i * dim + k] } else { sentinel };

@@ -573,7 +573,13 @@ fn break_on_paths(
         let (r, i) = bonds.intact_masks();
         (r.to_vec(), i.to_vec())
     };
-    kernel::break_only(c, bonds, u, sc, rule);
+    // Only the blocks that hold a path's bond can break one.
+    let on_path = bonds.blocks_with_bits((path_reg, path_irr));
+    let on_path_ctx = Ctx {
+        only_blocks: Some(&on_path),
+        ..*c
+    };
+    kernel::break_only(&on_path_ctx, bonds, u, sc, rule);
     let keep = |after: &[u8], before: &[u8], path: &[u8]| -> Vec<u8> {
         after
             .iter()

@@ -169,9 +169,10 @@ pub struct Ctx<'a> {
     /// the AVX-512 ones) and the coefficients are `[p_i, θ_i/d]` instead of `[A_i, B_i]`.
     pub correction: Option<&'a WeightTable>,
     /// Blocks (of [`LANES`] particles) that [`dilatation_and_coefficients`] and
-    /// [`force_only`] compute, the others' outputs left as they are; `None`: all. A
-    /// Jacobian column's finite difference needs only the rows near it. The other passes
-    /// require `None`.
+    /// [`force_only`] compute, the others' outputs left as they are, and whose bonds
+    /// [`break_only`] checks; `None`: all. A Jacobian column's finite difference needs
+    /// only the rows near it, a prescribed crack path's breaking only its bonds. The
+    /// other passes require `None`.
     pub only_blocks: Option<&'a [bool]>,
 }
 
@@ -557,7 +558,8 @@ fn force_d<const D: usize, const MAXA: bool, I: Infl, B: Beta>(
 }
 
 /// Breaks (without computing forces) every intact bond stretched beyond its critical
-/// stretch; returns the directed count. Used between ADR load steps.
+/// stretch (of the particles in [`Ctx::only_blocks`], if given); returns the directed
+/// count. Used between ADR load steps.
 ///
 /// Panics unless `u` (`dim` per particle), `sc` and the slices of `c` (its `m` is not
 /// read) hold the values of `bonds`' particles.
@@ -599,6 +601,7 @@ pub fn break_only(c: &Ctx, bonds: &mut BondList, u: &[f64], sc: &[f32], rule: St
     let broken: Vec<usize> = (0..bonds.num_particles())
         .into_par_iter()
         .with_min_len(CHUNK)
+        .filter(|&i| c.only_blocks.is_none_or(|o| o[i / LANES]))
         .flat_map_iter(over_stretched)
         .collect();
     for &id in &broken {

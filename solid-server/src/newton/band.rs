@@ -140,15 +140,17 @@ fn for_each_trailing_entry(
     first: usize,
     mut f: impl FnMut(usize, usize, usize),
 ) {
-    let col_ptr_for_val = symbolic.col_ptr_for_val();
-    for s in 0..symbolic.n_supernodes() {
-        let (start, end) = (symbolic.supernode_begin()[s], symbolic.supernode_end()[s]);
+    let supernodes = symbolic
+        .supernode_begin()
+        .iter()
+        .zip(symbolic.supernode_end())
+        .zip(symbolic.col_ptr_for_val());
+    for (s, ((&start, &end), &base)) in supernodes.enumerate() {
         if end <= first {
             continue;
         }
         let pattern = symbolic.supernode(s).pattern();
         let nrows = (end - start) + pattern.len();
-        let base = col_ptr_for_val[s];
         for c in start.max(first)..end {
             let column = base + (c - start) * nrows;
             for r in c..end {

@@ -28,6 +28,11 @@
 //! A free dof whose particle has no intact bond is held where it is (its row and column
 //! are decoupled): a piece cut out entirely has no static equilibrium.
 //!
+//! With a prescribed crack path ([`NewtonSolver::with_crack_band`]) the particles a
+//! breakable bond can reach are eliminated last, and a new bond state that differs only
+//! in the path's bonds refactorises only their dense block ([`band`]): the factor of the
+//! rest stays the one of the last full factorisation, its linearisation point too.
+//!
 //! This module is pure numerics over a force callback; [`crate::wiring`] connects it to the
 //! model.
 
