@@ -300,7 +300,7 @@ impl<P: FnMut(&[f64], &mut [f64], Option<(&[bool], &[bool])>)> super::ForcePass
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::super::NewtonSolver;
     use super::*;
 
@@ -338,7 +338,7 @@ mod tests {
     /// Springs along the intact bonds of `bonds` plus an energy of each particle's linear
     /// dilatation over its intact bonds (forces two bonds apart, as LPS's), a load on the
     /// right column `side − 1`.
-    fn two_bond_force<'a>(
+    pub(in crate::newton) fn two_bond_force<'a>(
         positions: &'a [f64],
         bonds: &'a BondList,
         side: usize,

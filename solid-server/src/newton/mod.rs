@@ -1027,49 +1027,7 @@ mod tests {
             .collect();
         let bonds = crate::bond_list::build_bond_list(2, &positions, 1.5, &|_, _| true);
         let mut solver = NewtonSolver::new(&bonds, 2);
-        let mut family: Vec<Vec<(usize, [f64; 2])>> = vec![Vec::new(); n];
-        for (i, f) in family.iter_mut().enumerate() {
-            bonds.for_each(i, |b| {
-                let (dx, dy) = (
-                    positions[2 * b.j] - positions[2 * i],
-                    positions[2 * b.j + 1] - positions[2 * i + 1],
-                );
-                let r = dx.hypot(dy);
-                f.push((b.j, [dx / r, dy / r]));
-            });
-        }
-        let load = |i: usize| {
-            if i % side == side - 1 {
-                [1.0, 0.3]
-            } else {
-                [0.0, 0.0]
-            }
-        };
-        let force = |u: &[f64], f: &mut [f64]| {
-            f.iter_mut().for_each(|x| *x = 0.0);
-            for i in 0..n {
-                let mut theta = 0.0;
-                for &(j, nij) in &family[i] {
-                    let du = [u[2 * j] - u[2 * i], u[2 * j + 1] - u[2 * i + 1]];
-                    let ext = du[0] * nij[0] + du[1] * nij[1];
-                    theta += ext;
-                    // each bond's spring, half from either end
-                    for c in 0..2 {
-                        f[2 * i + c] += 0.5 * 10.0 * ext * nij[c];
-                        f[2 * j + c] -= 0.5 * 10.0 * ext * nij[c];
-                    }
-                }
-                for &(j, nij) in &family[i] {
-                    for c in 0..2 {
-                        f[2 * j + c] -= 3.0 * theta * nij[c];
-                        f[2 * i + c] += 3.0 * theta * nij[c];
-                    }
-                }
-                let l = load(i);
-                f[2 * i] += l[0];
-                f[2 * i + 1] += l[1];
-            }
-        };
+        let force = band::tests::two_bond_force(&positions, &bonds, side);
         let fixed: Vec<bool> = (0..2 * n).map(|d| (d / 2) % side == 0).collect();
         let has_bond = vec![true; n];
         let settings = NewtonSettings {
@@ -1085,7 +1043,7 @@ mod tests {
                 &has_bond,
                 bonds.intact_masks(),
                 &settings,
-                force,
+                &force,
             )
             .unwrap();
         assert!(report.converged, "{report:?}");
