@@ -48,6 +48,7 @@ pub mod fracture;
 pub mod fragments;
 pub mod integrator;
 pub mod lattice;
+mod load_step;
 pub mod lps;
 pub mod model;
 pub mod newton;

@@ -569,7 +569,7 @@ impl SolidModel {
         }
         if self.params.kind != IntegratorKind::Verlet && !self.state.dynamic {
             if !self.params.dynamic_below.is_some_and(|w| window < w) {
-                return crate::wiring::adr_load_step(self, t_start, t_end);
+                return crate::load_step::adr_load_step(self, t_start, t_end);
             }
             // From here on dynamics, starting at rest from the relaxed state (the ADR's
             // velocities are fictitious).
