@@ -25,7 +25,7 @@ use faer::{Accum, Mat, Par};
 use crate::bond_list::BondList;
 
 /// The band of a crack path over a bond list (see the module docs).
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub(super) struct CrackBand {
     /// Per particle: an end of a bond the path may break.
     pub(super) endpoint: Vec<bool>,
@@ -252,14 +252,15 @@ impl BandFactor {
 /// difference near a crack costs a few blocks instead of the whole body.
 pub struct BlockRestrictedForce<'a, P> {
     /// `pass(u, f, Some((dilatation blocks, force blocks)))`, or `None`: every block.
-    pub pass: P,
-    pub bonds: &'a BondList,
+    pass: P,
+    bonds: &'a BondList,
     /// Whether restricting is allowed (not with loads that read every row, plates).
-    pub restrictable: bool,
+    restrictable: bool,
     blocks: Option<(Vec<bool>, Vec<bool>)>,
 }
 
 impl<'a, P> BlockRestrictedForce<'a, P> {
+    /// `pass` over the blocks of `bonds`; `restrictable`: see the field.
     pub fn new(pass: P, bonds: &'a BondList, restrictable: bool) -> Self {
         BlockRestrictedForce {
             pass,
